@@ -1,0 +1,167 @@
+//! The vehicle model of eq. 1-3 and the things the planner reasons about: the host, the
+//! obstacles and the road, all in a road-aligned frame.
+//!
+//! `s` runs along the road's reference line and `d` across it, positive to the left, with
+//! `d = 0` on the right road edge. On a straight road this is the paper's Cartesian (x, y); on a
+//! curved road the same double integrator holds in (s, d), and the curvature enters only through
+//! the centripetal acceleration (see [`Road::curvature`]). The host crate converts to Cartesian.
+
+use crate::real::Real;
+
+/// Length and width of a vehicle's rectangular footprint, in metres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dimensions<T> {
+    /// Bumper to bumper, along `s`.
+    pub length: T,
+    /// Side to side, along `d`.
+    pub width: T,
+}
+
+/// The vehicle classes of the paper's simulations (Fig. 8).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VehicleClass {
+    /// Passenger car.
+    PassengerCar,
+    /// Luxury sedan.
+    Sedan,
+    /// Commercial van.
+    Van,
+}
+
+impl VehicleClass {
+    /// Footprint of the class. The paper took sizes from CarSim; these are the public
+    /// parameter sets NOTES.md lists (4.30 x 1.67, 4.51 x 1.61, 4.57 x 1.84 m).
+    pub fn dimensions<T: Real>(self) -> Dimensions<T> {
+        let (l, w) = match self {
+            VehicleClass::PassengerCar => (4.30, 1.67),
+            VehicleClass::Sedan => (4.51, 1.61),
+            VehicleClass::Van => (4.57, 1.84),
+        };
+        Dimensions {
+            length: T::lit(l),
+            width: T::lit(w),
+        }
+    }
+}
+
+/// State of one axis of the double integrator: position and velocity.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct AxisState<T> {
+    /// Position, m.
+    pub p: T,
+    /// Velocity, m/s.
+    pub v: T,
+}
+
+impl<T: Real> AxisState<T> {
+    /// One step of eq. 2 for one axis: the rows of `A_d`, `B_d` that belong to it, with the
+    /// double-integrator `B_d` (NOTES.md corrects the paper's typo).
+    #[inline]
+    pub fn step(self, a: T, ts: T) -> Self {
+        AxisState {
+            p: self.p + ts * self.v + T::lit(0.5) * ts * ts * a,
+            v: self.v + ts * a,
+        }
+    }
+}
+
+/// The host vehicle's state `X = [s, v_s, d, v_d]` (eq. 1, in the road frame).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct EgoState<T> {
+    /// Longitudinal position and speed.
+    pub s: AxisState<T>,
+    /// Lateral position (from the right road edge) and lateral speed.
+    pub d: AxisState<T>,
+}
+
+impl<T: Real> EgoState<T> {
+    /// Apply the control `U = [a_s, a_d]` for one sampling period (eq. 2).
+    pub fn step(self, u: Control<T>, ts: T) -> Self {
+        EgoState {
+            s: self.s.step(u.a_s, ts),
+            d: self.d.step(u.a_d, ts),
+        }
+    }
+}
+
+/// The control `U = [a_s, a_d]`: accelerations along and across the road, m/s^2.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Control<T> {
+    /// Longitudinal acceleration (negative brakes).
+    pub a_s: T,
+    /// Lateral acceleration in the road frame (positive to the left).
+    pub a_d: T,
+}
+
+/// An obstacle vehicle as perception reports it, in the road frame. The planner predicts it
+/// with the constant-velocity model of section 2.3.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Obstacle<T> {
+    /// Track identity, stable across cycles; the planner keeps its pass side per id.
+    pub id: u32,
+    /// Footprint.
+    pub size: Dimensions<T>,
+    /// Centre position and velocity along the road.
+    pub s: AxisState<T>,
+    /// Centre position and velocity across the road.
+    pub d: AxisState<T>,
+}
+
+impl<T: Real> Obstacle<T> {
+    /// Centre after `t` seconds under the constant-velocity model.
+    #[inline]
+    pub fn predict(&self, t: T) -> (T, T) {
+        (self.s.p + self.s.v * t, self.d.p + self.d.v * t)
+    }
+}
+
+/// The road: lanes of equal width between two edges, and its curvature.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Road<T> {
+    /// Number of lanes, counted from the right edge (lane 0).
+    pub lanes: u8,
+    /// Width of each lane, m.
+    pub lane_width: T,
+    /// Curvature of the reference line, 1/m, positive when the road turns left. In the road
+    /// frame it adds the centripetal acceleration `v_s^2 * curvature` to what the passenger
+    /// feels laterally, so the lateral acceleration limit is shifted by it.
+    pub curvature: T,
+}
+
+impl<T: Real> Road<T> {
+    /// Total width between the edges.
+    #[inline]
+    pub fn width(&self) -> T {
+        T::lit(self.lanes as f64) * self.lane_width
+    }
+
+    /// Lateral position of the centre of `lane`.
+    #[inline]
+    pub fn lane_centre(&self, lane: u8) -> T {
+        (T::lit(lane as f64) + T::lit(0.5)) * self.lane_width
+    }
+}
+
+/// What the host wants when nothing is in the way: its lane and its speed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target<T> {
+    /// Lane to keep and return to.
+    pub lane: u8,
+    /// Cruise speed, m/s.
+    pub speed: T,
+}
+
+/// Everything one planning cycle sees.
+#[derive(Clone, Copy, Debug)]
+pub struct Scene<'a, T> {
+    /// Monotonic time of the measurement, s. Must increase from call to call.
+    pub time: T,
+    /// Host state.
+    pub ego: EgoState<T>,
+    /// Road geometry.
+    pub road: Road<T>,
+    /// Lane and speed to hold.
+    pub target: Target<T>,
+    /// Obstacles present, at most the planner's capacity `M`.
+    pub obstacles: &'a [Obstacle<T>],
+}

@@ -1,0 +1,506 @@
+//! The condensed QP of one axis (QP-STRUCTURE.md): the cost of eq. 5 in the inputs, and the
+//! rows of eq. 6-8 plus the speed limits, all constant; only `f` and the bounds change per
+//! step.
+
+use crate::model::AxisState;
+use crate::prediction::Prediction;
+use crate::real::{dot, Real};
+use crate::solver::{Ldp, Solution, SolveStatus, SolverSettings, WorkingSet, BLOCKS};
+use nalgebra::SMatrix;
+
+/// Block index of the input bounds (eq. 6): rows of the identity.
+pub const INPUT: usize = 0;
+/// Block index of the rate bounds (eq. 7): rows of the difference matrix `D`.
+pub const RATE: usize = 1;
+/// Block index of the output box (eq. 8): rows of `G_p`.
+pub const POSITION: usize = 2;
+/// Block index of the speed limits: rows of `G_v`.
+pub const VELOCITY: usize = 3;
+
+/// Weights of one axis' cost: `sum q (p - p_ref)^2 + q_v (v - v_ref)^2 + r a^2 + s (da)^2`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxisWeights<T> {
+    /// Position tracking.
+    pub q: T,
+    /// Velocity tracking.
+    pub q_v: T,
+    /// Input (acceleration).
+    pub r: T,
+    /// Input rate (jerk times `Ts`).
+    pub s: T,
+}
+
+/// Per-axis limits: input (6), rate (7) and speed bounds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxisLimits<T> {
+    /// Acceleration bounds, m/s^2.
+    pub a_min: T,
+    /// Acceleration bounds, m/s^2.
+    pub a_max: T,
+    /// Largest change of acceleration per second (jerk), m/s^3.
+    pub jerk: T,
+    /// Speed bounds, m/s.
+    pub v_min: T,
+    /// Speed bounds, m/s.
+    pub v_max: T,
+}
+
+/// Per-step data of one axis: where it starts, what it tracks, what bounds its output.
+#[derive(Clone, Copy, Debug)]
+pub struct AxisStep<T, const N: usize> {
+    /// Initial state.
+    pub z0: AxisState<T>,
+    /// Input applied in the previous cycle (the rate bound of step 0 refers to it).
+    pub a_prev: T,
+    /// Reference positions of steps 1..=N.
+    pub p_ref: [T; N],
+    /// Reference velocity of steps 1..=N.
+    pub v_ref: [T; N],
+    /// Output box, positions of steps 1..=N.
+    pub p_lo: [T; N],
+    /// Output box, positions of steps 1..=N.
+    pub p_hi: [T; N],
+    /// Acceleration bounds of this step (already shifted, e.g. by curvature).
+    pub a_lo: T,
+    /// Acceleration bounds of this step.
+    pub a_hi: T,
+}
+
+/// One axis' QP in the form a solver takes: `min 1/2 a'Ha + f'a, lo <= A a <= hi`.
+#[derive(Clone, Copy, Debug)]
+pub struct QpData<T, const N: usize> {
+    /// Linear term.
+    pub f: [T; N],
+    /// Row bounds per block (`-inf`/`+inf` where absent).
+    pub lo: [[T; N]; BLOCKS],
+    /// Row bounds per block.
+    pub hi: [[T; N]; BLOCKS],
+    /// Constant term, so that `J = 1/2 a'Ha + f'a + c` is the full cost of eq. 5.
+    pub c: T,
+}
+
+/// The constant part of one axis QP, built once.
+#[derive(Clone, Debug)]
+pub struct AxisQp<T: Real, const N: usize> {
+    /// Prediction matrices.
+    pub prediction: Prediction<T, N>,
+    /// Cost weights.
+    pub weights: AxisWeights<T>,
+    /// Limits.
+    pub limits: AxisLimits<T>,
+    h: SMatrix<T, N, N>,
+    a: [SMatrix<T, N, N>; BLOCKS],
+    ldp: Ldp<T, N>,
+}
+
+impl<T: Real, const N: usize> AxisQp<T, N> {
+    /// Build `H`, the rows `A = [I; D; G_p; G_v]` and their factorisation. `None` when `H`
+    /// is not positive definite (non-positive input weight).
+    pub fn new(ts: T, weights: AxisWeights<T>, limits: AxisLimits<T>) -> Option<Self> {
+        let prediction = Prediction::new(ts);
+        let mut d = SMatrix::<T, N, N>::identity();
+        for k in 1..N {
+            d[(k, k - 1)] = -T::one();
+        }
+        let g_p = prediction.g_p;
+        let g_v = prediction.g_v;
+        // H = G_p' Q G_p + G_v' Q_v G_v + R + D' S D, written out: generic nalgebra operators
+        // on a `RealField` parameter resolve to the scalar product.
+        let mut h = SMatrix::<T, N, N>::zeros();
+        for i in 0..N {
+            for j in 0..N {
+                let mut acc = if i == j { weights.r } else { T::zero() };
+                for k in 0..N {
+                    acc += weights.q * g_p[(k, i)] * g_p[(k, j)]
+                        + weights.q_v * g_v[(k, i)] * g_v[(k, j)]
+                        + weights.s * d[(k, i)] * d[(k, j)];
+                }
+                h[(i, j)] = acc;
+            }
+        }
+        let a = [SMatrix::<T, N, N>::identity(), d, g_p, g_v];
+        let ldp = Ldp::new(&h, &a)?;
+        Some(AxisQp {
+            prediction,
+            weights,
+            limits,
+            h,
+            a,
+            ldp,
+        })
+    }
+
+    /// The constant Hessian.
+    pub fn hessian(&self) -> &SMatrix<T, N, N> {
+        &self.h
+    }
+
+    /// Row `i` of block `b` of the constant constraint matrix.
+    pub fn row(&self, b: usize, i: usize) -> [T; N] {
+        let mut out = [T::zero(); N];
+        for j in 0..N {
+            out[j] = self.a[b][(i, j)];
+        }
+        out
+    }
+
+    /// Assemble `f`, `c` and the bounds for one step: O(N^2), no allocation.
+    pub fn data(&self, st: &AxisStep<T, N>) -> QpData<T, N> {
+        let w = &self.weights;
+        let lim = &self.limits;
+        let (fp, fv) = self.prediction.free(st.z0);
+        let mut ep = [T::zero(); N];
+        let mut ev = [T::zero(); N];
+        let mut c = T::lit(0.5) * w.s * st.a_prev * st.a_prev;
+        for k in 0..N {
+            ep[k] = (fp[k] - st.p_ref[k]) * w.q;
+            ev[k] = (fv[k] - st.v_ref[k]) * w.q_v;
+            c += T::lit(0.5) * ((fp[k] - st.p_ref[k]) * ep[k] + (fv[k] - st.v_ref[k]) * ev[k]);
+        }
+        // f = G_p' Q e_p + G_v' Q_v e_v - D' S e_0 a_prev; G is lower triangular.
+        let mut f = [T::zero(); N];
+        for j in 0..N {
+            let mut acc = T::zero();
+            for k in j..N {
+                acc += self.prediction.g_p[(k, j)] * ep[k] + self.prediction.g_v[(k, j)] * ev[k];
+            }
+            f[j] = acc;
+        }
+        f[0] -= w.s * st.a_prev;
+
+        let inf = T::one() / T::zero();
+        let du = lim.jerk * self.prediction.ts;
+        let mut lo = [[-inf; N]; BLOCKS];
+        let mut hi = [[inf; N]; BLOCKS];
+        for k in 0..N {
+            lo[INPUT][k] = st.a_lo;
+            hi[INPUT][k] = st.a_hi;
+            lo[RATE][k] = -du;
+            hi[RATE][k] = du;
+            lo[POSITION][k] = st.p_lo[k] - fp[k];
+            hi[POSITION][k] = st.p_hi[k] - fp[k];
+            lo[VELOCITY][k] = lim.v_min - fv[k];
+            hi[VELOCITY][k] = lim.v_max - fv[k];
+        }
+        lo[RATE][0] += st.a_prev;
+        hi[RATE][0] += st.a_prev;
+        QpData { f, lo, hi, c }
+    }
+
+    /// Solve one step's data, warm-started from `ws`.
+    ///
+    /// A `Solved` point is verified against the original rows, in physical units, before it
+    /// is returned: near an infeasible problem the least-distance point can satisfy its own
+    /// rows while `a = R^-1 (u - v)` loses the digits that made it feasible (seen in f32 with
+    /// multipliers near 1e6). Such a point is reported `Infeasible`, never used.
+    pub fn solve(
+        &self,
+        qp: &QpData<T, N>,
+        ws: &mut WorkingSet<T, N>,
+        settings: &SolverSettings<T>,
+    ) -> Solution<T, N> {
+        let mut sol = self.ldp.solve(&qp.f, &qp.lo, &qp.hi, ws, settings);
+        if sol.status == SolveStatus::Solved && self.violation(qp, &sol.x) > settings.verify_tol {
+            sol.status = SolveStatus::Infeasible;
+            ws.clear();
+        }
+        sol
+    }
+
+    /// Largest violation of a row by `a`, relative to `max(1, |bound|)`; O(N) through the
+    /// structure of the rows (identity, differences, running sums).
+    pub fn violation(&self, qp: &QpData<T, N>, a: &[T; N]) -> T {
+        let ts = self.prediction.ts;
+        let rel = |y: T, lo: T, hi: T| {
+            let over = (y - hi) / T::one().max(hi.abs());
+            let under = (lo - y) / T::one().max(lo.abs());
+            over.max(under)
+        };
+        let mut worst = T::zero();
+        let (mut p, mut v) = (T::zero(), T::zero());
+        for k in 0..N {
+            let da = if k == 0 { a[0] } else { a[k] - a[k - 1] };
+            p += ts * v + T::lit(0.5) * ts * ts * a[k];
+            v += ts * a[k];
+            worst = worst
+                .max(rel(a[k], qp.lo[INPUT][k], qp.hi[INPUT][k]))
+                .max(rel(da, qp.lo[RATE][k], qp.hi[RATE][k]))
+                .max(rel(p, qp.lo[POSITION][k], qp.hi[POSITION][k]))
+                .max(rel(v, qp.lo[VELOCITY][k], qp.hi[VELOCITY][k]));
+        }
+        worst
+    }
+
+    fn h_times(&self, a: &[T; N]) -> [T; N] {
+        let mut out = [T::zero(); N];
+        for i in 0..N {
+            for j in 0..N {
+                out[i] += self.h[(i, j)] * a[j];
+            }
+        }
+        out
+    }
+
+    /// Full cost `1/2 a'Ha + f'a + c` of an input sequence.
+    pub fn cost(&self, qp: &QpData<T, N>, a: &[T; N]) -> T {
+        let ha = self.h_times(a);
+        let mut j = qp.c;
+        for i in 0..N {
+            j += T::lit(0.5) * a[i] * ha[i] + qp.f[i] * a[i];
+        }
+        j
+    }
+
+    /// KKT residuals of a solution, in the original variables, with the working set's
+    /// multipliers (QP-STRUCTURE.md: every result is checkable).
+    pub fn kkt(&self, qp: &QpData<T, N>, a: &[T; N], ws: &WorkingSet<T, N>) -> Kkt<T> {
+        let mut grad = self.h_times(a);
+        for i in 0..N {
+            grad[i] += qp.f[i];
+        }
+        let mut dual_infeasibility = T::zero();
+        let mut complementarity = T::zero();
+        for (id, upper, lam) in ws.active() {
+            let (b, i) = (id.block as usize, id.row as usize);
+            let row = self.row(b, i);
+            let sgn = if upper { lam } else { -lam };
+            for j in 0..N {
+                grad[j] += sgn * row[j];
+            }
+            dual_infeasibility = dual_infeasibility.max(-lam);
+            let y = dot(&row, a);
+            let slack = if upper { qp.hi[b][i] - y } else { y - qp.lo[b][i] };
+            complementarity = complementarity.max((lam * slack).abs());
+        }
+        let mut primal = T::zero();
+        for b in 0..BLOCKS {
+            for i in 0..N {
+                let y = dot(&self.row(b, i), a);
+                primal = primal.max(y - qp.hi[b][i]).max(qp.lo[b][i] - y);
+            }
+        }
+        let mut stationarity = T::zero();
+        for j in 0..N {
+            stationarity = stationarity.max(grad[j].abs());
+        }
+        Kkt {
+            stationarity,
+            primal,
+            dual: dual_infeasibility,
+            complementarity,
+        }
+    }
+}
+
+/// KKT residuals, all in the infinity norm.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Kkt<T> {
+    /// `|H a + f + A' lambda|`.
+    pub stationarity: T,
+    /// Largest bound violation.
+    pub primal: T,
+    /// Largest negative multiplier.
+    pub dual: T,
+    /// Largest `|lambda * slack|`.
+    pub complementarity: T,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// xorshift64*: deterministic and dependency-free.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            (self.0.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.next()
+        }
+    }
+
+    const N: usize = 20;
+
+    fn lateral_qp<T: Real>() -> AxisQp<T, N> {
+        AxisQp::new(
+            T::lit(0.25),
+            AxisWeights {
+                q: T::lit(1.0),
+                q_v: T::lit(0.5),
+                r: T::lit(1.0),
+                s: T::lit(2.0),
+            },
+            AxisLimits {
+                a_min: T::lit(-1.98),
+                a_max: T::lit(1.98),
+                jerk: T::lit(4.0),
+                v_min: T::lit(-3.0),
+                v_max: T::lit(3.0),
+            },
+        )
+        .expect("positive definite")
+    }
+
+    /// A lateral step of the planner's shape: a lane-centre reference, a box that forces a
+    /// pass on the left from a random step on, random initial state.
+    fn random_step(rng: &mut Rng) -> AxisStep<f64, N> {
+        let d0 = rng.range(0.9, 5.1);
+        let vd0 = rng.range(-1.0, 1.0);
+        let start = (rng.next() * N as f64) as usize;
+        let stop = (start + 1 + (rng.next() * 8.0) as usize).min(N);
+        let edge = rng.range(2.5, 4.5);
+        let mut st = AxisStep {
+            z0: AxisState { p: d0, v: vd0 },
+            a_prev: rng.range(-1.0, 1.0),
+            p_ref: [1.5; N],
+            v_ref: [0.0; N],
+            p_lo: [0.9; N],
+            p_hi: [5.1; N],
+            a_lo: -1.98,
+            a_hi: 1.98,
+        };
+        for k in start..stop {
+            st.p_lo[k] = edge;
+        }
+        st
+    }
+
+    fn convert(st: &AxisStep<f64, N>) -> AxisStep<f32, N> {
+        let c = |a: &[f64; N]| a.map(|x| x as f32);
+        AxisStep {
+            z0: AxisState {
+                p: st.z0.p as f32,
+                v: st.z0.v as f32,
+            },
+            a_prev: st.a_prev as f32,
+            p_ref: c(&st.p_ref),
+            v_ref: c(&st.v_ref),
+            p_lo: c(&st.p_lo),
+            p_hi: c(&st.p_hi),
+            a_lo: st.a_lo as f32,
+            a_hi: st.a_hi as f32,
+        }
+    }
+
+    #[test]
+    fn kkt_holds_on_random_planner_shaped_qps_and_f32_agrees() {
+        let qp64 = lateral_qp::<f64>();
+        let qp32 = lateral_qp::<f32>();
+        let settings = SolverSettings::default();
+        let s32 = SolverSettings::<f32>::default();
+        let mut rng = Rng(0x9E3779B97F4A7C15);
+        let (mut solved, mut infeasible, mut warm, mut borderline, mut capped) = (0, 0, 0, 0, 0);
+        let mut ws = WorkingSet::default();
+        let mut ws32 = WorkingSet::default();
+        for case in 0..4000 {
+            let st = random_step(&mut rng);
+            let data = qp64.data(&st);
+            // Alternate cold and warm starts: the warm set comes from an unrelated case,
+            // which is the hardest warm start there is.
+            if case % 2 == 0 {
+                ws.clear();
+            } else {
+                warm += 1;
+            }
+            let sol = qp64.solve(&data, &mut ws, &settings);
+            let d32 = qp32.data(&convert(&st));
+            let sol32 = qp32.solve(&d32, &mut ws32, &s32);
+            match sol.status {
+                SolveStatus::Solved => {
+                    solved += 1;
+                    let k = qp64.kkt(&data, &sol.x, &ws);
+                    assert!(k.stationarity < 1e-8, "case {case}: stationarity {k:?}");
+                    assert!(k.primal < 1e-8, "case {case}: primal {k:?}");
+                    assert!(k.dual <= 0.0, "case {case}: dual {k:?}");
+                    assert!(k.complementarity < 1e-8, "case {case}: compl {k:?}");
+                    assert_eq!(sol32.status, SolveStatus::Solved, "case {case}: f32 verdict");
+                    for i in 0..N {
+                        assert!(
+                            (sol.x[i] - sol32.x[i] as f64).abs() < 2e-3,
+                            "case {case}: f32 input {i} {} vs {}",
+                            sol.x[i],
+                            sol32.x[i]
+                        );
+                    }
+                }
+                SolveStatus::Infeasible => {
+                    infeasible += 1;
+                    if sol32.status == SolveStatus::Solved {
+                        // A borderline problem that f32 rounding makes feasible: allowed only
+                        // when its point misses the f64 rows by no more than f32 resolution.
+                        let x = sol32.x.map(|v| v as f64);
+                        let k = qp64.kkt(&data, &x, &WorkingSet::default());
+                        assert!(k.primal < 1e-4, "case {case}: f32 solved, violation {k:?}");
+                        borderline += 1;
+                    } else if sol32.status == SolveStatus::IterationLimit {
+                        // Not solved either, but slower to say so: counted, and kept rare.
+                        capped += 1;
+                    } else {
+                        assert_eq!(sol32.status, SolveStatus::Infeasible, "case {case}: f32");
+                    }
+                }
+                other => panic!("case {case}: {other:?}"),
+            }
+        }
+        // The generator must exercise both verdicts, or this test checks nothing.
+        assert!(solved > 1000 && infeasible > 100, "{solved} solved, {infeasible} infeasible");
+        assert!(warm > 1000);
+        assert!(borderline * 100 < infeasible, "{borderline} borderline of {infeasible}");
+        assert!(capped * 100 < infeasible, "{capped} f32 capped of {infeasible}");
+        std::println!("{solved} solved, {infeasible} infeasible ({borderline} f32 borderline, {capped} f32 capped), {warm} warm");
+    }
+
+    #[test]
+    fn crossed_or_unreachable_bounds_are_infeasible() {
+        let qp = lateral_qp::<f64>();
+        let mut st = AxisStep {
+            z0: AxisState { p: 1.5, v: 0.0 },
+            a_prev: 0.0,
+            p_ref: [1.5; N],
+            v_ref: [0.0; N],
+            p_lo: [0.9; N],
+            p_hi: [5.1; N],
+            a_lo: -1.98,
+            a_hi: 1.98,
+        };
+        // 3 m across in 0.5 s needs far more than 1.98 m/s^2.
+        st.p_lo[1] = 4.5;
+        let mut ws = WorkingSet::default();
+        let sol = qp.solve(&qp.data(&st), &mut ws, &SolverSettings::default());
+        assert_eq!(sol.status, SolveStatus::Infeasible);
+        st.p_lo[1] = 0.9;
+        st.p_hi[3] = 0.5;
+        st.p_lo[3] = 0.6;
+        let sol = qp.solve(&qp.data(&st), &mut ws, &SolverSettings::default());
+        assert_eq!(sol.status, SolveStatus::Infeasible);
+    }
+
+    #[test]
+    fn nan_is_invalid_input_not_a_result() {
+        let qp = lateral_qp::<f64>();
+        let mut st = random_step(&mut Rng(7));
+        st.z0.v = f64::NAN;
+        let mut ws = WorkingSet::default();
+        let sol = qp.solve(&qp.data(&st), &mut ws, &SolverSettings::default());
+        assert_eq!(sol.status, SolveStatus::InvalidInput);
+    }
+
+    #[test]
+    fn warm_start_reuses_the_active_set() {
+        let qp = lateral_qp::<f64>();
+        let mut rng = Rng(11);
+        let st = random_step(&mut rng);
+        let data = qp.data(&st);
+        let mut ws = WorkingSet::default();
+        let cold = qp.solve(&data, &mut ws, &SolverSettings::default());
+        let warm = qp.solve(&data, &mut ws, &SolverSettings::default());
+        assert_eq!(cold.status, SolveStatus::Solved);
+        assert!(cold.iterations > 0);
+        assert_eq!(warm.iterations, 0, "same problem, same set: no change needed");
+        assert_eq!(cold.x, warm.x);
+    }
+}

@@ -1,0 +1,69 @@
+//! The scalar the planner computes in: `f64` on a workstation, `f32` on an ECU whose FPU is
+//! single precision.
+
+use nalgebra::RealField;
+
+/// A floating-point scalar the planner and its QP solver are generic over.
+///
+/// Implemented for `f32` and `f64`. The tolerances differ because the dual active-set solver
+/// compares slacks and pivots against them (QP-STRUCTURE.md, "f32").
+pub trait Real: RealField + Copy + Default {
+    /// Primal feasibility tolerance of the QP solver, in the units of the constraint rows.
+    const PRIMAL_TOL: Self;
+    /// Relative pivot below which a new active row counts as linearly dependent.
+    const PIVOT_TOL: Self;
+    /// Relative violation of an original row that a solved point may show.
+    const VERIFY_TOL: Self;
+    /// Convert a literal or a setting given in `f64`.
+    fn lit(x: f64) -> Self;
+    /// Widen to `f64` (for reporting and cross-checks).
+    fn to_f64(self) -> f64;
+    /// True when neither NaN nor infinite.
+    fn finite(self) -> bool;
+}
+
+impl Real for f64 {
+    const PRIMAL_TOL: Self = 1e-9;
+    const PIVOT_TOL: Self = 1e-12;
+    const VERIFY_TOL: Self = 1e-7;
+    #[inline(always)]
+    fn lit(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn finite(self) -> bool {
+        self.is_finite()
+    }
+}
+
+impl Real for f32 {
+    const PRIMAL_TOL: Self = 2e-5;
+    const PIVOT_TOL: Self = 1e-4;
+    const VERIFY_TOL: Self = 1e-3;
+    #[inline(always)]
+    fn lit(x: f64) -> Self {
+        x as f32
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+    #[inline(always)]
+    fn finite(self) -> bool {
+        self.is_finite()
+    }
+}
+
+/// Dot product of two fixed-size vectors; the inner kernel of every solver iteration.
+#[inline(always)]
+pub(crate) fn dot<T: Real, const N: usize>(a: &[T; N], b: &[T; N]) -> T {
+    let mut acc = T::zero();
+    for i in 0..N {
+        acc += a[i] * b[i];
+    }
+    acc
+}

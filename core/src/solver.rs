@@ -1,0 +1,514 @@
+//! The dense dual active-set QP solver (Goldfarb-Idnani family, in the least-distance form
+//! that DAQP uses), specialised to the planner's fixed shapes.
+//!
+//! The problem of one axis is `min 1/2 a'Ha + f'a  s.t.  lo <= A a <= hi` with `N` variables
+//! and `BLOCKS * N` two-sided rows. `H = R'R` and `M = A R^-1` are constant
+//! (QP-STRUCTURE.md), so both are computed once in [`Ldp::new`]. With `u = R a + R^-T f` the
+//! problem becomes the least-distance problem `min 1/2 |u|^2  s.t.  lo + Mv <= M u <= hi + Mv`,
+//! `v = R^-T f`. Its dual is solved by adding the most violated row and dropping rows whose
+//! multiplier would turn negative, keeping an `L D L'` factor of `M_W M_W'` for the working
+//! set `W`. Because `M` never changes, the factor left by one step is exact for the next, which
+//! is what makes the warm start free.
+//!
+//! # Cost bound
+//! Per call: one triangular solve and one pass over the rows, `O(BLOCKS N^2)`. Per iteration:
+//! one pass over the rows, `O(BLOCKS N^2)`, plus `O(|W|^2)` for the factor. Iterations are
+//! capped by [`SolverSettings::max_iterations`], so the worst case is
+//! `max_iterations * O(BLOCKS N^2)`: the real-time bound.
+
+use crate::real::{dot, Real};
+use nalgebra::SMatrix;
+
+/// Row blocks of every axis QP: input bounds (eq. 6), rate bounds (eq. 7), output box (eq. 8)
+/// and speed limits.
+pub const BLOCKS: usize = 4;
+
+/// Index of a constraint row: block and row within the block.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct RowId {
+    /// Block, `< BLOCKS`.
+    pub block: u8,
+    /// Row within the block, `< N`.
+    pub row: u8,
+}
+
+/// How a solve ended. Every outcome has a status; only `Solved` carries a usable point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SolveStatus {
+    /// All rows hold within tolerance and the multipliers are non-negative.
+    Solved,
+    /// The iteration cap was reached; the iterate is not primal feasible.
+    IterationLimit,
+    /// No point satisfies the rows: a bound pair is crossed, the dual is unbounded, or the
+    /// point found does not hold in the original rows at this precision.
+    Infeasible,
+    /// A NaN reached the problem data.
+    InvalidInput,
+}
+
+/// Settings of the solver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverSettings<T> {
+    /// Hard cap on active-set changes per solve.
+    pub max_iterations: u16,
+    /// Primal feasibility tolerance: the largest distance, in the least-distance variables,
+    /// by which a point may lie outside a row's half-space.
+    pub primal_tol: T,
+    /// Relative pivot under which a row counts as dependent on the working set.
+    pub pivot_tol: T,
+    /// Largest violation of an original row, relative to `max(1, |bound|)`, that a solved
+    /// point may show when checked in the problem's own units.
+    pub verify_tol: T,
+}
+
+impl<T: Real> Default for SolverSettings<T> {
+    fn default() -> Self {
+        SolverSettings {
+            max_iterations: 100,
+            primal_tol: T::PRIMAL_TOL,
+            pivot_tol: T::PIVOT_TOL,
+            verify_tol: T::VERIFY_TOL,
+        }
+    }
+}
+
+/// What one solve returns.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Solution<T, const N: usize> {
+    /// The minimiser; meaningful only when `status` is `Solved`.
+    pub x: [T; N],
+    /// Outcome.
+    pub status: SolveStatus,
+    /// Active-set changes made.
+    pub iterations: u16,
+    /// Rows active at the end.
+    pub active: u8,
+}
+
+/// The constant part of one axis QP in least-distance form.
+#[derive(Clone, Debug)]
+pub struct Ldp<T: Real, const N: usize> {
+    /// Upper-triangular Cholesky factor, `H = R'R`.
+    r: SMatrix<T, N, N>,
+    /// `m[b][i]`: row `(b, i)` of `M = A R^-1`.
+    m: [[[T; N]; N]; BLOCKS],
+    /// `1 / |m[b][i]|`, for scale-free violation tests.
+    inv_norm: [[T; N]; BLOCKS],
+    /// `|m[b][i]|^2`.
+    norm2: [[T; N]; BLOCKS],
+}
+
+impl<T: Real, const N: usize> Ldp<T, N> {
+    /// Factor `H` and transform the rows `A` (block `b` is `a[b]`, one constraint per row).
+    /// Returns `None` when `H` is not positive definite or a row of `A` is zero.
+    pub fn new(h: &SMatrix<T, N, N>, a: &[SMatrix<T, N, N>; BLOCKS]) -> Option<Self> {
+        let chol = nalgebra::Cholesky::new(*h)?;
+        let l = chol.l();
+        let r = l.transpose();
+        let mut m = [[[T::zero(); N]; N]; BLOCKS];
+        let mut inv_norm = [[T::zero(); N]; BLOCKS];
+        let mut norm2 = [[T::zero(); N]; BLOCKS];
+        for b in 0..BLOCKS {
+            for i in 0..N {
+                // m_i = R^-T a_i: forward substitution with L = R'.
+                let mut mi = [T::zero(); N];
+                for j in 0..N {
+                    let mut acc = a[b][(i, j)];
+                    for c in 0..j {
+                        acc -= l[(j, c)] * mi[c];
+                    }
+                    mi[j] = acc / l[(j, j)];
+                }
+                let n2 = dot(&mi, &mi);
+                if !(n2 > T::zero()) || !n2.finite() {
+                    return None;
+                }
+                m[b][i] = mi;
+                norm2[b][i] = n2;
+                inv_norm[b][i] = T::one() / n2.sqrt();
+            }
+        }
+        Some(Ldp {
+            r,
+            m,
+            inv_norm,
+            norm2,
+        })
+    }
+
+    /// Solve with the bounds `lo`, `hi` (block-wise, `-inf` / `+inf` allowed for absent bounds)
+    /// and linear term `f`, warm-started from `ws`, which is left holding the final working set
+    /// and its multipliers.
+    pub fn solve(
+        &self,
+        f: &[T; N],
+        lo: &[[T; N]; BLOCKS],
+        hi: &[[T; N]; BLOCKS],
+        ws: &mut WorkingSet<T, N>,
+        settings: &SolverSettings<T>,
+    ) -> Solution<T, N> {
+        let mut out = Solution {
+            x: [T::zero(); N],
+            status: SolveStatus::InvalidInput,
+            iterations: 0,
+            active: 0,
+        };
+        for i in 0..N {
+            if !f[i].finite() {
+                ws.clear();
+                return out;
+            }
+        }
+        for b in 0..BLOCKS {
+            for i in 0..N {
+                if lo[b][i] != lo[b][i] || hi[b][i] != hi[b][i] {
+                    ws.clear();
+                    return out;
+                }
+                if lo[b][i] > hi[b][i] {
+                    out.status = SolveStatus::Infeasible;
+                    return out;
+                }
+            }
+        }
+
+        // v = R^-T f (forward substitution on R').
+        let mut v = [T::zero(); N];
+        for j in 0..N {
+            let mut acc = f[j];
+            for c in 0..j {
+                acc -= self.r[(c, j)] * v[c];
+            }
+            v[j] = acc / self.r[(j, j)];
+        }
+        // Shifted bounds of the least-distance problem.
+        let mut dlo = [[T::zero(); N]; BLOCKS];
+        let mut dhi = [[T::zero(); N]; BLOCKS];
+        for b in 0..BLOCKS {
+            for i in 0..N {
+                let mv = dot(&self.m[b][i], &v);
+                dlo[b][i] = lo[b][i] + mv;
+                dhi[b][i] = hi[b][i] + mv;
+            }
+        }
+        // A warm-start row whose active bound has become infinite cannot stay active.
+        let mut k = 0;
+        while k < ws.len {
+            let id = ws.id[k];
+            let bound = if ws.upper[k] {
+                dhi[id.block as usize][id.row as usize]
+            } else {
+                dlo[id.block as usize][id.row as usize]
+            };
+            if bound.finite() {
+                k += 1;
+            } else {
+                ws.remove(k);
+            }
+        }
+        for k in 0..N {
+            ws.lambda[k] = T::zero();
+        }
+
+        let mut u = [T::zero(); N];
+        let mut iterations: u16 = 0;
+        let mut status = SolveStatus::IterationLimit;
+        // Bound: every pass either returns or makes one active-set change, and
+        // `iterations` counts the changes up to the cap.
+        while iterations < settings.max_iterations {
+            // Multipliers of the equality-constrained problem on W.
+            let mut rhs = [T::zero(); N];
+            for k in 0..ws.len {
+                let id = ws.id[k];
+                rhs[k] = if ws.upper[k] {
+                    -dhi[id.block as usize][id.row as usize]
+                } else {
+                    dlo[id.block as usize][id.row as usize]
+                };
+            }
+            let lam_star = ws.solve_gram(rhs);
+
+            // Step from the current dual point towards it, dropping the first blocking row.
+            let mut t = T::one();
+            let mut blocking = None;
+            for k in 0..ws.len {
+                let p = lam_star[k] - ws.lambda[k];
+                if p < T::zero() {
+                    let tk = -ws.lambda[k] / p;
+                    if tk < t {
+                        t = tk;
+                        blocking = Some(k);
+                    }
+                }
+            }
+            if let Some(kb) = blocking {
+                for k in 0..ws.len {
+                    ws.lambda[k] += t * (lam_star[k] - ws.lambda[k]);
+                }
+                ws.remove(kb);
+                iterations += 1;
+                continue;
+            }
+            ws.lambda = lam_star;
+
+            // Primal point u = -sum lambda_k s_k m_k.
+            u = [T::zero(); N];
+            for k in 0..ws.len {
+                let id = ws.id[k];
+                let mk = &self.m[id.block as usize][id.row as usize];
+                let w = if ws.upper[k] {
+                    -ws.lambda[k]
+                } else {
+                    ws.lambda[k]
+                };
+                for j in 0..N {
+                    u[j] += w * mk[j];
+                }
+            }
+
+            // Most violated row, measured as distance to its half-space.
+            let mut worst = T::zero();
+            let mut add: Option<(RowId, bool)> = None;
+            for b in 0..BLOCKS {
+                for i in 0..N {
+                    let y = dot(&self.m[b][i], &u);
+                    let s = self.inv_norm[b][i];
+                    let hi_v = (y - dhi[b][i]) * s;
+                    let lo_v = (dlo[b][i] - y) * s;
+                    let (viol, upper) = if hi_v > lo_v {
+                        (hi_v, true)
+                    } else {
+                        (lo_v, false)
+                    };
+                    if viol > settings.primal_tol && viol > worst {
+                        let id = RowId {
+                            block: b as u8,
+                            row: i as u8,
+                        };
+                        if !ws.contains(id) {
+                            worst = viol;
+                            add = Some((id, upper));
+                        }
+                    }
+                }
+            }
+            let Some((id, upper)) = add else {
+                status = SolveStatus::Solved;
+                break;
+            };
+
+            // Add it; when it depends on W, first move along the dual null-space direction
+            // until a row of W leaves (or prove infeasibility: DAQP, Algorithm 1).
+            let mj = &self.m[id.block as usize][id.row as usize];
+            let n2 = self.norm2[id.block as usize][id.row as usize];
+            let mut lam_new = T::zero();
+            // Bound: each pass removes one row from W, and W holds at most N rows.
+            loop {
+                let (l_new, d_new, alpha) = ws.border(|k| {
+                    let idk = ws.id[k];
+                    let sk = ws.upper[k] == upper;
+                    let c = dot(&self.m[idk.block as usize][idk.row as usize], mj);
+                    if sk {
+                        c
+                    } else {
+                        -c
+                    }
+                }, n2);
+                if d_new > settings.pivot_tol * n2 && ws.len < N {
+                    ws.push(id, upper, l_new, d_new, lam_new);
+                    break;
+                }
+                let mut t = T::zero();
+                let mut blocking = None;
+                for k in 0..ws.len {
+                    if alpha[k] > T::zero() {
+                        let tk = ws.lambda[k] / alpha[k];
+                        if blocking.is_none() || tk < t {
+                            t = tk;
+                            blocking = Some(k);
+                        }
+                    }
+                }
+                let Some(kb) = blocking else {
+                    status = SolveStatus::Infeasible;
+                    break;
+                };
+                for k in 0..ws.len {
+                    ws.lambda[k] -= t * alpha[k];
+                }
+                lam_new += t;
+                ws.remove(kb);
+                iterations = iterations.saturating_add(1);
+            }
+            if status == SolveStatus::Infeasible {
+                break;
+            }
+            iterations = iterations.saturating_add(1);
+        }
+
+        out.status = status;
+        out.iterations = iterations;
+        out.active = ws.len as u8;
+        if status == SolveStatus::Solved {
+            // a = R^-1 (u - v), back substitution.
+            let mut x = [T::zero(); N];
+            for j in (0..N).rev() {
+                let mut acc = u[j] - v[j];
+                for c in j + 1..N {
+                    acc -= self.r[(j, c)] * x[c];
+                }
+                x[j] = acc / self.r[(j, j)];
+            }
+            out.x = x;
+        } else {
+            ws.clear();
+        }
+        out
+    }
+}
+
+/// The working set of the dual active-set method with the `L D L'` factor of its Gram matrix
+/// and its multipliers. Kept between steps for the warm start; at most `N` rows, since more
+/// rows than variables cannot be linearly independent.
+#[derive(Clone, Debug)]
+pub struct WorkingSet<T, const N: usize> {
+    len: usize,
+    id: [RowId; N],
+    upper: [bool; N],
+    /// Unit lower-triangular factor, row-major: `l[r][c]` for `c < r`.
+    l: [[T; N]; N],
+    dg: [T; N],
+    lambda: [T; N],
+}
+
+impl<T: Real, const N: usize> Default for WorkingSet<T, N> {
+    fn default() -> Self {
+        WorkingSet {
+            len: 0,
+            id: [RowId::default(); N],
+            upper: [false; N],
+            l: [[T::zero(); N]; N],
+            dg: [T::zero(); N],
+            lambda: [T::zero(); N],
+        }
+    }
+}
+
+impl<T: Real, const N: usize> WorkingSet<T, N> {
+    /// Forget every row (a cold start).
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Rows in the set.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True when no row is active.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The active rows with their side (`true` = upper bound) and multiplier, after a solve.
+    pub fn active(&self) -> impl Iterator<Item = (RowId, bool, T)> + '_ {
+        (0..self.len).map(move |k| (self.id[k], self.upper[k], self.lambda[k]))
+    }
+
+    fn contains(&self, id: RowId) -> bool {
+        self.id[..self.len].contains(&id)
+    }
+
+    /// Solve `(L D L') y = rhs` on the first `len` entries.
+    fn solve_gram(&self, mut y: [T; N]) -> [T; N] {
+        let n = self.len;
+        for r in 0..n {
+            for c in 0..r {
+                y[r] = y[r] - self.l[r][c] * y[c];
+            }
+        }
+        for r in 0..n {
+            y[r] /= self.dg[r];
+        }
+        for r in (0..n).rev() {
+            for c in r + 1..n {
+                y[r] = y[r] - self.l[c][r] * y[c];
+            }
+        }
+        y
+    }
+
+    /// The new factor row for a candidate row with Gram column `gram(k)` and squared norm
+    /// `n2`: its `L` entries, its pivot, and `alpha = G_W^-1 c` (the combination of `W` that
+    /// reproduces it when the pivot vanishes).
+    fn border(&self, gram: impl Fn(usize) -> T, n2: T) -> ([T; N], T, [T; N]) {
+        let n = self.len;
+        let mut r = [T::zero(); N];
+        for k in 0..n {
+            let mut acc = gram(k);
+            for c in 0..k {
+                acc -= self.l[k][c] * r[c];
+            }
+            r[k] = acc;
+        }
+        let mut l_new = [T::zero(); N];
+        let mut d_new = n2;
+        for k in 0..n {
+            l_new[k] = r[k] / self.dg[k];
+            d_new -= r[k] * l_new[k];
+        }
+        let mut alpha = l_new;
+        for k in (0..n).rev() {
+            for c in k + 1..n {
+                alpha[k] = alpha[k] - self.l[c][k] * alpha[c];
+            }
+        }
+        (l_new, d_new, alpha)
+    }
+
+    fn push(&mut self, id: RowId, upper: bool, l_new: [T; N], d_new: T, lambda: T) {
+        let n = self.len;
+        self.l[n][..n].copy_from_slice(&l_new[..n]);
+        self.dg[n] = d_new;
+        self.id[n] = id;
+        self.upper[n] = upper;
+        self.lambda[n] = lambda;
+        self.len = n + 1;
+    }
+
+    /// Drop row `k`: a rank-one update of the trailing factor with column `k`, then close
+    /// the gap (Gill, Golub, Murray and Saunders, method C1).
+    fn remove(&mut self, k: usize) {
+        let n = self.len;
+        let mut w = [T::zero(); N];
+        for r in k + 1..n {
+            w[r] = self.l[r][k];
+        }
+        let mut alpha = self.dg[k];
+        for i in k + 1..n {
+            let p = w[i];
+            let d_old = self.dg[i];
+            let d_new = d_old + alpha * p * p;
+            let beta = p * alpha / d_new;
+            alpha = alpha * d_old / d_new;
+            self.dg[i] = d_new;
+            for r in i + 1..n {
+                w[r] -= p * self.l[r][i];
+                self.l[r][i] += beta * w[r];
+            }
+        }
+        for r in k + 1..n {
+            for c in 0..k {
+                self.l[r - 1][c] = self.l[r][c];
+            }
+            for c in k + 1..r {
+                self.l[r - 1][c - 1] = self.l[r][c];
+            }
+            self.dg[r - 1] = self.dg[r];
+            self.id[r - 1] = self.id[r];
+            self.upper[r - 1] = self.upper[r];
+            self.lambda[r - 1] = self.lambda[r];
+        }
+        self.len = n - 1;
+    }
+}
