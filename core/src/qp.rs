@@ -269,7 +269,11 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
             }
             dual_infeasibility = dual_infeasibility.max(-lam);
             let y = dot(&row, a);
-            let slack = if upper { qp.hi[b][i] - y } else { y - qp.lo[b][i] };
+            let slack = if upper {
+                qp.hi[b][i] - y
+            } else {
+                y - qp.lo[b][i]
+            };
             complementarity = complementarity.max((lam * slack).abs());
         }
         let mut primal = T::zero();
@@ -417,7 +421,11 @@ mod tests {
                     assert!(k.primal < 1e-8, "case {case}: primal {k:?}");
                     assert!(k.dual <= 0.0, "case {case}: dual {k:?}");
                     assert!(k.complementarity < 1e-8, "case {case}: compl {k:?}");
-                    assert_eq!(sol32.status, SolveStatus::Solved, "case {case}: f32 verdict");
+                    assert_eq!(
+                        sol32.status,
+                        SolveStatus::Solved,
+                        "case {case}: f32 verdict"
+                    );
                     for i in 0..N {
                         assert!(
                             (sol.x[i] - sol32.x[i] as f64).abs() < 2e-3,
@@ -447,10 +455,19 @@ mod tests {
             }
         }
         // The generator must exercise both verdicts, or this test checks nothing.
-        assert!(solved > 1000 && infeasible > 100, "{solved} solved, {infeasible} infeasible");
+        assert!(
+            solved > 1000 && infeasible > 100,
+            "{solved} solved, {infeasible} infeasible"
+        );
         assert!(warm > 1000);
-        assert!(borderline * 100 < infeasible, "{borderline} borderline of {infeasible}");
-        assert!(capped * 100 < infeasible, "{capped} f32 capped of {infeasible}");
+        assert!(
+            borderline * 100 < infeasible,
+            "{borderline} borderline of {infeasible}"
+        );
+        assert!(
+            capped * 100 < infeasible,
+            "{capped} f32 capped of {infeasible}"
+        );
         std::println!("{solved} solved, {infeasible} infeasible ({borderline} f32 borderline, {capped} f32 capped), {warm} warm");
     }
 
@@ -500,7 +517,10 @@ mod tests {
         let warm = qp.solve(&data, &mut ws, &SolverSettings::default());
         assert_eq!(cold.status, SolveStatus::Solved);
         assert!(cold.iterations > 0);
-        assert_eq!(warm.iterations, 0, "same problem, same set: no change needed");
+        assert_eq!(
+            warm.iterations, 0,
+            "same problem, same set: no change needed"
+        );
         assert_eq!(cold.x, warm.x);
     }
 }

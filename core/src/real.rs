@@ -20,6 +20,8 @@ pub trait Real: RealField + Copy + Default {
     fn to_f64(self) -> f64;
     /// True when neither NaN nor infinite.
     fn finite(self) -> bool;
+    /// True when NaN.
+    fn nan(self) -> bool;
 }
 
 impl Real for f64 {
@@ -38,6 +40,10 @@ impl Real for f64 {
     fn finite(self) -> bool {
         self.is_finite()
     }
+    #[inline(always)]
+    fn nan(self) -> bool {
+        self.is_nan()
+    }
 }
 
 impl Real for f32 {
@@ -55,6 +61,10 @@ impl Real for f32 {
     #[inline(always)]
     fn finite(self) -> bool {
         self.is_finite()
+    }
+    #[inline(always)]
+    fn nan(self) -> bool {
+        self.is_nan()
     }
 }
 

@@ -120,7 +120,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                     mi[j] = acc / l[(j, j)];
                 }
                 let n2 = dot(&mi, &mi);
-                if !(n2 > T::zero()) || !n2.finite() {
+                if n2 <= T::zero() || !n2.finite() {
                     return None;
                 }
                 m[b][i] = mi;
@@ -161,7 +161,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         }
         for b in 0..BLOCKS {
             for i in 0..N {
-                if lo[b][i] != lo[b][i] || hi[b][i] != hi[b][i] {
+                if lo[b][i].nan() || hi[b][i].nan() {
                     ws.clear();
                     return out;
                 }
@@ -304,16 +304,19 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             let mut lam_new = T::zero();
             // Bound: each pass removes one row from W, and W holds at most N rows.
             loop {
-                let (l_new, d_new, alpha) = ws.border(|k| {
-                    let idk = ws.id[k];
-                    let sk = ws.upper[k] == upper;
-                    let c = dot(&self.m[idk.block as usize][idk.row as usize], mj);
-                    if sk {
-                        c
-                    } else {
-                        -c
-                    }
-                }, n2);
+                let (l_new, d_new, alpha) = ws.border(
+                    |k| {
+                        let idk = ws.id[k];
+                        let sk = ws.upper[k] == upper;
+                        let c = dot(&self.m[idk.block as usize][idk.row as usize], mj);
+                        if sk {
+                            c
+                        } else {
+                            -c
+                        }
+                    },
+                    n2,
+                );
                 if d_new > settings.pivot_tol * n2 && ws.len < N {
                     ws.push(id, upper, l_new, d_new, lam_new);
                     break;
@@ -424,7 +427,7 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
         let n = self.len;
         for r in 0..n {
             for c in 0..r {
-                y[r] = y[r] - self.l[r][c] * y[c];
+                y[r] -= self.l[r][c] * y[c];
             }
         }
         for r in 0..n {
@@ -432,7 +435,7 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
         }
         for r in (0..n).rev() {
             for c in r + 1..n {
-                y[r] = y[r] - self.l[c][r] * y[c];
+                y[r] -= self.l[c][r] * y[c];
             }
         }
         y
@@ -460,7 +463,7 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
         let mut alpha = l_new;
         for k in (0..n).rev() {
             for c in k + 1..n {
-                alpha[k] = alpha[k] - self.l[c][k] * alpha[c];
+                alpha[k] -= self.l[c][k] * alpha[c];
             }
         }
         (l_new, d_new, alpha)

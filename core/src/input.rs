@@ -1,0 +1,186 @@
+//! Validation of what perception hands the planner, with typed errors that name the field.
+//!
+//! A planner in a car receives whatever perception sends; it must answer every input with a
+//! plan or one of these errors, never a panic or a NaN.
+
+use crate::model::{Dimensions, Obstacle, Scene};
+use crate::real::Real;
+use core::fmt;
+
+/// A quantity of an obstacle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObstacleField {
+    /// Length of the footprint.
+    Length,
+    /// Width of the footprint.
+    Width,
+    /// Longitudinal position.
+    S,
+    /// Longitudinal speed.
+    Vs,
+    /// Lateral position.
+    D,
+    /// Lateral speed.
+    Vd,
+}
+
+/// The input field an error is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Field {
+    /// `Scene::time`.
+    Time,
+    /// `Scene::ego.s.p`.
+    EgoS,
+    /// `Scene::ego.s.v`.
+    EgoVs,
+    /// `Scene::ego.d.p`.
+    EgoD,
+    /// `Scene::ego.d.v`.
+    EgoVd,
+    /// `Scene::road.lanes`.
+    RoadLanes,
+    /// `Scene::road.lane_width`.
+    RoadLaneWidth,
+    /// `Scene::road.curvature`.
+    RoadCurvature,
+    /// `Scene::target.lane`.
+    TargetLane,
+    /// `Scene::target.speed`.
+    TargetSpeed,
+    /// A field of `Scene::obstacles[index]`.
+    Obstacle {
+        /// Position in the slice.
+        index: u8,
+        /// Which quantity.
+        field: ObstacleField,
+    },
+}
+
+/// Why an input was refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InputError {
+    /// The field is NaN or infinite.
+    NonFinite(Field),
+    /// The field is finite but outside its physical range (see [`Field`] and the limits in
+    /// [`validate`]).
+    OutOfRange(Field),
+    /// More obstacles than the planner's capacity `M`.
+    TooManyObstacles {
+        /// Obstacles given.
+        given: usize,
+        /// Capacity.
+        capacity: usize,
+    },
+    /// The road is not wider than the host.
+    RoadTooNarrow,
+    /// The host's footprint leaves the road.
+    EgoOffRoad,
+    /// The obstacle's footprint already intersects the host's.
+    ObstacleOverlapsHost {
+        /// Position in the slice.
+        index: u8,
+    },
+    /// `time` did not increase since the previous call.
+    TimeNotIncreasing,
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            InputError::NonFinite(field) => write!(f, "{field:?} is NaN or infinite"),
+            InputError::OutOfRange(field) => write!(f, "{field:?} is out of its physical range"),
+            InputError::TooManyObstacles { given, capacity } => {
+                write!(f, "{given} obstacles given, capacity is {capacity}")
+            }
+            InputError::RoadTooNarrow => write!(f, "road is not wider than the host"),
+            InputError::EgoOffRoad => write!(f, "host footprint is outside the road edges"),
+            InputError::ObstacleOverlapsHost { index } => {
+                write!(f, "obstacle {index} already overlaps the host")
+            }
+            InputError::TimeNotIncreasing => write!(f, "time did not increase"),
+        }
+    }
+}
+
+/// Largest speed accepted anywhere, m/s (360 km/h): beyond it a value is a sensor fault.
+const MAX_SPEED: f64 = 100.0;
+/// Largest vehicle dimension accepted, m.
+const MAX_SIZE: f64 = 30.0;
+/// Largest |position| accepted, m: keeps f32 resolution under a centimetre.
+const MAX_POSITION: f64 = 1.0e5;
+
+fn check<T: Real>(x: T, lo: f64, hi: f64, field: Field) -> Result<(), InputError> {
+    if !x.finite() {
+        return Err(InputError::NonFinite(field));
+    }
+    if x < T::lit(lo) || x > T::lit(hi) {
+        return Err(InputError::OutOfRange(field));
+    }
+    Ok(())
+}
+
+/// Check a scene against the capacity `capacity` and the host's footprint. The first problem
+/// found is returned; checks run in the order of the fields in [`Field`].
+///
+/// # Errors
+/// Every variant of [`InputError`] except `TimeNotIncreasing`, which the planner checks
+/// against its own memory.
+pub fn validate<T: Real>(
+    scene: &Scene<'_, T>,
+    host: &Dimensions<T>,
+    capacity: usize,
+) -> Result<(), InputError> {
+    check(scene.time, -1e9, 1e9, Field::Time)?;
+    check(scene.ego.s.p, -MAX_POSITION, MAX_POSITION, Field::EgoS)?;
+    check(scene.ego.s.v, 0.0, MAX_SPEED, Field::EgoVs)?;
+    check(scene.ego.d.p, -100.0, 100.0, Field::EgoD)?;
+    check(scene.ego.d.v, -20.0, 20.0, Field::EgoVd)?;
+    let road = &scene.road;
+    if road.lanes == 0 || road.lanes > 8 {
+        return Err(InputError::OutOfRange(Field::RoadLanes));
+    }
+    check(road.lane_width, 0.5, 10.0, Field::RoadLaneWidth)?;
+    check(road.curvature, -0.1, 0.1, Field::RoadCurvature)?;
+    if scene.target.lane >= road.lanes {
+        return Err(InputError::OutOfRange(Field::TargetLane));
+    }
+    check(scene.target.speed, 0.0, MAX_SPEED, Field::TargetSpeed)?;
+    if road.width() <= host.width {
+        return Err(InputError::RoadTooNarrow);
+    }
+    let half_w = T::lit(0.5) * host.width;
+    if scene.ego.d.p - half_w < T::zero() || scene.ego.d.p + half_w > road.width() {
+        return Err(InputError::EgoOffRoad);
+    }
+    if scene.obstacles.len() > capacity {
+        return Err(InputError::TooManyObstacles {
+            given: scene.obstacles.len(),
+            capacity,
+        });
+    }
+    for (i, o) in scene.obstacles.iter().enumerate() {
+        validate_obstacle(o, i as u8)?;
+        if overlaps(scene, host, o) {
+            return Err(InputError::ObstacleOverlapsHost { index: i as u8 });
+        }
+    }
+    Ok(())
+}
+
+fn validate_obstacle<T: Real>(o: &Obstacle<T>, index: u8) -> Result<(), InputError> {
+    let f = |field| Field::Obstacle { index, field };
+    // Sizes must be positive: a zero-size obstacle would vanish from the box.
+    check(o.size.length, 0.1, MAX_SIZE, f(ObstacleField::Length))?;
+    check(o.size.width, 0.1, MAX_SIZE, f(ObstacleField::Width))?;
+    check(o.s.p, -MAX_POSITION, MAX_POSITION, f(ObstacleField::S))?;
+    check(o.s.v, -MAX_SPEED, MAX_SPEED, f(ObstacleField::Vs))?;
+    check(o.d.p, -100.0, 100.0, f(ObstacleField::D))?;
+    check(o.d.v, -20.0, 20.0, f(ObstacleField::Vd))
+}
+
+fn overlaps<T: Real>(scene: &Scene<'_, T>, host: &Dimensions<T>, o: &Obstacle<T>) -> bool {
+    let half = T::lit(0.5);
+    let ds = (o.s.p - scene.ego.s.p).abs();
+    let dd = (o.d.p - scene.ego.d.p).abs();
+    ds < half * (o.size.length + host.length) && dd < half * (o.size.width + host.width)
+}

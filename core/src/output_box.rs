@@ -1,0 +1,215 @@
+//! The real-time output constraint box (eq. 8, Fig. 1, Fig. 7): the heart of ROCMPC.
+//!
+//! # The rule
+//! For every step `k` of the horizon the box is an axis-aligned rectangle in (s, d) that the
+//! host's centre must stay in: `s_lo[k] <= s_k <= s_hi[k]`, `d_lo[k] <= d_k <= d_hi[k]`.
+//!
+//! 1. **Centre (real-time feedback).** The box is centred on the previous plan's prediction
+//!    for that instant (shifted by the time elapsed), or on the free response when there is
+//!    no usable previous plan. Its initial size is 3.5 x host length by 2.5 x host width
+//!    (section 2.4).
+//! 2. **Road.** Laterally it is clipped to the road edges, less half the host width and an
+//!    edge margin.
+//! 3. **Obstacles.** Each obstacle is predicted at constant velocity (section 2.3) and grown
+//!    by the host's half size plus a safety margin proportional to its own size (Fig. 5): its
+//!    *tube*. The obstacle is assigned one [`Side`]:
+//!    - `Behind` / `Ahead` cut the longitudinal box at every step, so the host follows
+//!      (brakes) or stays in front;
+//!    - `Left` / `Right` cut the lateral box at the steps where the longitudinal box meets the
+//!      tube, so the host passes on that side whatever `s` the QP picks inside its box.
+//!
+//!    Either way, at every step the box and the tube are disjoint: a collision-free plan is a
+//!    property of the constraints, not of the tuning.
+//! 4. **Push.** A cut box keeps its nominal size by growing on the far side, up to the road
+//!    edge or another cut, so an obstacle pushes the box away instead of closing it.
+//!
+//! Choosing one side per obstacle leaves one convex region, hence one QP per axis (eq. 5),
+//! where enumerated MPC solves one per combination of sides (eq. 4). How ROCMPC chooses
+//! is in [`planner::Rocmpc`](crate::planner::Rocmpc); enumerated MPC uses the same cuts with
+//! every combination and no feedback box.
+
+use crate::model::{AxisState, Dimensions, Obstacle};
+use crate::real::Real;
+
+/// How the host gets by an obstacle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// The obstacle never meets the box within the horizon.
+    Clear,
+    /// Pass it with the host on its left (larger `d`).
+    Left,
+    /// Pass it with the host on its right.
+    Right,
+    /// Stay behind it (follow or stop): the brake decision.
+    Behind,
+    /// Stay ahead of it.
+    Ahead,
+}
+
+/// The box of every step of the horizon.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OutputBox<T, const N: usize> {
+    /// Longitudinal bounds of the host centre.
+    pub s_lo: [T; N],
+    /// Longitudinal bounds of the host centre.
+    pub s_hi: [T; N],
+    /// Lateral bounds of the host centre.
+    pub d_lo: [T; N],
+    /// Lateral bounds of the host centre.
+    pub d_hi: [T; N],
+}
+
+impl<T: Real, const N: usize> OutputBox<T, N> {
+    /// True when every step's box is non-empty.
+    pub fn is_open(&self) -> bool {
+        (0..N).all(|k| self.s_lo[k] <= self.s_hi[k] && self.d_lo[k] <= self.d_hi[k])
+    }
+}
+
+/// An obstacle's predicted footprint over the horizon, grown by the host's half size and the
+/// safety margin: the set the host's centre must avoid at each step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tube<T, const N: usize> {
+    /// Longitudinal extent at steps 1..=N.
+    pub s_lo: [T; N],
+    /// Longitudinal extent at steps 1..=N.
+    pub s_hi: [T; N],
+    /// Lateral extent at steps 1..=N.
+    pub d_lo: [T; N],
+    /// Lateral extent at steps 1..=N.
+    pub d_hi: [T; N],
+}
+
+/// Safety margins and the box's initial size (section 2.4, Fig. 5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoxSettings<T> {
+    /// Box length over host length (paper: 3.5).
+    pub length_factor: T,
+    /// Box width over host width (paper: 2.5).
+    pub width_factor: T,
+    /// Longitudinal margin over obstacle length, added front and rear.
+    pub margin_length_factor: T,
+    /// Lateral margin over obstacle width, added on both sides.
+    pub margin_width_factor: T,
+    /// Distance the host's side keeps from a road edge, m.
+    pub edge_margin: T,
+}
+
+impl<T: Real, const N: usize> Tube<T, N> {
+    /// Predict `o` at steps 1..=N (constant velocity) and grow it. O(N).
+    pub fn new(o: &Obstacle<T>, host: &Dimensions<T>, set: &BoxSettings<T>, ts: T) -> Self {
+        let half = T::lit(0.5);
+        let hs = half * (o.size.length + host.length) + set.margin_length_factor * o.size.length;
+        let hd = half * (o.size.width + host.width) + set.margin_width_factor * o.size.width;
+        let mut t = Tube {
+            s_lo: [T::zero(); N],
+            s_hi: [T::zero(); N],
+            d_lo: [T::zero(); N],
+            d_hi: [T::zero(); N],
+        };
+        for k in 0..N {
+            let (s, d) = o.predict(T::lit((k + 1) as f64) * ts);
+            t.s_lo[k] = s - hs;
+            t.s_hi[k] = s + hs;
+            t.d_lo[k] = d - hd;
+            t.d_hi[k] = d + hd;
+        }
+        t
+    }
+
+    /// Steps at which the longitudinal interval `[s_lo, s_hi]` of a box meets the tube.
+    pub fn meets(&self, s_lo: &[T; N], s_hi: &[T; N]) -> [bool; N] {
+        let mut m = [false; N];
+        for k in 0..N {
+            m[k] = s_lo[k] < self.s_hi[k] && s_hi[k] > self.s_lo[k];
+        }
+        m
+    }
+}
+
+/// Intersect the nominal interval `[lo, hi]` with the cuts `[cut_lo, cut_hi]` and push it
+/// back to `width` where the cuts allow (rule 4). Returns an empty interval (`lo > hi`) when
+/// the cuts cross.
+#[inline]
+pub fn push<T: Real>(lo: T, hi: T, cut_lo: T, cut_hi: T, width: T) -> (T, T) {
+    let mut l = lo.max(cut_lo);
+    let mut h = hi.min(cut_hi);
+    if h - l < width {
+        l = cut_lo.max(l.min(h - width));
+        h = cut_hi.min(h.max(l + width));
+    }
+    if cut_lo > cut_hi {
+        return (cut_lo, cut_hi);
+    }
+    (l, h)
+}
+
+/// The positions one axis can reach at each step from `z0`, given its input bounds and rate
+/// bound: the greedy extreme input sequences, which maximise (minimise) every position at
+/// once because positions grow with every input. A box step outside this envelope makes the
+/// QP infeasible, so the side choice tests it first. O(N).
+pub fn reach<T: Real, const N: usize>(
+    z0: AxisState<T>,
+    a_prev: T,
+    a_lo: T,
+    a_hi: T,
+    du: T,
+    ts: T,
+) -> ([T; N], [T; N]) {
+    let mut lo = [T::zero(); N];
+    let mut hi = [T::zero(); N];
+    let (mut zl, mut zh) = (z0, z0);
+    let (mut al, mut ah) = (a_prev, a_prev);
+    for k in 0..N {
+        al = (al - du).max(a_lo).min(a_hi);
+        ah = (ah + du).min(a_hi).max(a_lo);
+        zl = zl.step(al, ts);
+        zh = zh.step(ah, ts);
+        lo[k] = zl.p;
+        hi[k] = zh.p;
+    }
+    (lo, hi)
+}
+
+/// True when at every step the interval `[lo, hi]` is non-empty and meets `[r_lo, r_hi]`.
+pub fn reachable<T: Real, const N: usize>(
+    lo: &[T; N],
+    hi: &[T; N],
+    r_lo: &[T; N],
+    r_hi: &[T; N],
+) -> bool {
+    (0..N).all(|k| lo[k] <= hi[k] && lo[k] <= r_hi[k] && hi[k] >= r_lo[k])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn push_keeps_the_width_away_from_a_cut() {
+        // Nominal [-0.6, 3.6], an obstacle edge at 3.7 to pass on its left, road up to 5.165.
+        let (l, h) = push(-0.6, 3.6, 3.7, 5.165, 4.2);
+        assert_eq!((l, h), (3.7, 5.165));
+        // Cut from below inside the box: it shrinks from below, then grows above.
+        let (l, h) = push(0.0, 4.0, 1.0, 10.0, 4.0);
+        assert_eq!((l, h), (1.0, 5.0));
+        // Crossed cuts stay crossed.
+        let (l, h) = push(0.0, 4.0, 3.0, 2.0, 4.0);
+        assert!(l > h);
+        // No cut: unchanged.
+        assert_eq!(push(0.0, 4.0, -10.0, 10.0, 4.0), (0.0, 4.0));
+    }
+
+    #[test]
+    fn reach_envelope_brackets_every_rollout() {
+        let z0 = AxisState { p: 1.5, v: 0.3 };
+        let (lo, hi) = reach::<f64, 20>(z0, 0.2, -1.98, 1.98, 1.0, 0.25);
+        let mut z = z0;
+        let mut a: f64 = 0.2;
+        for k in 0..20 {
+            a = (a + if k % 3 == 0 { 0.9 } else { -0.7 }).clamp(-1.98, 1.98);
+            z = z.step(a, 0.25);
+            assert!(lo[k] <= z.p + 1e-12 && z.p <= hi[k] + 1e-12, "step {k}");
+        }
+    }
+}

@@ -1,0 +1,796 @@
+//! The planners: ROCMPC (eq. 5) and enumerated MPC (eq. 4), behind one trait.
+//!
+//! Both share everything but the choice of sides: the model, the QP, the solver, the
+//! validation, the decision rule, the braking second chance and the fallback. One call of
+//! [`Planner::plan`] per cycle takes the scene and returns a [`Plan`] or an [`InputError`].
+//!
+//! # Worst case of one call
+//! Validation O(M); tubes O(M N); ROCMPC's side choice at most `M + 1` passes over `M`
+//! obstacles at O(N) each; then at most two pairs of axis QPs (the plan, and the braking
+//! second chance if the plan fails), each capped at `solver.max_iterations`. Enumerated MPC
+//! solves up to `2^M` pairs plus the second chance.
+
+mod enumerated;
+mod fallback;
+mod rocmpc;
+#[cfg(test)]
+mod tests;
+
+pub use enumerated::EnumeratedMpc;
+pub use rocmpc::Rocmpc;
+
+pub use crate::decision::{Decision, DecisionSettings};
+pub use crate::input::InputError;
+pub use crate::output_box::{BoxSettings, OutputBox, Side};
+pub use crate::qp::{AxisLimits, AxisWeights};
+pub use crate::solver::{SolveStatus, SolverSettings};
+
+use crate::decision::{must_brake, overlap, time_to_collision};
+use crate::input::validate;
+use crate::model::{AxisState, Control, Dimensions, EgoState, Obstacle, Scene, VehicleClass};
+use crate::output_box::{push, reach, Tube};
+use crate::qp::{AxisQp, AxisStep, QpData};
+use crate::real::Real;
+use crate::solver::{Solution, WorkingSet};
+use core::fmt;
+
+/// Everything that configures a planner. [`Settings::paper`] gives the paper's set-up.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings<T> {
+    /// Sampling time `Ts`, s (paper: 250 ms).
+    pub ts: T,
+    /// The host's footprint.
+    pub host: Dimensions<T>,
+    /// Cost weights along the road. Longitudinally the host tracks a speed, not a position.
+    pub longitudinal: AxisWeights<T>,
+    /// Cost weights across the road.
+    pub lateral: AxisWeights<T>,
+    /// Acceleration, jerk and speed limits along the road.
+    pub longitudinal_limits: AxisLimits<T>,
+    /// Limits across the road; `a_min`/`a_max` bound the lateral acceleration the passenger
+    /// feels, centripetal part included (paper: 1.98 m/s^2).
+    pub lateral_limits: AxisLimits<T>,
+    /// Box size and safety margins.
+    pub output_box: BoxSettings<T>,
+    /// Steer-or-brake thresholds (Table 3).
+    pub decision: DecisionSettings<T>,
+    /// QP solver settings.
+    pub solver: SolverSettings<T>,
+}
+
+impl<T: Real> Settings<T> {
+    /// The paper's set-up: 250 ms steps, a passenger car, lateral acceleration within
+    /// 1.98 m/s^2, box 3.5 x length by 2.5 x width, TTC 1.0 s and overlap 50 %. Weights,
+    /// jerk and margins are ours (the paper does not give them).
+    pub fn paper() -> Self {
+        let l = T::lit;
+        Settings {
+            ts: l(0.25),
+            host: VehicleClass::PassengerCar.dimensions(),
+            longitudinal: AxisWeights {
+                q: l(0.0),
+                q_v: l(1.0),
+                r: l(1.0),
+                s: l(1.0),
+            },
+            lateral: AxisWeights {
+                q: l(1.0),
+                q_v: l(1.0),
+                r: l(2.0),
+                s: l(4.0),
+            },
+            longitudinal_limits: AxisLimits {
+                a_min: l(-8.0),
+                a_max: l(2.0),
+                jerk: l(20.0),
+                v_min: l(0.0),
+                v_max: l(45.0),
+            },
+            lateral_limits: AxisLimits {
+                a_min: l(-1.98),
+                a_max: l(1.98),
+                jerk: l(4.0),
+                v_min: l(-3.0),
+                v_max: l(3.0),
+            },
+            output_box: BoxSettings {
+                length_factor: l(3.5),
+                width_factor: l(2.5),
+                margin_length_factor: l(0.25),
+                margin_width_factor: l(0.1),
+                edge_margin: l(0.05),
+            },
+            decision: DecisionSettings {
+                ttc_threshold: l(1.0),
+                overlap_threshold: l(0.5),
+            },
+            solver: SolverSettings::default(),
+        }
+    }
+}
+
+/// Why a planner could not be built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SettingsError {
+    /// A setting is out of range.
+    Invalid {
+        /// The field of [`Settings`].
+        field: &'static str,
+        /// What it must be.
+        expected: &'static str,
+    },
+}
+
+impl fmt::Display for SettingsError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SettingsError::Invalid { field, expected } => {
+                write!(f, "setting {field}: expected {expected}")
+            }
+        }
+    }
+}
+
+/// Why a plan is the fallback rather than an optimal plan.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FallbackReason {
+    /// Neither the plan's QP nor the braking QP had a feasible point.
+    Infeasible,
+    /// A QP hit the iteration cap.
+    IterationLimit,
+    /// The QP data held a non-finite value (should not pass validation; kept total).
+    InvalidProblem,
+}
+
+/// Whether the plan is an optimal solution or the safe fallback.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlanStatus {
+    /// Both axis QPs solved; the plan satisfies every constraint.
+    Solved,
+    /// The safe fallback: maximum braking with the jerk limit, lateral speed damped to zero.
+    Fallback(FallbackReason),
+}
+
+/// The obstacle closest in time this cycle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Threat<T> {
+    /// Its id.
+    pub id: u32,
+    /// Its time to collision (`None` when not being closed on).
+    pub ttc: Option<T>,
+    /// Its lateral overlap with the host, fraction of host width.
+    pub overlap: T,
+}
+
+/// Solver effort of one call.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct PlanStats {
+    /// Axis QPs solved (two per combination tried).
+    pub qps: u16,
+    /// Active-set changes, summed over the QPs.
+    pub iterations: u16,
+    /// Largest number of active-set changes of a single QP.
+    pub max_iterations: u16,
+}
+
+/// One cycle's answer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan<T, const N: usize, const M: usize> {
+    /// The scene time it answers.
+    pub time: T,
+    /// Predicted host states at steps 1..=N (absolute road frame).
+    pub states: [EgoState<T>; N],
+    /// Planned inputs of steps 0..N-1.
+    pub inputs: [Control<T>; N],
+    /// The control to apply now: `inputs[0]`.
+    pub control: Control<T>,
+    /// The box the plan was computed in (absolute road frame).
+    pub output_box: OutputBox<T, N>,
+    /// Steer, brake or cruise.
+    pub decision: Decision,
+    /// Side chosen for each obstacle, in the order of the scene's slice.
+    pub sides: heapless::Vec<(u32, Side), M>,
+    /// The obstacle closest in time, if any.
+    pub threat: Option<Threat<T>>,
+    /// Optimal, or the fallback and why.
+    pub status: PlanStatus,
+    /// Full cost of eq. 5 of the plan (both axes).
+    pub cost: T,
+    /// Solver effort.
+    pub stats: PlanStats,
+}
+
+/// A planner: one call per cycle.
+pub trait Planner<T: Real, const N: usize, const M: usize> {
+    /// Plan one cycle.
+    ///
+    /// # Errors
+    /// An [`InputError`] naming the field when the scene is invalid; the planner's memory is
+    /// then left as it was.
+    fn plan(&mut self, scene: &Scene<'_, T>) -> Result<Plan<T, N, M>, InputError>;
+
+    /// Forget the previous plan, the sides chosen and the warm start.
+    fn reset(&mut self);
+
+    /// The settings the planner was built with.
+    fn settings(&self) -> &Settings<T>;
+}
+
+/// What a planner remembers between cycles.
+#[derive(Clone, Debug)]
+struct Memory<T, const N: usize, const M: usize> {
+    time: Option<T>,
+    /// Previous plan's predicted centres (absolute), for the box of rule 1.
+    plan_s: [AxisState<T>; N],
+    plan_d: [AxisState<T>; N],
+    has_plan: bool,
+    last: Control<T>,
+    sides: heapless::Vec<(u32, Side), M>,
+}
+
+/// One cycle's inputs, in the planning frame (`s` relative to the host), prepared once and
+/// shared by every QP the cycle solves.
+pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
+    pub obstacles: &'a [Obstacle<T>],
+    pub s0: T,
+    pub ego: EgoState<T>,
+    pub tubes: [Option<Tube<T, N>>; M],
+    pub centre_s: [T; N],
+    pub centre_d: [T; N],
+    /// Road limits of the host centre.
+    pub d_min: T,
+    pub d_max: T,
+    pub lane_d: T,
+    pub speed: T,
+    pub a_prev: Control<T>,
+    pub a_lat_lo: T,
+    pub a_lat_hi: T,
+    pub reach_d: ([T; N], [T; N]),
+    pub half_s: T,
+    pub half_d: T,
+    pub threat: Option<Threat<T>>,
+    /// Sides forced by the decision rule (Table 3) before any choice.
+    pub braking: [bool; M],
+}
+
+/// Outcome of solving one box.
+pub(crate) struct Solved<T, const N: usize> {
+    pub lon: Solution<T, N>,
+    pub lat: Solution<T, N>,
+    pub cost: T,
+}
+
+/// The machinery both planners share.
+#[derive(Clone, Debug)]
+pub(crate) struct Engine<T: Real, const N: usize, const M: usize> {
+    pub settings: Settings<T>,
+    pub lon: AxisQp<T, N>,
+    pub lat: AxisQp<T, N>,
+    memory: Memory<T, N, M>,
+}
+
+/// The warm starts of the two axes.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct WarmStart<T: Real, const N: usize> {
+    pub lon: WorkingSet<T, N>,
+    pub lat: WorkingSet<T, N>,
+}
+
+impl<T: Real, const N: usize> WarmStart<T, N> {
+    pub fn clear(&mut self) {
+        self.lon.clear();
+        self.lat.clear();
+    }
+}
+
+fn positive<T: Real>(x: T, field: &'static str) -> Result<(), SettingsError> {
+    if x.finite() && x > T::zero() {
+        Ok(())
+    } else {
+        Err(SettingsError::Invalid {
+            field,
+            expected: "finite and > 0",
+        })
+    }
+}
+
+fn non_negative<T: Real>(x: T, field: &'static str) -> Result<(), SettingsError> {
+    if x.finite() && x >= T::zero() {
+        Ok(())
+    } else {
+        Err(SettingsError::Invalid {
+            field,
+            expected: "finite and >= 0",
+        })
+    }
+}
+
+fn ordered<T: Real>(lo: T, hi: T, field: &'static str) -> Result<(), SettingsError> {
+    if lo.finite() && hi.finite() && lo <= T::zero() && hi >= T::zero() && lo < hi {
+        Ok(())
+    } else {
+        Err(SettingsError::Invalid {
+            field,
+            expected: "finite, min <= 0 <= max, min < max",
+        })
+    }
+}
+
+impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
+    pub fn new(settings: Settings<T>) -> Result<Self, SettingsError> {
+        if N == 0 || N > 250 {
+            return Err(SettingsError::Invalid {
+                field: "N",
+                expected: "1 ..= 250 steps",
+            });
+        }
+        let s = &settings;
+        positive(s.ts, "ts")?;
+        positive(s.host.length, "host.length")?;
+        positive(s.host.width, "host.width")?;
+        for (w, name) in [(&s.longitudinal, "longitudinal"), (&s.lateral, "lateral")] {
+            non_negative(w.q, name)?;
+            non_negative(w.q_v, name)?;
+            positive(w.r, name)?;
+            non_negative(w.s, name)?;
+        }
+        for (lim, name) in [
+            (&s.longitudinal_limits, "longitudinal_limits"),
+            (&s.lateral_limits, "lateral_limits"),
+        ] {
+            ordered(lim.a_min, lim.a_max, name)?;
+            positive(lim.jerk, name)?;
+            if !(lim.v_min.finite() && lim.v_max.finite() && lim.v_min < lim.v_max) {
+                return Err(SettingsError::Invalid {
+                    field: name,
+                    expected: "finite speed limits, v_min < v_max",
+                });
+            }
+        }
+        let b = &s.output_box;
+        positive(b.length_factor, "output_box.length_factor")?;
+        positive(b.width_factor, "output_box.width_factor")?;
+        non_negative(b.margin_length_factor, "output_box.margin_length_factor")?;
+        non_negative(b.margin_width_factor, "output_box.margin_width_factor")?;
+        non_negative(b.edge_margin, "output_box.edge_margin")?;
+        non_negative(s.decision.ttc_threshold, "decision.ttc_threshold")?;
+        non_negative(s.decision.overlap_threshold, "decision.overlap_threshold")?;
+        if s.solver.max_iterations == 0 {
+            return Err(SettingsError::Invalid {
+                field: "solver.max_iterations",
+                expected: ">= 1",
+            });
+        }
+        let invalid_weights = SettingsError::Invalid {
+            field: "weights",
+            expected: "a positive definite Hessian",
+        };
+        let lon =
+            AxisQp::new(s.ts, s.longitudinal, s.longitudinal_limits).ok_or(invalid_weights)?;
+        let lat = AxisQp::new(s.ts, s.lateral, s.lateral_limits).ok_or(invalid_weights)?;
+        Ok(Engine {
+            settings,
+            lon,
+            lat,
+            memory: Memory {
+                time: None,
+                plan_s: [AxisState::default(); N],
+                plan_d: [AxisState::default(); N],
+                has_plan: false,
+                last: Control::default(),
+                sides: heapless::Vec::new(),
+            },
+        })
+    }
+
+    pub fn reset(&mut self) {
+        self.memory.time = None;
+        self.memory.has_plan = false;
+        self.memory.last = Control::default();
+        self.memory.sides.clear();
+    }
+
+    /// The side this obstacle id had last cycle.
+    pub fn previous_side(&self, id: u32) -> Option<Side> {
+        self.memory
+            .sides
+            .iter()
+            .find(|(i, _)| *i == id)
+            .map(|(_, s)| *s)
+    }
+
+    /// Validate the scene and prepare the cycle's frame. O(M N).
+    pub fn frame<'a>(&self, scene: &Scene<'a, T>) -> Result<Frame<'a, T, N, M>, InputError> {
+        let set = &self.settings;
+        validate(scene, &set.host, M)?;
+        if let Some(t) = self.memory.time {
+            if scene.time <= t {
+                return Err(InputError::TimeNotIncreasing);
+            }
+        }
+        let half = T::lit(0.5);
+        let ts = set.ts;
+        let s0 = scene.ego.s.p;
+        let ego = EgoState {
+            s: AxisState {
+                p: T::zero(),
+                v: scene.ego.s.v,
+            },
+            d: scene.ego.d,
+        };
+        let half_s = half * set.output_box.length_factor * set.host.length;
+        let half_d = half * set.output_box.width_factor * set.host.width;
+
+        // Rule 1: the box centre is the previous plan, shifted by the time elapsed.
+        let mut centre_s = [T::zero(); N];
+        let mut centre_d = [T::zero(); N];
+        let mut from_plan = false;
+        if let (Some(t), true) = (self.memory.time, self.memory.has_plan) {
+            let shift = libm::round(((scene.time - t) / ts).to_f64());
+            if (1.0..=N as f64).contains(&shift) {
+                let shift = shift as usize;
+                let (ps, pd) = (&self.memory.plan_s, &self.memory.plan_d);
+                // Usable only if it predicted the host's present position to within the box.
+                if (ps[shift - 1].p - s0).abs() < half_s
+                    && (pd[shift - 1].p - scene.ego.d.p).abs() < half_d
+                {
+                    let (ls, ld) = (ps[N - 1], pd[N - 1]);
+                    for k in 0..N {
+                        let i = k + shift;
+                        let (s, d) = if i < N {
+                            (ps[i].p, pd[i].p)
+                        } else {
+                            // Past the old horizon: continue its last velocity.
+                            let extra = T::lit((i + 1 - N) as f64) * ts;
+                            (ls.p + ls.v * extra, ld.p + ld.v * extra)
+                        };
+                        centre_s[k] = s - s0;
+                        centre_d[k] = d;
+                    }
+                    from_plan = true;
+                }
+            }
+        }
+        if !from_plan {
+            for k in 0..N {
+                let t = T::lit((k + 1) as f64) * ts;
+                centre_s[k] = ego.s.v * t;
+                centre_d[k] = ego.d.p;
+            }
+        }
+
+        let edge = half * set.host.width + set.output_box.edge_margin;
+        let d_min = edge;
+        let d_max = scene.road.width() - edge;
+        let mut tubes = [None; M];
+        let mut braking = [false; M];
+        let mut threat: Option<Threat<T>> = None;
+        for (j, o) in scene.obstacles.iter().enumerate() {
+            let mut rel = *o;
+            rel.s.p -= s0;
+            tubes[j] = Some(Tube::new(&rel, &set.host, &set.output_box, ts));
+            let ttc = time_to_collision(&ego, &set.host, &rel);
+            let ov = overlap(&ego, &set.host, &rel);
+            braking[j] = must_brake(&set.decision, ttc, ov);
+            let closer = match (threat, ttc) {
+                (None, _) => true,
+                (Some(Threat { ttc: None, .. }), Some(_)) => true,
+                (Some(Threat { ttc: Some(a), .. }), Some(b)) => b < a,
+                _ => false,
+            };
+            if closer {
+                threat = Some(Threat {
+                    id: o.id,
+                    ttc,
+                    overlap: ov,
+                });
+            }
+        }
+        // The passenger feels a_d + v^2 curvature: the limit applies to the sum.
+        let centripetal = scene.ego.s.v * scene.ego.s.v * scene.road.curvature;
+        let ll = &set.lateral_limits;
+        let a_lat_lo = ll.a_min - centripetal;
+        let a_lat_hi = ll.a_max - centripetal;
+        let lim = &set.longitudinal_limits;
+        let a_prev = self.memory.last;
+        let reach_d = reach(ego.d, a_prev.a_d, a_lat_lo, a_lat_hi, ll.jerk * ts, ts);
+        Ok(Frame {
+            obstacles: scene.obstacles,
+            s0,
+            ego,
+            tubes,
+            centre_s,
+            centre_d,
+            d_min,
+            d_max,
+            lane_d: scene.road.lane_centre(scene.target.lane),
+            speed: scene.target.speed.min(lim.v_max),
+            a_prev,
+            a_lat_lo,
+            a_lat_hi,
+            reach_d,
+            half_s,
+            half_d,
+            threat,
+            braking,
+        })
+    }
+}
+
+impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
+    /// The longitudinal box for `sides`: nominal about the centre, cut by `Behind` / `Ahead`
+    /// obstacles at every step, pushed (rules 1, 3, 4). O(M N).
+    pub fn longitudinal_box(&self, f: &Frame<'_, T, N, M>, sides: &[Side; M]) -> ([T; N], [T; N]) {
+        let inf = T::one() / T::zero();
+        let mut lo = [T::zero(); N];
+        let mut hi = [T::zero(); N];
+        for k in 0..N {
+            let (mut cut_lo, mut cut_hi) = (-inf, inf);
+            for (j, tube) in f.tubes.iter().enumerate() {
+                let Some(tube) = tube else { continue };
+                match sides[j] {
+                    Side::Behind => cut_hi = cut_hi.min(tube.s_lo[k]),
+                    Side::Ahead => cut_lo = cut_lo.max(tube.s_hi[k]),
+                    _ => {}
+                }
+            }
+            let c = f.centre_s[k];
+            (lo[k], hi[k]) = push(
+                c - f.half_s,
+                c + f.half_s,
+                cut_lo,
+                cut_hi,
+                f.half_s + f.half_s,
+            );
+        }
+        (lo, hi)
+    }
+
+    /// The lateral cuts of the road edges and of the `Left` / `Right` obstacles, at the steps
+    /// where the longitudinal box meets their tubes. O(M N).
+    pub fn lateral_cuts(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        sides: &[Side; M],
+        s_lo: &[T; N],
+        s_hi: &[T; N],
+    ) -> ([T; N], [T; N]) {
+        let mut cut_lo = [f.d_min; N];
+        let mut cut_hi = [f.d_max; N];
+        for (j, tube) in f.tubes.iter().enumerate() {
+            if let Some(tube) = tube {
+                cut(
+                    &mut cut_lo,
+                    &mut cut_hi,
+                    tube,
+                    &tube.meets(s_lo, s_hi),
+                    sides[j],
+                );
+            }
+        }
+        (cut_lo, cut_hi)
+    }
+
+    /// The whole box. With `feedback` (ROCMPC) the lateral box is the nominal box about the
+    /// previous plan, cut and pushed; without it (enumerated MPC) it is the road between the
+    /// cuts.
+    pub fn output_box(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        sides: &[Side; M],
+        feedback: bool,
+    ) -> OutputBox<T, N> {
+        let (s_lo, s_hi) = self.longitudinal_box(f, sides);
+        let (cut_lo, cut_hi) = self.lateral_cuts(f, sides, &s_lo, &s_hi);
+        let (d_lo, d_hi) = if feedback {
+            lateral_push(f, &cut_lo, &cut_hi)
+        } else {
+            (cut_lo, cut_hi)
+        };
+        OutputBox {
+            s_lo,
+            s_hi,
+            d_lo,
+            d_hi,
+        }
+    }
+
+    /// Solve both axis QPs in the box `bx` with lateral reference `d_ref`. O(N^2) set-up plus
+    /// two capped solves.
+    pub fn solve(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        bx: &OutputBox<T, N>,
+        d_ref: &[T; N],
+        warm: &mut WarmStart<T, N>,
+        stats: &mut PlanStats,
+    ) -> Result<Solved<T, N>, FallbackReason> {
+        let lim = &self.settings.longitudinal_limits;
+        let lon = AxisStep {
+            z0: f.ego.s,
+            a_prev: f.a_prev.a_s,
+            p_ref: [T::zero(); N],
+            v_ref: [f.speed; N],
+            p_lo: bx.s_lo,
+            p_hi: bx.s_hi,
+            a_lo: lim.a_min,
+            a_hi: lim.a_max,
+        };
+        let lat = AxisStep {
+            z0: f.ego.d,
+            a_prev: f.a_prev.a_d,
+            p_ref: *d_ref,
+            v_ref: [T::zero(); N],
+            p_lo: bx.d_lo,
+            p_hi: bx.d_hi,
+            a_lo: f.a_lat_lo,
+            a_hi: f.a_lat_hi,
+        };
+        let lon_qp: QpData<T, N> = self.lon.data(&lon);
+        let lon_sol = self
+            .lon
+            .solve(&lon_qp, &mut warm.lon, &self.settings.solver);
+        count(stats, &lon_sol);
+        check(lon_sol.status)?;
+        let lat_qp: QpData<T, N> = self.lat.data(&lat);
+        let lat_sol = self
+            .lat
+            .solve(&lat_qp, &mut warm.lat, &self.settings.solver);
+        count(stats, &lat_sol);
+        check(lat_sol.status)?;
+        let cost = self.lon.cost(&lon_qp, &lon_sol.x) + self.lat.cost(&lat_qp, &lat_sol.x);
+        Ok(Solved {
+            lon: lon_sol,
+            lat: lat_sol,
+            cost,
+        })
+    }
+
+    /// Sides that turn a failed plan into the braking second chance: every obstacle ahead
+    /// that meets the box is followed, every other keeps its side.
+    pub fn braking_sides(&self, f: &Frame<'_, T, N, M>, sides: &[Side; M]) -> [Side; M] {
+        let mut out = *sides;
+        for (j, o) in f.obstacles.iter().enumerate() {
+            if o.s.p > f.s0 && matches!(sides[j], Side::Left | Side::Right) {
+                out[j] = Side::Behind;
+            }
+        }
+        out
+    }
+
+    /// Assemble the plan from a solution or the fallback, and remember it. O(N + M).
+    pub fn finish(
+        &mut self,
+        scene: &Scene<'_, T>,
+        f: &Frame<'_, T, N, M>,
+        bx: &OutputBox<T, N>,
+        sides: &[Side; M],
+        outcome: Result<Solved<T, N>, FallbackReason>,
+        stats: PlanStats,
+    ) -> Plan<T, N, M> {
+        let ts = self.settings.ts;
+        let (inputs, status, cost) = match outcome {
+            Ok(sol) => {
+                let mut u = [Control::default(); N];
+                for k in 0..N {
+                    u[k] = Control {
+                        a_s: sol.lon.x[k],
+                        a_d: sol.lat.x[k],
+                    };
+                }
+                (u, PlanStatus::Solved, sol.cost)
+            }
+            Err(reason) => (
+                fallback::braking(&self.settings, f),
+                PlanStatus::Fallback(reason),
+                T::zero(),
+            ),
+        };
+        let mut states = [EgoState::default(); N];
+        let mut z = f.ego;
+        for k in 0..N {
+            z = z.step(inputs[k], ts);
+            states[k] = EgoState {
+                s: AxisState {
+                    p: z.s.p + f.s0,
+                    v: z.s.v,
+                },
+                d: z.d,
+            };
+        }
+        let mut abs_box = *bx;
+        for k in 0..N {
+            abs_box.s_lo[k] += f.s0;
+            abs_box.s_hi[k] += f.s0;
+        }
+        let mut side_list = heapless::Vec::new();
+        let mut decision = Decision::Cruise;
+        for (j, o) in scene.obstacles.iter().enumerate() {
+            // Capacity M was checked by validation, so the push cannot fail.
+            let _ = side_list.push((o.id, sides[j]));
+            decision = match (decision, sides[j]) {
+                (_, Side::Behind) | (Decision::Brake, _) => Decision::Brake,
+                (_, Side::Left | Side::Right | Side::Ahead) => Decision::Steer,
+                (d, Side::Clear) => d,
+            };
+        }
+        let m = &mut self.memory;
+        m.time = Some(scene.time);
+        for k in 0..N {
+            m.plan_s[k] = states[k].s;
+            m.plan_d[k] = states[k].d;
+        }
+        m.has_plan = true;
+        m.last = inputs[0];
+        m.sides = side_list.clone();
+        Plan {
+            time: scene.time,
+            states,
+            inputs,
+            control: inputs[0],
+            output_box: abs_box,
+            decision,
+            sides: side_list,
+            threat: f.threat,
+            status,
+            cost,
+            stats,
+        }
+    }
+}
+
+/// Apply one obstacle's side to the lateral cuts at the steps in `meets`.
+pub(crate) fn cut<T: Real, const N: usize>(
+    cut_lo: &mut [T; N],
+    cut_hi: &mut [T; N],
+    tube: &Tube<T, N>,
+    meets: &[bool; N],
+    side: Side,
+) {
+    for k in 0..N {
+        if !meets[k] {
+            continue;
+        }
+        match side {
+            Side::Left => cut_lo[k] = cut_lo[k].max(tube.d_hi[k]),
+            Side::Right => cut_hi[k] = cut_hi[k].min(tube.d_lo[k]),
+            _ => {}
+        }
+    }
+}
+
+/// ROCMPC's lateral box: nominal about the previous plan, cut and pushed (rules 1-4).
+pub(crate) fn lateral_push<T: Real, const N: usize, const M: usize>(
+    f: &Frame<'_, T, N, M>,
+    cut_lo: &[T; N],
+    cut_hi: &[T; N],
+) -> ([T; N], [T; N]) {
+    let mut lo = [T::zero(); N];
+    let mut hi = [T::zero(); N];
+    for k in 0..N {
+        let c = f.centre_d[k];
+        (lo[k], hi[k]) = push(
+            c - f.half_d,
+            c + f.half_d,
+            cut_lo[k],
+            cut_hi[k],
+            f.half_d + f.half_d,
+        );
+    }
+    (lo, hi)
+}
+
+fn count<T: Real, const N: usize>(stats: &mut PlanStats, sol: &Solution<T, N>) {
+    stats.qps = stats.qps.saturating_add(1);
+    stats.iterations = stats.iterations.saturating_add(sol.iterations);
+    stats.max_iterations = stats.max_iterations.max(sol.iterations);
+}
+
+fn check(status: SolveStatus) -> Result<(), FallbackReason> {
+    match status {
+        SolveStatus::Solved => Ok(()),
+        SolveStatus::Infeasible => Err(FallbackReason::Infeasible),
+        SolveStatus::IterationLimit => Err(FallbackReason::IterationLimit),
+        SolveStatus::InvalidInput => Err(FallbackReason::InvalidProblem),
+    }
+}

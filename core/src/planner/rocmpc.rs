@@ -1,0 +1,171 @@
+//! ROCMPC (eq. 5, 8): one side per obstacle, chosen by rule, so one convex QP per axis.
+
+use super::{
+    cut, lateral_push, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side,
+    WarmStart,
+};
+use crate::input::InputError;
+use crate::model::Scene;
+use crate::output_box::reachable;
+use crate::real::Real;
+
+/// The ROCMPC planner with horizon `N` and obstacle capacity `M`.
+///
+/// # How the sides are chosen
+/// The side choice is what turns eq. 4's enumeration into eq. 5's single QP:
+/// 1. An obstacle that Table 3 says to brake for (TTC below the threshold and overlap above
+///    it) is followed: [`Side::Behind`].
+/// 2. The others are taken nearest first. One that never meets the longitudinal box is
+///    [`Side::Clear`]. For one that does, the preferred side is the side it was passed on
+///    last cycle (real-time feedback: no flip-flopping); failing that, the side of the
+///    obstacle the box centre is on where they first meet; if the centre is within a tenth
+///    of a lane of its centre line, the side with more room to the road edge, left on a tie.
+/// 3. A side is taken only if the lateral box it leaves, cut and pushed, is non-empty at
+///    every step and within what the lateral acceleration and jerk limits can reach (O(N)
+///    test). Otherwise the other side is tried. If neither fits, the obstacle is followed
+///    (or, when it is behind the host, kept behind) and the choice restarts, since the new
+///    longitudinal box changes which tubes it meets: at most `M + 1` passes.
+///
+/// If the single QP still fails, the braking second chance follows every obstacle ahead;
+/// if that fails too, the plan is the fallback.
+#[derive(Clone, Debug)]
+pub struct Rocmpc<T: Real, const N: usize, const M: usize> {
+    engine: Engine<T, N, M>,
+    warm: WarmStart<T, N>,
+}
+
+impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
+    /// Build the planner: prediction matrices, Hessians and their factors, once.
+    ///
+    /// # Errors
+    /// [`SettingsError`] naming the first invalid setting.
+    pub fn new(settings: Settings<T>) -> Result<Self, SettingsError> {
+        Ok(Rocmpc {
+            engine: Engine::new(settings)?,
+            warm: WarmStart::default(),
+        })
+    }
+
+    fn choose_sides(&self, f: &Frame<'_, T, N, M>) -> [Side; M] {
+        let mut sides = [Side::Clear; M];
+        let n_obs = f.obstacles.len();
+        for j in 0..n_obs {
+            if f.braking[j] {
+                sides[j] = Side::Behind;
+            }
+        }
+        // Nearest first: insertion sort of at most M indices.
+        let mut order = [0usize; M];
+        for j in 0..n_obs {
+            order[j] = j;
+        }
+        let dist = |j: usize| (f.obstacles[j].s.p - f.s0).abs();
+        for i in 1..n_obs {
+            let mut k = i;
+            while k > 0 && dist(order[k - 1]) > dist(order[k]) {
+                order.swap(k - 1, k);
+                k -= 1;
+            }
+        }
+        let lane_tenth = T::lit(0.1) * (f.d_max - f.d_min).abs().min(T::lit(3.5));
+        // Bound: every restart turns one more obstacle into Behind/Ahead, at most M.
+        'pass: for _ in 0..=M {
+            let (s_lo, s_hi) = self.engine.longitudinal_box(f, &sides);
+            let mut cut_lo = [f.d_min; N];
+            let mut cut_hi = [f.d_max; N];
+            for &j in &order[..n_obs] {
+                if matches!(sides[j], Side::Behind | Side::Ahead) {
+                    continue;
+                }
+                let Some(tube) = &f.tubes[j] else { continue };
+                let meets = tube.meets(&s_lo, &s_hi);
+                let Some(first) = meets.iter().position(|m| *m) else {
+                    sides[j] = Side::Clear;
+                    continue;
+                };
+                let geometric = {
+                    let obs_d = (tube.d_lo[first] + tube.d_hi[first]) * T::lit(0.5);
+                    let c = f.centre_d[first];
+                    if c > obs_d + lane_tenth {
+                        Side::Left
+                    } else if c < obs_d - lane_tenth {
+                        Side::Right
+                    } else if f.d_max - tube.d_hi[first] >= tube.d_lo[first] - f.d_min {
+                        Side::Left
+                    } else {
+                        Side::Right
+                    }
+                };
+                let first_choice = match self.engine.previous_side(f.obstacles[j].id) {
+                    Some(s @ (Side::Left | Side::Right)) => s,
+                    _ => geometric,
+                };
+                let other = if first_choice == Side::Left {
+                    Side::Right
+                } else {
+                    Side::Left
+                };
+                let mut chosen = None;
+                for side in [first_choice, other] {
+                    let (mut lo, mut hi) = (cut_lo, cut_hi);
+                    cut(&mut lo, &mut hi, tube, &meets, side);
+                    let (bl, bh) = lateral_push(f, &lo, &hi);
+                    if reachable(&bl, &bh, &f.reach_d.0, &f.reach_d.1) {
+                        (cut_lo, cut_hi) = (lo, hi);
+                        chosen = Some(side);
+                        break;
+                    }
+                }
+                match chosen {
+                    Some(side) => sides[j] = side,
+                    None => {
+                        sides[j] = if f.obstacles[j].s.p > f.s0 {
+                            Side::Behind
+                        } else {
+                            Side::Ahead
+                        };
+                        continue 'pass;
+                    }
+                }
+            }
+            break;
+        }
+        sides
+    }
+}
+
+impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, M> {
+    fn plan(&mut self, scene: &Scene<'_, T>) -> Result<Plan<T, N, M>, InputError> {
+        let f = self.engine.frame(scene)?;
+        let mut sides = self.choose_sides(&f);
+        let mut stats = PlanStats::default();
+        let d_ref = [f.lane_d; N];
+        let mut bx = self.engine.output_box(&f, &sides, true);
+        let mut outcome = self
+            .engine
+            .solve(&f, &bx, &d_ref, &mut self.warm, &mut stats);
+        if outcome.is_err() {
+            let braking = self.engine.braking_sides(&f, &sides);
+            if braking != sides {
+                sides = braking;
+                bx = self.engine.output_box(&f, &sides, true);
+                outcome = self
+                    .engine
+                    .solve(&f, &bx, &d_ref, &mut self.warm, &mut stats);
+            }
+        }
+        if outcome.is_err() {
+            self.warm.clear();
+        }
+        Ok(self.engine.finish(scene, &f, &bx, &sides, outcome, stats))
+    }
+
+    fn reset(&mut self) {
+        self.engine.reset();
+        self.warm.clear();
+    }
+
+    fn settings(&self) -> &Settings<T> {
+        &self.engine.settings
+    }
+}
