@@ -5,7 +5,7 @@
 use crate::model::AxisState;
 use crate::prediction::Prediction;
 use crate::real::{dot, Real};
-use crate::solver::{Ldp, Solution, SolveStatus, SolverSettings, WorkingSet, BLOCKS};
+use crate::solver::{Ldp, Rows, Solution, SolveStatus, SolverSettings, WorkingSet, BLOCKS};
 use nalgebra::SMatrix;
 
 /// Block index of the input bounds (eq. 6): rows of the identity.
@@ -90,7 +90,44 @@ pub struct AxisQp<T: Real, const N: usize> {
     pub limits: AxisLimits<T>,
     h: SMatrix<T, N, N>,
     a: [SMatrix<T, N, N>; BLOCKS],
+    rows: AxisRows<T>,
     ldp: Ldp<T, N>,
+}
+
+/// The rows `[I; D; G_p; G_v]` of every axis QP, applied through their structure: the
+/// input itself, its differences, and the double integrator's running sums. O(N).
+#[derive(Clone, Copy, Debug)]
+pub struct AxisRows<T> {
+    ts: T,
+}
+
+impl<T: Real, const N: usize> Rows<T, N> for AxisRows<T> {
+    #[inline]
+    fn apply(&self, a: &[T; N]) -> [[T; N]; BLOCKS] {
+        let ts = self.ts;
+        let half_ts2 = T::lit(0.5) * ts * ts;
+        let mut y = [[T::zero(); N]; BLOCKS];
+        let (mut p, mut v, mut prev) = (T::zero(), T::zero(), T::zero());
+        for k in 0..N {
+            p += ts * v + half_ts2 * a[k];
+            v += ts * a[k];
+            y[INPUT][k] = a[k];
+            y[RATE][k] = a[k] - prev;
+            y[POSITION][k] = p;
+            y[VELOCITY][k] = v;
+            prev = a[k];
+        }
+        y
+    }
+
+    fn dense(&self) -> [SMatrix<T, N, N>; BLOCKS] {
+        let pr = Prediction::<T, N>::new(self.ts);
+        let mut d = SMatrix::<T, N, N>::identity();
+        for k in 1..N {
+            d[(k, k - 1)] = -T::one();
+        }
+        [SMatrix::<T, N, N>::identity(), d, pr.g_p, pr.g_v]
+    }
 }
 
 impl<T: Real, const N: usize> AxisQp<T, N> {
@@ -98,12 +135,9 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
     /// is not positive definite (non-positive input weight).
     pub fn new(ts: T, weights: AxisWeights<T>, limits: AxisLimits<T>) -> Option<Self> {
         let prediction = Prediction::new(ts);
-        let mut d = SMatrix::<T, N, N>::identity();
-        for k in 1..N {
-            d[(k, k - 1)] = -T::one();
-        }
-        let g_p = prediction.g_p;
-        let g_v = prediction.g_v;
+        let rows = AxisRows { ts };
+        let a = rows.dense();
+        let (d, g_p, g_v) = (a[RATE], a[POSITION], a[VELOCITY]);
         // H = G_p' Q G_p + G_v' Q_v G_v + R + D' S D, written out: generic nalgebra operators
         // on a `RealField` parameter resolve to the scalar product.
         let mut h = SMatrix::<T, N, N>::zeros();
@@ -118,14 +152,14 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
                 h[(i, j)] = acc;
             }
         }
-        let a = [SMatrix::<T, N, N>::identity(), d, g_p, g_v];
-        let ldp = Ldp::new(&h, &a)?;
+        let ldp = Ldp::new(&h, &rows)?;
         Some(AxisQp {
             prediction,
             weights,
             limits,
             h,
             a,
+            rows,
             ldp,
         })
     }
@@ -157,19 +191,22 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
             ev[k] = (fv[k] - st.v_ref[k]) * w.q_v;
             c += T::lit(0.5) * ((fp[k] - st.p_ref[k]) * ep[k] + (fv[k] - st.v_ref[k]) * ev[k]);
         }
-        // f = G_p' Q e_p + G_v' Q_v e_v - D' S e_0 a_prev; G is lower triangular.
+        // f = G_p' Q e_p + G_v' Q_v e_v - D' S e_0 a_prev. Both G are Toeplitz, so
+        // (G_p' e)_j = Ts^2 (S1_j + S0_j / 2) and (G_v' e)_j = Ts S0_j with the suffix sums
+        // S0_j = sum_{k>=j} e_k and S1_j = sum_{k>=j} (k - j) e_k = S1_{j+1} + S0_{j+1}: O(N).
+        let ts = self.prediction.ts;
         let mut f = [T::zero(); N];
-        for j in 0..N {
-            let mut acc = T::zero();
-            for k in j..N {
-                acc += self.prediction.g_p[(k, j)] * ep[k] + self.prediction.g_v[(k, j)] * ev[k];
-            }
-            f[j] = acc;
+        let (mut s0p, mut s1p, mut s0v) = (T::zero(), T::zero(), T::zero());
+        for j in (0..N).rev() {
+            s1p += s0p;
+            s0p += ep[j];
+            s0v += ev[j];
+            f[j] = ts * ts * (s1p + T::lit(0.5) * s0p) + ts * s0v;
         }
         f[0] -= w.s * st.a_prev;
 
         let inf = T::one() / T::zero();
-        let du = lim.jerk * self.prediction.ts;
+        let du = lim.jerk * ts;
         let mut lo = [[-inf; N]; BLOCKS];
         let mut hi = [[inf; N]; BLOCKS];
         for k in 0..N {
@@ -199,7 +236,9 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         ws: &mut WorkingSet<T, N>,
         settings: &SolverSettings<T>,
     ) -> Solution<T, N> {
-        let mut sol = self.ldp.solve(&qp.f, &qp.lo, &qp.hi, ws, settings);
+        let mut sol = self
+            .ldp
+            .solve(&self.rows, &qp.f, &qp.lo, &qp.hi, ws, settings);
         if sol.status == SolveStatus::Solved && self.violation(qp, &sol.x) > settings.verify_tol {
             sol.status = SolveStatus::Infeasible;
             ws.clear();
@@ -210,23 +249,15 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
     /// Largest violation of a row by `a`, relative to `max(1, |bound|)`; O(N) through the
     /// structure of the rows (identity, differences, running sums).
     pub fn violation(&self, qp: &QpData<T, N>, a: &[T; N]) -> T {
-        let ts = self.prediction.ts;
-        let rel = |y: T, lo: T, hi: T| {
-            let over = (y - hi) / T::one().max(hi.abs());
-            let under = (lo - y) / T::one().max(lo.abs());
-            over.max(under)
-        };
+        let y = self.rows.apply(a);
         let mut worst = T::zero();
-        let (mut p, mut v) = (T::zero(), T::zero());
-        for k in 0..N {
-            let da = if k == 0 { a[0] } else { a[k] - a[k - 1] };
-            p += ts * v + T::lit(0.5) * ts * ts * a[k];
-            v += ts * a[k];
-            worst = worst
-                .max(rel(a[k], qp.lo[INPUT][k], qp.hi[INPUT][k]))
-                .max(rel(da, qp.lo[RATE][k], qp.hi[RATE][k]))
-                .max(rel(p, qp.lo[POSITION][k], qp.hi[POSITION][k]))
-                .max(rel(v, qp.lo[VELOCITY][k], qp.hi[VELOCITY][k]));
+        for b in 0..BLOCKS {
+            for k in 0..N {
+                let (lo, hi) = (qp.lo[b][k], qp.hi[b][k]);
+                let over = (y[b][k] - hi) / T::one().max(hi.abs());
+                let under = (lo - y[b][k]) / T::one().max(lo.abs());
+                worst = worst.max(over).max(under);
+            }
         }
         worst
     }
@@ -416,6 +447,11 @@ mod tests {
             match sol.status {
                 SolveStatus::Solved => {
                     solved += 1;
+                    let j = qp64.cost(&data, &sol.x) - data.c;
+                    assert!(
+                        (j - sol.objective).abs() < 1e-9 * (1.0 + j.abs()),
+                        "case {case}: objective"
+                    );
                     let k = qp64.kkt(&data, &sol.x, &ws);
                     assert!(k.stationarity < 1e-8, "case {case}: stationarity {k:?}");
                     assert!(k.primal < 1e-8, "case {case}: primal {k:?}");

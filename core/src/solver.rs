@@ -11,10 +11,12 @@
 //! is what makes the warm start free.
 //!
 //! # Cost bound
-//! Per call: one triangular solve and one pass over the rows, `O(BLOCKS N^2)`. Per iteration:
-//! one pass over the rows, `O(BLOCKS N^2)`, plus `O(|W|^2)` for the factor. Iterations are
+//! Per call: two triangular solves, `O(N^2)`, and one `A x`. Per iteration: building `u`
+//! from the working set, `O(|W| N)`; one triangular solve back to `a`, `O(N^2 / 2)`; one
+//! `A a` ([`Rows::apply`], O(N) for the planner's rows); and `O(|W|^2)` for the factor, with
+//! `|W| <= N`; an entering row costs `O(|W| N)` more for its Gram column. Iterations are
 //! capped by [`SolverSettings::max_iterations`], so the worst case is
-//! `max_iterations * O(BLOCKS N^2)`: the real-time bound.
+//! `max_iterations * O(N^2)`: the real-time bound.
 
 use crate::real::{dot, Real};
 use nalgebra::SMatrix;
@@ -22,6 +24,38 @@ use nalgebra::SMatrix;
 /// Row blocks of every axis QP: input bounds (eq. 6), rate bounds (eq. 7), output box (eq. 8)
 /// and speed limits.
 pub const BLOCKS: usize = 4;
+
+/// The constant constraint rows `A` of a problem: what the solver needs besides the
+/// factor. The products `A x` are the inner loop of every iteration; a problem whose rows
+/// have structure (the planner's are identity, differences and running sums: O(N) instead
+/// of O(BLOCKS N^2)) says so here, the way Clarabel takes its problem data through traits.
+pub trait Rows<T: Real, const N: usize> {
+    /// `A x`, block-wise.
+    fn apply(&self, x: &[T; N]) -> [[T; N]; BLOCKS];
+    /// `A` as dense blocks, for the factorisation at construction.
+    fn dense(&self) -> [SMatrix<T, N, N>; BLOCKS];
+}
+
+/// Rows with no structure to exploit: `A x` as dense products.
+#[derive(Clone, Debug)]
+pub struct DenseRows<T: Real, const N: usize>(pub [SMatrix<T, N, N>; BLOCKS]);
+
+impl<T: Real, const N: usize> Rows<T, N> for DenseRows<T, N> {
+    fn apply(&self, x: &[T; N]) -> [[T; N]; BLOCKS] {
+        let mut y = [[T::zero(); N]; BLOCKS];
+        for b in 0..BLOCKS {
+            for j in 0..N {
+                for i in 0..N {
+                    y[b][i] += self.0[b][(i, j)] * x[j];
+                }
+            }
+        }
+        y
+    }
+    fn dense(&self) -> [SMatrix<T, N, N>; BLOCKS] {
+        self.0
+    }
+}
 
 /// Index of a constraint row: block and row within the block.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -83,6 +117,8 @@ pub struct Solution<T, const N: usize> {
     pub iterations: u16,
     /// Rows active at the end.
     pub active: u8,
+    /// `1/2 a'Ha + f'a` at `x`, when solved.
+    pub objective: T,
 }
 
 /// The constant part of one axis QP in least-distance form.
@@ -90,8 +126,10 @@ pub struct Solution<T, const N: usize> {
 pub struct Ldp<T: Real, const N: usize> {
     /// Upper-triangular Cholesky factor, `H = R'R`.
     r: SMatrix<T, N, N>,
-    /// `m[b][i]`: row `(b, i)` of `M = A R^-1`.
-    m: [[[T; N]; N]; BLOCKS],
+    /// `mt[b][j][i] = M[(b, i), j]`, `M = A R^-1`, column-major: `u` is built from columns
+    /// of the active rows, and row dot products are needed only for the Gram column of a row
+    /// entering the working set.
+    mt: [[[T; N]; N]; BLOCKS],
     /// `1 / |m[b][i]|`, for scale-free violation tests.
     inv_norm: [[T; N]; BLOCKS],
     /// `|m[b][i]|^2`.
@@ -99,13 +137,14 @@ pub struct Ldp<T: Real, const N: usize> {
 }
 
 impl<T: Real, const N: usize> Ldp<T, N> {
-    /// Factor `H` and transform the rows `A` (block `b` is `a[b]`, one constraint per row).
+    /// Factor `H` and transform the rows `A` (block `b` is `rows.dense()[b]`).
     /// Returns `None` when `H` is not positive definite or a row of `A` is zero.
-    pub fn new(h: &SMatrix<T, N, N>, a: &[SMatrix<T, N, N>; BLOCKS]) -> Option<Self> {
+    pub fn new(h: &SMatrix<T, N, N>, rows: &impl Rows<T, N>) -> Option<Self> {
+        let a = rows.dense();
         let chol = nalgebra::Cholesky::new(*h)?;
         let l = chol.l();
         let r = l.transpose();
-        let mut m = [[[T::zero(); N]; N]; BLOCKS];
+        let mut mt = [[[T::zero(); N]; N]; BLOCKS];
         let mut inv_norm = [[T::zero(); N]; BLOCKS];
         let mut norm2 = [[T::zero(); N]; BLOCKS];
         for b in 0..BLOCKS {
@@ -123,17 +162,49 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 if n2 <= T::zero() || !n2.finite() {
                     return None;
                 }
-                m[b][i] = mi;
+                for j in 0..N {
+                    mt[b][j][i] = mi[j];
+                }
                 norm2[b][i] = n2;
                 inv_norm[b][i] = T::one() / n2.sqrt();
             }
         }
         Some(Ldp {
             r,
-            m,
+            mt,
             inv_norm,
             norm2,
         })
+    }
+
+    /// `R^-1 y`, back substitution.
+    #[inline]
+    fn back_substitute(&self, y: &[T; N]) -> [T; N] {
+        let mut x = [T::zero(); N];
+        for j in (0..N).rev() {
+            let mut acc = y[j];
+            for c in j + 1..N {
+                acc -= self.r[(j, c)] * x[c];
+            }
+            x[j] = acc / self.r[(j, j)];
+        }
+        x
+    }
+
+    /// `m_p . m_q` for two rows.
+    #[inline]
+    fn row_dot(&self, p: RowId, q: RowId) -> T {
+        let (bp, ip, bq, iq) = (
+            p.block as usize,
+            p.row as usize,
+            q.block as usize,
+            q.row as usize,
+        );
+        let mut acc = T::zero();
+        for j in 0..N {
+            acc += self.mt[bp][j][ip] * self.mt[bq][j][iq];
+        }
+        acc
     }
 
     /// Solve with the bounds `lo`, `hi` (block-wise, `-inf` / `+inf` allowed for absent bounds)
@@ -141,6 +212,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
     /// and its multipliers.
     pub fn solve(
         &self,
+        rows: &impl Rows<T, N>,
         f: &[T; N],
         lo: &[[T; N]; BLOCKS],
         hi: &[[T; N]; BLOCKS],
@@ -152,6 +224,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             status: SolveStatus::InvalidInput,
             iterations: 0,
             active: 0,
+            objective: T::zero(),
         };
         for i in 0..N {
             if !f[i].finite() {
@@ -181,14 +254,14 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             }
             v[j] = acc / self.r[(j, j)];
         }
-        // Shifted bounds of the least-distance problem.
+        // Shifted bounds of the least-distance problem: M v = A (R^-1 v).
+        let mv = rows.apply(&self.back_substitute(&v));
         let mut dlo = [[T::zero(); N]; BLOCKS];
         let mut dhi = [[T::zero(); N]; BLOCKS];
         for b in 0..BLOCKS {
             for i in 0..N {
-                let mv = dot(&self.m[b][i], &v);
-                dlo[b][i] = lo[b][i] + mv;
-                dhi[b][i] = hi[b][i] + mv;
+                dlo[b][i] = lo[b][i] + mv[b][i];
+                dhi[b][i] = hi[b][i] + mv[b][i];
             }
         }
         // A warm-start row whose active bound has become infinite cannot stay active.
@@ -211,6 +284,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         }
 
         let mut u = [T::zero(); N];
+        let mut x = [T::zero(); N];
         let mut iterations: u16 = 0;
         let mut status = SolveStatus::IterationLimit;
         // Bound: every pass either returns or makes one active-set change, and
@@ -251,30 +325,37 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             }
             ws.lambda = lam_star;
 
-            // Primal point u = -sum lambda_k s_k m_k.
+            // Primal point u = -sum lambda_k s_k m_k, and a = R^-1 (u - v).
             u = [T::zero(); N];
             for k in 0..ws.len {
                 let id = ws.id[k];
-                let mk = &self.m[id.block as usize][id.row as usize];
+                let (b, i) = (id.block as usize, id.row as usize);
                 let w = if ws.upper[k] {
                     -ws.lambda[k]
                 } else {
                     ws.lambda[k]
                 };
                 for j in 0..N {
-                    u[j] += w * mk[j];
+                    u[j] += w * self.mt[b][j][i];
                 }
             }
+            let mut uv = [T::zero(); N];
+            for j in 0..N {
+                uv[j] = u[j] - v[j];
+            }
+            x = self.back_substitute(&uv);
 
-            // Most violated row, measured as distance to its half-space.
+            // Most violated row, measured as distance to its half-space in u: since
+            // m_i u - (hi_i + m_i v) = a_i x - hi_i, the rows are evaluated on x through
+            // their structure (`Rows::apply`), not as a dense product with M.
+            let ax = rows.apply(&x);
             let mut worst = T::zero();
             let mut add: Option<(RowId, bool)> = None;
             for b in 0..BLOCKS {
                 for i in 0..N {
-                    let y = dot(&self.m[b][i], &u);
                     let s = self.inv_norm[b][i];
-                    let hi_v = (y - dhi[b][i]) * s;
-                    let lo_v = (dlo[b][i] - y) * s;
+                    let hi_v = (ax[b][i] - hi[b][i]) * s;
+                    let lo_v = (lo[b][i] - ax[b][i]) * s;
                     let (viol, upper) = if hi_v > lo_v {
                         (hi_v, true)
                     } else {
@@ -299,7 +380,6 @@ impl<T: Real, const N: usize> Ldp<T, N> {
 
             // Add it; when it depends on W, first move along the dual null-space direction
             // until a row of W leaves (or prove infeasibility: DAQP, Algorithm 1).
-            let mj = &self.m[id.block as usize][id.row as usize];
             let n2 = self.norm2[id.block as usize][id.row as usize];
             let mut lam_new = T::zero();
             // Bound: each pass removes one row from W, and W holds at most N rows.
@@ -308,7 +388,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                     |k| {
                         let idk = ws.id[k];
                         let sk = ws.upper[k] == upper;
-                        let c = dot(&self.m[idk.block as usize][idk.row as usize], mj);
+                        let c = self.row_dot(idk, id);
                         if sk {
                             c
                         } else {
@@ -353,16 +433,9 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         out.iterations = iterations;
         out.active = ws.len as u8;
         if status == SolveStatus::Solved {
-            // a = R^-1 (u - v), back substitution.
-            let mut x = [T::zero(); N];
-            for j in (0..N).rev() {
-                let mut acc = u[j] - v[j];
-                for c in j + 1..N {
-                    acc -= self.r[(j, c)] * x[c];
-                }
-                x[j] = acc / self.r[(j, j)];
-            }
             out.x = x;
+            // 1/2 a'Ha + f'a = 1/2 |u|^2 - 1/2 |v|^2.
+            out.objective = T::lit(0.5) * (dot(&u, &u) - dot(&v, &v));
         } else {
             ws.clear();
         }

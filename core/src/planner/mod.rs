@@ -638,7 +638,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             .solve(&lat_qp, &mut warm.lat, &self.settings.solver);
         count(stats, &lat_sol);
         check(lat_sol.status)?;
-        let cost = self.lon.cost(&lon_qp, &lon_sol.x) + self.lat.cost(&lat_qp, &lat_sol.x);
+        let cost = lon_sol.objective + lon_qp.c + lat_sol.objective + lat_qp.c;
         Ok(Solved {
             lon: lon_sol,
             lat: lat_sol,
