@@ -228,3 +228,173 @@ fn both_lanes_blocked_brakes_to_a_stop_behind() {
         assert_eq!(o.fallbacks, 0, "enumerated={enumerated}: fallbacks");
     }
 }
+
+fn scene_with<'a>(time: f64, ego: EgoState<f64>, obstacles: &'a [Obstacle<f64>]) -> Scene<'a, f64> {
+    Scene {
+        time,
+        ego,
+        road: Road {
+            lanes: 2,
+            lane_width: 3.0,
+            curvature: 0.0,
+        },
+        target: Target {
+            lane: 0,
+            speed: 22.0,
+        },
+        obstacles,
+    }
+}
+
+#[test]
+fn f32_planner_follows_the_f64_planner_closely() {
+    let mut p64 = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let mut p32 = Rocmpc::<f32, N, M>::new(Settings::paper()).unwrap();
+    let obs64 = [obstacle(120.0, 0.0, VehicleClass::Van)];
+    let mut ego64 = ego(22.0);
+    let mut worst = 0.0f64;
+    let mut steered = 0;
+    for step in 0..120 {
+        let t = step as f64 * 0.25;
+        let plan64 = p64.plan(&scene_with(t, ego64, &obs64)).unwrap();
+        // The f32 planner sees the same state, rounded.
+        let o = obs64[0];
+        let obs32 = [Obstacle {
+            id: o.id,
+            size: Dimensions {
+                length: o.size.length as f32,
+                width: o.size.width as f32,
+            },
+            s: AxisState {
+                p: o.s.p as f32,
+                v: o.s.v as f32,
+            },
+            d: AxisState {
+                p: o.d.p as f32,
+                v: o.d.v as f32,
+            },
+        }];
+        let ego32 = EgoState {
+            s: AxisState {
+                p: ego64.s.p as f32,
+                v: ego64.s.v as f32,
+            },
+            d: AxisState {
+                p: ego64.d.p as f32,
+                v: ego64.d.v as f32,
+            },
+        };
+        let scene32 = Scene {
+            time: t as f32,
+            ego: ego32,
+            road: Road {
+                lanes: 2,
+                lane_width: 3.0f32,
+                curvature: 0.0,
+            },
+            target: Target {
+                lane: 0,
+                speed: 22.0f32,
+            },
+            obstacles: &obs32,
+        };
+        let plan32 = p32.plan(&scene32).unwrap();
+        assert_eq!(plan32.status, plan64.status, "step {step}: verdict");
+        assert_eq!(plan32.decision, plan64.decision, "step {step}: decision");
+        assert_eq!(plan32.sides[0].1, plan64.sides[0].1, "step {step}: side");
+        steered += usize::from(plan64.decision == Decision::Steer);
+        for k in 0..N {
+            let ds = (plan32.states[k].s.p as f64 - plan64.states[k].s.p).abs();
+            let dd = (plan32.states[k].d.p as f64 - plan64.states[k].d.p).abs();
+            worst = worst.max(ds).max(dd);
+        }
+        ego64 = ego64.step(plan64.control, 0.25);
+    }
+    std::println!("f32 worst deviation {worst:e} m, final s {}, {steered} steering steps", ego64.s.p);
+    assert!(ego64.s.p > 200.0 && steered > 10, "the run must pass the obstacle");
+    // f32 carries ~7 digits; positions up to 700 m and a 5 s horizon of them.
+    assert!(worst < 0.05, "f32 plan deviates by {worst} m");
+}
+
+#[test]
+fn unavoidable_obstacle_gets_the_marked_braking_fallback() {
+    let mut p = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    // Both lanes blocked 12 m ahead at 22 m/s: no plan can stop in time.
+    let mut obs = [obstacle(17.0, 0.0, VehicleClass::Van), obstacle(17.0, 0.0, VehicleClass::Van)];
+    obs[1].d.p = 4.5;
+    obs[1].id = 8;
+    let plan = p.plan(&scene_with(0.0, ego(22.0), &obs)).unwrap();
+    assert_eq!(plan.status, PlanStatus::Fallback(FallbackReason::Infeasible));
+    assert_eq!(plan.decision, Decision::Brake);
+    // Maximum braking reached at the jerk limit, never reversing, lateral held.
+    let lim = Settings::<f64>::paper().longitudinal_limits;
+    assert!(plan.control.a_s < 0.0);
+    assert!(plan.inputs.iter().any(|u| (u.a_s - lim.a_min).abs() < 1e-12));
+    assert!(plan.states.iter().all(|s| s.s.v >= 0.0 && s.d.p == 1.5));
+    assert!(plan.states.iter().all(|s| s.s.p.is_finite() && s.d.p.is_finite()));
+}
+
+#[test]
+fn invalid_scenes_get_typed_errors_and_leave_memory_alone() {
+    use crate::input::{Field, ObstacleField};
+    let mut p = Rocmpc::<f64, N, 2>::new(Settings::paper()).unwrap();
+    let good = [obstacle(80.0, 10.0, VehicleClass::Sedan)];
+    p.plan(&scene_with(1.0, ego(22.0), &good)).unwrap();
+
+    let mut e = ego(22.0);
+    e.d.v = f64::NAN;
+    assert_eq!(p.plan(&scene_with(1.25, e, &good)), Err(InputError::NonFinite(Field::EgoVd)));
+    let mut e = ego(22.0);
+    e.s.v = -1.0;
+    assert_eq!(p.plan(&scene_with(1.25, e, &good)), Err(InputError::OutOfRange(Field::EgoVs)));
+    let mut e = ego(22.0);
+    e.d.p = 0.5;
+    assert_eq!(p.plan(&scene_with(1.25, e, &good)), Err(InputError::EgoOffRoad));
+    let mut bad = good;
+    bad[0].size.width = 0.0;
+    assert_eq!(
+        p.plan(&scene_with(1.25, ego(22.0), &bad)),
+        Err(InputError::OutOfRange(Field::Obstacle {
+            index: 0,
+            field: ObstacleField::Width
+        }))
+    );
+    let three = [good[0], good[0], good[0]];
+    assert_eq!(
+        p.plan(&scene_with(1.25, ego(22.0), &three)),
+        Err(InputError::TooManyObstacles { given: 3, capacity: 2 })
+    );
+    let mut touching = good;
+    touching[0].s.p = 3.0;
+    assert_eq!(
+        p.plan(&scene_with(1.25, ego(22.0), &touching)),
+        Err(InputError::ObstacleOverlapsHost { index: 0 })
+    );
+    assert_eq!(p.plan(&scene_with(1.0, ego(22.0), &good)), Err(InputError::TimeNotIncreasing));
+    let mut narrow = scene_with(1.25, ego(22.0), &good);
+    narrow.road.lanes = 1;
+    narrow.road.lane_width = 1.5;
+    assert_eq!(p.plan(&narrow), Err(InputError::RoadTooNarrow));
+    // Memory untouched: the next valid call still plans from the first one.
+    let plan = p.plan(&scene_with(1.25, ego(22.0), &good)).unwrap();
+    assert_eq!(plan.status, PlanStatus::Solved);
+}
+
+#[test]
+fn bad_settings_are_refused_by_name() {
+    let mut s = Settings::<f64>::paper();
+    s.ts = 0.0;
+    assert_eq!(
+        Rocmpc::<f64, N, M>::new(s).err(),
+        Some(SettingsError::Invalid {
+            field: "ts",
+            expected: "finite and > 0"
+        })
+    );
+    let mut s = Settings::<f64>::paper();
+    s.lateral.r = 0.0;
+    assert!(matches!(
+        EnumeratedMpc::<f64, N, M>::new(s),
+        Err(SettingsError::Invalid { field: "lateral", .. })
+    ));
+}
