@@ -17,7 +17,7 @@ mod rocmpc;
 mod tests;
 
 pub use enumerated::EnumeratedMpc;
-pub use rocmpc::Rocmpc;
+pub use rocmpc::{Problems, Rocmpc};
 
 pub use crate::decision::{Decision, DecisionSettings};
 pub use crate::input::InputError;
@@ -605,6 +605,32 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         warm: &mut WarmStart<T, N>,
         stats: &mut PlanStats,
     ) -> Result<Solved<T, N>, FallbackReason> {
+        let (lon_qp, lat_qp) = self.qp_data(f, bx, d_ref);
+        let lon_sol = self
+            .lon
+            .solve(&lon_qp, &mut warm.lon, &self.settings.solver);
+        count(stats, &lon_sol);
+        check(lon_sol.status)?;
+        let lat_sol = self
+            .lat
+            .solve(&lat_qp, &mut warm.lat, &self.settings.solver);
+        count(stats, &lat_sol);
+        check(lat_sol.status)?;
+        let cost = lon_sol.objective + lon_qp.c + lat_sol.objective + lat_qp.c;
+        Ok(Solved {
+            lon: lon_sol,
+            lat: lat_sol,
+            cost,
+        })
+    }
+
+    /// The data of both axis QPs for box `bx`. O(N).
+    pub fn qp_data(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        bx: &OutputBox<T, N>,
+        d_ref: &[T; N],
+    ) -> (QpData<T, N>, QpData<T, N>) {
         let lim = &self.settings.longitudinal_limits;
         let lon = AxisStep {
             z0: f.ego.s,
@@ -626,24 +652,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             a_lo: f.a_lat_lo,
             a_hi: f.a_lat_hi,
         };
-        let lon_qp: QpData<T, N> = self.lon.data(&lon);
-        let lon_sol = self
-            .lon
-            .solve(&lon_qp, &mut warm.lon, &self.settings.solver);
-        count(stats, &lon_sol);
-        check(lon_sol.status)?;
-        let lat_qp: QpData<T, N> = self.lat.data(&lat);
-        let lat_sol = self
-            .lat
-            .solve(&lat_qp, &mut warm.lat, &self.settings.solver);
-        count(stats, &lat_sol);
-        check(lat_sol.status)?;
-        let cost = lon_sol.objective + lon_qp.c + lat_sol.objective + lat_qp.c;
-        Ok(Solved {
-            lon: lon_sol,
-            lat: lat_sol,
-            cost,
-        })
+        (self.lon.data(&lon), self.lat.data(&lat))
     }
 
     /// Sides that turn a failed plan into the braking second chance: every obstacle ahead

@@ -7,7 +7,21 @@ use super::{
 use crate::input::InputError;
 use crate::model::Scene;
 use crate::output_box::reachable;
+use crate::qp::{AxisQp, QpData};
 use crate::real::Real;
+
+/// One cycle's QPs, as [`Rocmpc::problems`] returns them.
+#[derive(Clone, Copy, Debug)]
+pub struct Problems<T, const N: usize, const M: usize> {
+    /// Longitudinal QP data (`f`, bounds, constant).
+    pub lon: QpData<T, N>,
+    /// Lateral QP data.
+    pub lat: QpData<T, N>,
+    /// The box, in the planning frame (`s` relative to the host).
+    pub output_box: super::OutputBox<T, N>,
+    /// Side per obstacle, in slice order.
+    pub sides: [Side; M],
+}
 
 /// The ROCMPC planner with horizon `N` and obstacle capacity `M`.
 ///
@@ -44,6 +58,31 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
             engine: Engine::new(settings)?,
             warm: WarmStart::default(),
         })
+    }
+
+    /// The two axis QPs that [`Planner::plan`] would solve first for this scene (before any
+    /// braking second chance), with the box and sides they come from. Not on the planning
+    /// path: for cross-checks and for dumping problems to other solvers. Call it before
+    /// `plan`, which advances the planner's memory.
+    ///
+    /// # Errors
+    /// The same [`InputError`]s as `plan`.
+    pub fn problems(&self, scene: &Scene<'_, T>) -> Result<Problems<T, N, M>, InputError> {
+        let f = self.engine.frame(scene)?;
+        let sides = self.choose_sides(&f);
+        let output_box = self.engine.output_box(&f, &sides, true);
+        let (lon, lat) = self.engine.qp_data(&f, &output_box, &[f.lane_d; N]);
+        Ok(Problems {
+            lon,
+            lat,
+            output_box,
+            sides,
+        })
+    }
+
+    /// The constant parts of the two axis QPs: Hessians and rows.
+    pub fn axes(&self) -> (&AxisQp<T, N>, &AxisQp<T, N>) {
+        (&self.engine.lon, &self.engine.lat)
     }
 
     fn choose_sides(&self, f: &Frame<'_, T, N, M>) -> [Side; M] {

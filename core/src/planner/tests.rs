@@ -310,8 +310,14 @@ fn f32_planner_follows_the_f64_planner_closely() {
         }
         ego64 = ego64.step(plan64.control, 0.25);
     }
-    std::println!("f32 worst deviation {worst:e} m, final s {}, {steered} steering steps", ego64.s.p);
-    assert!(ego64.s.p > 200.0 && steered > 10, "the run must pass the obstacle");
+    std::println!(
+        "f32 worst deviation {worst:e} m, final s {}, {steered} steering steps",
+        ego64.s.p
+    );
+    assert!(
+        ego64.s.p > 200.0 && steered > 10,
+        "the run must pass the obstacle"
+    );
     // f32 carries ~7 digits; positions up to 700 m and a 5 s horizon of them.
     assert!(worst < 0.05, "f32 plan deviates by {worst} m");
 }
@@ -320,18 +326,30 @@ fn f32_planner_follows_the_f64_planner_closely() {
 fn unavoidable_obstacle_gets_the_marked_braking_fallback() {
     let mut p = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
     // Both lanes blocked 12 m ahead at 22 m/s: no plan can stop in time.
-    let mut obs = [obstacle(17.0, 0.0, VehicleClass::Van), obstacle(17.0, 0.0, VehicleClass::Van)];
+    let mut obs = [
+        obstacle(17.0, 0.0, VehicleClass::Van),
+        obstacle(17.0, 0.0, VehicleClass::Van),
+    ];
     obs[1].d.p = 4.5;
     obs[1].id = 8;
     let plan = p.plan(&scene_with(0.0, ego(22.0), &obs)).unwrap();
-    assert_eq!(plan.status, PlanStatus::Fallback(FallbackReason::Infeasible));
+    assert_eq!(
+        plan.status,
+        PlanStatus::Fallback(FallbackReason::Infeasible)
+    );
     assert_eq!(plan.decision, Decision::Brake);
     // Maximum braking reached at the jerk limit, never reversing, lateral held.
     let lim = Settings::<f64>::paper().longitudinal_limits;
     assert!(plan.control.a_s < 0.0);
-    assert!(plan.inputs.iter().any(|u| (u.a_s - lim.a_min).abs() < 1e-12));
+    assert!(plan
+        .inputs
+        .iter()
+        .any(|u| (u.a_s - lim.a_min).abs() < 1e-12));
     assert!(plan.states.iter().all(|s| s.s.v >= 0.0 && s.d.p == 1.5));
-    assert!(plan.states.iter().all(|s| s.s.p.is_finite() && s.d.p.is_finite()));
+    assert!(plan
+        .states
+        .iter()
+        .all(|s| s.s.p.is_finite() && s.d.p.is_finite()));
 }
 
 #[test]
@@ -343,13 +361,22 @@ fn invalid_scenes_get_typed_errors_and_leave_memory_alone() {
 
     let mut e = ego(22.0);
     e.d.v = f64::NAN;
-    assert_eq!(p.plan(&scene_with(1.25, e, &good)), Err(InputError::NonFinite(Field::EgoVd)));
+    assert_eq!(
+        p.plan(&scene_with(1.25, e, &good)),
+        Err(InputError::NonFinite(Field::EgoVd))
+    );
     let mut e = ego(22.0);
     e.s.v = -1.0;
-    assert_eq!(p.plan(&scene_with(1.25, e, &good)), Err(InputError::OutOfRange(Field::EgoVs)));
+    assert_eq!(
+        p.plan(&scene_with(1.25, e, &good)),
+        Err(InputError::OutOfRange(Field::EgoVs))
+    );
     let mut e = ego(22.0);
     e.d.p = 0.5;
-    assert_eq!(p.plan(&scene_with(1.25, e, &good)), Err(InputError::EgoOffRoad));
+    assert_eq!(
+        p.plan(&scene_with(1.25, e, &good)),
+        Err(InputError::EgoOffRoad)
+    );
     let mut bad = good;
     bad[0].size.width = 0.0;
     assert_eq!(
@@ -362,7 +389,10 @@ fn invalid_scenes_get_typed_errors_and_leave_memory_alone() {
     let three = [good[0], good[0], good[0]];
     assert_eq!(
         p.plan(&scene_with(1.25, ego(22.0), &three)),
-        Err(InputError::TooManyObstacles { given: 3, capacity: 2 })
+        Err(InputError::TooManyObstacles {
+            given: 3,
+            capacity: 2
+        })
     );
     let mut touching = good;
     touching[0].s.p = 3.0;
@@ -370,7 +400,10 @@ fn invalid_scenes_get_typed_errors_and_leave_memory_alone() {
         p.plan(&scene_with(1.25, ego(22.0), &touching)),
         Err(InputError::ObstacleOverlapsHost { index: 0 })
     );
-    assert_eq!(p.plan(&scene_with(1.0, ego(22.0), &good)), Err(InputError::TimeNotIncreasing));
+    assert_eq!(
+        p.plan(&scene_with(1.0, ego(22.0), &good)),
+        Err(InputError::TimeNotIncreasing)
+    );
     let mut narrow = scene_with(1.25, ego(22.0), &good);
     narrow.road.lanes = 1;
     narrow.road.lane_width = 1.5;
@@ -395,6 +428,9 @@ fn bad_settings_are_refused_by_name() {
     s.lateral.r = 0.0;
     assert!(matches!(
         EnumeratedMpc::<f64, N, M>::new(s),
-        Err(SettingsError::Invalid { field: "lateral", .. })
+        Err(SettingsError::Invalid {
+            field: "lateral",
+            ..
+        })
     ));
 }

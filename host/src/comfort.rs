@@ -1,0 +1,341 @@
+//! Passenger comfort by ISO 2631-1 (section 3 of the paper, eq. 9-10, Tables 1-2).
+//!
+//! Two modes, and the report says which is which:
+//! - **Standard.** The frequency weightings of ISO 2631-1 are *filters*, not constants
+//!   (NOTES.md): W_d for x and y, W_k for z, each the cascade of the band limit (Butterworth
+//!   high-pass at 0.4 Hz and low-pass at 100 Hz), the acceleration-velocity transition and,
+//!   for W_k, the upward step, with the parameters of the standard's Table 3 (annex A). Each
+//!   second-order section is discretised by the bilinear transform with the frequency
+//!   pre-warped to the section's own corner, at the simulation rate. The weighted signals give
+//!   a running r.m.s. over 1 s (the standard's running r.m.s. method), and a_w combines the
+//!   axes by eq. 10 with the multiplying factors k (seated comfort: 1, 1, 1; the paper's 1.4 is
+//!   the standard's factor for health, a setting here).
+//! - **Paper.** Eq. 10 as the paper uses it: the unfiltered accelerations with constant
+//!   weights 1.4, 1.4 and 1.0.
+//!
+//! Either a_w is scored per output step by Table 2. Table 2's bands overlap (0.5-1 and
+//! 0.8-1.6, ...); the rule here takes the upper limits 0.315, 0.63, 1.0, 1.6, 2.5 m/s^2 as
+//! the boundaries, each band closed below: a_w < 0.315 scores 10, a_w < 0.63 scores 8,
+//! a_w < 1.0 scores 6, a_w < 1.6 scores 4, a_w < 2.5 scores 2, else 0.
+
+use std::f64::consts::PI;
+
+/// Score of one a_w by Table 2, with the upper-limit rule above.
+pub fn score(a_w: f64) -> u8 {
+    const BANDS: [(f64, u8); 5] = [(0.315, 10), (0.63, 8), (1.0, 6), (1.6, 4), (2.5, 2)];
+    BANDS
+        .iter()
+        .find(|(limit, _)| a_w < *limit)
+        .map_or(0, |(_, s)| *s)
+}
+
+/// One second-order section, transposed direct form II.
+#[derive(Clone, Copy, Debug)]
+struct Biquad {
+    b: [f64; 3],
+    a: [f64; 2],
+    z: [f64; 2],
+}
+
+impl Biquad {
+    /// Bilinear transform of `(B0 + B1 s + B2 s^2) / (A0 + A1 s + A2 s^2)`, exact at
+    /// angular frequency `warp`.
+    fn bilinear(bn: [f64; 3], an: [f64; 3], warp: f64, fs: f64) -> Self {
+        let k = warp / (warp / (2.0 * fs)).tan();
+        let k2 = k * k;
+        let num = [
+            bn[0] + bn[1] * k + bn[2] * k2,
+            2.0 * bn[0] - 2.0 * bn[2] * k2,
+            bn[0] - bn[1] * k + bn[2] * k2,
+        ];
+        let den = [
+            an[0] + an[1] * k + an[2] * k2,
+            2.0 * an[0] - 2.0 * an[2] * k2,
+            an[0] - an[1] * k + an[2] * k2,
+        ];
+        Biquad {
+            b: [num[0] / den[0], num[1] / den[0], num[2] / den[0]],
+            a: [den[1] / den[0], den[2] / den[0]],
+            z: [0.0; 2],
+        }
+    }
+
+    fn step(&mut self, x: f64) -> f64 {
+        let y = self.b[0] * x + self.z[0];
+        self.z[0] = self.b[1] * x - self.a[0] * y + self.z[1];
+        self.z[1] = self.b[2] * x - self.a[1] * y;
+        y
+    }
+
+    /// |H(e^{j w / fs})|.
+    fn gain(&self, f: f64, fs: f64) -> f64 {
+        let w = 2.0 * PI * f / fs;
+        // z^-1 = e^{-jw}
+        let (c1, s1) = ((-w).cos(), (-w).sin());
+        let (c2, s2) = ((-2.0 * w).cos(), (-2.0 * w).sin());
+        let nr = self.b[0] + self.b[1] * c1 + self.b[2] * c2;
+        let ni = self.b[1] * s1 + self.b[2] * s2;
+        let dr = 1.0 + self.a[0] * c1 + self.a[1] * c2;
+        let di = self.a[0] * s1 + self.a[1] * s2;
+        ((nr * nr + ni * ni) / (dr * dr + di * di)).sqrt()
+    }
+}
+
+/// Which weighting of ISO 2631-1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Weighting {
+    /// Horizontal (x, y), seated.
+    Wd,
+    /// Vertical (z), seated.
+    Wk,
+}
+
+/// A frequency-weighting filter at sampling rate `fs`.
+#[derive(Clone, Debug)]
+pub struct WeightingFilter {
+    sections: Vec<Biquad>,
+    fs: f64,
+}
+
+impl WeightingFilter {
+    /// Build `w` for sampling rate `fs` (Hz). Parameters: ISO 2631-1 Table 3 / annex A.
+    pub fn new(w: Weighting, fs: f64) -> Self {
+        let om = |f: f64| 2.0 * PI * f;
+        let (w1, w2) = (om(0.4), om(100.0));
+        let sqrt2 = std::f64::consts::SQRT_2;
+        let mut sections = vec![
+            // Band limit: high-pass s^2 / (s^2 + sqrt2 w1 s + w1^2).
+            Biquad::bilinear([0.0, 0.0, 1.0], [w1 * w1, sqrt2 * w1, 1.0], w1, fs),
+            // Band limit: low-pass w2^2 / (s^2 + sqrt2 w2 s + w2^2). Above Nyquist it cannot be
+            // represented; it is then left out (its gain below 20 Hz differs from 1 by < 0.02 %).
+        ];
+        if fs > 2.0 * 100.0 {
+            sections.push(Biquad::bilinear(
+                [w2 * w2, 0.0, 0.0],
+                [w2 * w2, sqrt2 * w2, 1.0],
+                w2,
+                fs,
+            ));
+        }
+        match w {
+            Weighting::Wd => {
+                let (w3, w4, q4) = (om(2.0), om(2.0), 0.63);
+                sections.push(Biquad::bilinear(
+                    [w4 * w4, w4 * w4 / w3, 0.0],
+                    [w4 * w4, w4 / q4, 1.0],
+                    w4,
+                    fs,
+                ));
+            }
+            Weighting::Wk => {
+                let (w3, w4, q4) = (om(12.5), om(12.5), 0.63);
+                let (w5, q5, w6, q6) = (om(2.37), 0.91, om(3.35), 0.91);
+                sections.push(Biquad::bilinear(
+                    [w4 * w4, w4 * w4 / w3, 0.0],
+                    [w4 * w4, w4 / q4, 1.0],
+                    w4,
+                    fs,
+                ));
+                sections.push(Biquad::bilinear(
+                    [w5 * w5, w5 / q5, 1.0],
+                    [w6 * w6, w6 / q6, 1.0],
+                    (w5 * w6).sqrt(),
+                    fs,
+                ));
+            }
+        }
+        WeightingFilter { sections, fs }
+    }
+
+    /// Filter one sample.
+    pub fn step(&mut self, x: f64) -> f64 {
+        self.sections.iter_mut().fold(x, |acc, s| s.step(acc))
+    }
+
+    /// Gain of the discrete filter at `f` Hz.
+    pub fn gain(&self, f: f64) -> f64 {
+        self.sections.iter().map(|s| s.gain(f, self.fs)).product()
+    }
+}
+
+/// Running r.m.s. over a fixed window (ISO 2631-1, running r.m.s. method).
+#[derive(Clone, Debug)]
+struct RunningRms {
+    buf: Vec<f64>,
+    next: usize,
+    sum: f64,
+    filled: usize,
+}
+
+impl RunningRms {
+    fn new(n: usize) -> Self {
+        RunningRms {
+            buf: vec![0.0; n.max(1)],
+            next: 0,
+            sum: 0.0,
+            filled: 0,
+        }
+    }
+
+    fn push(&mut self, x: f64) -> f64 {
+        let sq = x * x;
+        self.sum += sq - self.buf[self.next];
+        self.buf[self.next] = sq;
+        self.next = (self.next + 1) % self.buf.len();
+        self.filled = (self.filled + 1).min(self.buf.len());
+        (self.sum.max(0.0) / self.filled as f64).sqrt()
+    }
+}
+
+/// Multiplying factors `k` of eq. 10.
+#[derive(Clone, Copy, Debug)]
+pub struct Factors {
+    /// x.
+    pub kx: f64,
+    /// y.
+    pub ky: f64,
+    /// z.
+    pub kz: f64,
+}
+
+impl Factors {
+    /// Seated comfort, ISO 2631-1 section 8.2: 1, 1, 1.
+    pub const COMFORT: Factors = Factors {
+        kx: 1.0,
+        ky: 1.0,
+        kz: 1.0,
+    };
+    /// The paper's constants (the standard's factors for health).
+    pub const PAPER: Factors = Factors {
+        kx: 1.4,
+        ky: 1.4,
+        kz: 1.0,
+    };
+}
+
+/// Both comfort measures, sample by sample.
+#[derive(Clone, Debug)]
+pub struct Comfort {
+    fx: WeightingFilter,
+    fy: WeightingFilter,
+    fz: WeightingFilter,
+    rx: RunningRms,
+    ry: RunningRms,
+    rz: RunningRms,
+    factors: Factors,
+}
+
+/// a_w of one sample, both modes.
+#[derive(Clone, Copy, Debug)]
+pub struct ComfortSample {
+    /// Standard: filtered, running r.m.s. over 1 s, factors applied.
+    pub a_w: f64,
+    /// Paper: unfiltered, constant weights.
+    pub a_w_paper: f64,
+}
+
+impl Comfort {
+    /// At sampling rate `fs` with factors `factors` for the standard mode.
+    pub fn new(fs: f64, factors: Factors) -> Self {
+        let n = (fs * 1.0).round() as usize;
+        Comfort {
+            fx: WeightingFilter::new(Weighting::Wd, fs),
+            fy: WeightingFilter::new(Weighting::Wd, fs),
+            fz: WeightingFilter::new(Weighting::Wk, fs),
+            rx: RunningRms::new(n),
+            ry: RunningRms::new(n),
+            rz: RunningRms::new(n),
+            factors,
+        }
+    }
+
+    /// Feed one sample of the accelerations the passenger feels, m/s^2.
+    pub fn push(&mut self, ax: f64, ay: f64, az: f64) -> ComfortSample {
+        let wx = self.rx.push(self.fx.step(ax));
+        let wy = self.ry.push(self.fy.step(ay));
+        let wz = self.rz.push(self.fz.step(az));
+        let k = self.factors;
+        let p = Factors::PAPER;
+        ComfortSample {
+            a_w: ((k.kx * wx).powi(2) + (k.ky * wy).powi(2) + (k.kz * wz).powi(2)).sqrt(),
+            a_w_paper: ((p.kx * ax).powi(2) + (p.ky * ay).powi(2) + (p.kz * az).powi(2)).sqrt(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// ISO 2631-1 Table 3, weighting factors (x 1000) at one-third-octave centres.
+    const WK: [(f64, f64); 8] = [
+        (0.5, 418.0),
+        (1.0, 482.0),
+        (2.0, 531.0),
+        (4.0, 967.0),
+        (6.3, 1054.0),
+        (8.0, 1036.0),
+        (12.5, 902.0),
+        (16.0, 768.0),
+    ];
+    const WD: [(f64, f64); 8] = [
+        (0.5, 853.0),
+        (1.0, 1011.0),
+        (1.6, 968.0),
+        (2.0, 890.0),
+        (4.0, 512.0),
+        (8.0, 253.0),
+        (12.5, 161.0),
+        (16.0, 125.0),
+    ];
+
+    #[test]
+    fn discrete_weightings_match_the_standards_table_within_2_percent() {
+        for fs in [400.0, 1000.0] {
+            for (w, table) in [(Weighting::Wk, &WK), (Weighting::Wd, &WD)] {
+                let filter = WeightingFilter::new(w, fs);
+                for &(f, want) in table.iter() {
+                    let got = filter.gain(f) * 1000.0;
+                    let err = (got - want).abs() / want;
+                    assert!(
+                        err < 0.02,
+                        "{w:?} at {f} Hz, fs {fs}: {got:.1} vs {want} ({:.2} %)",
+                        err * 100.0
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn filter_gain_is_what_a_sine_comes_out_with() {
+        // Drive W_d with a 1 Hz sine for 20 s and compare the steady-state r.m.s.
+        let fs = 400.0;
+        let mut f = WeightingFilter::new(Weighting::Wd, fs);
+        let (mut sum, mut n) = (0.0, 0);
+        for i in 0..(20.0 * fs) as usize {
+            let t = i as f64 / fs;
+            let y = f.step((2.0 * PI * t).sin());
+            if t > 10.0 {
+                sum += y * y;
+                n += 1;
+            }
+        }
+        let rms = (sum / n as f64).sqrt();
+        let want = f.gain(1.0) / 2f64.sqrt();
+        assert!((rms - want).abs() / want < 0.01, "{rms} vs {want}");
+    }
+
+    #[test]
+    fn table_2_scores_with_the_upper_limit_rule() {
+        assert_eq!(score(0.0), 10);
+        assert_eq!(score(0.314), 10);
+        assert_eq!(score(0.315), 8);
+        assert_eq!(score(0.7), 6);
+        assert_eq!(score(0.99), 6);
+        assert_eq!(score(1.0), 4);
+        assert_eq!(score(2.0), 2);
+        assert_eq!(score(2.5), 0);
+        assert_eq!(score(9.0), 0);
+    }
+}

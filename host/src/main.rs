@@ -1,0 +1,2 @@
+//! The `rocmpc` command.
+fn main() {}

@@ -1,0 +1,487 @@
+//! Scenario files: one TOML file per scenario, the paper's whole set shipped in
+//! `host/scenarios/`. The format is documented in the README; every field is checked, and a
+//! bad file gets an error that names the file, the field and what was expected.
+
+use rocmpc_core::{Dimensions, VehicleClass};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Where the shipped scenarios live.
+pub fn shipped_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios")
+}
+
+/// A scenario file could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The TOML does not match the schema (the message names the key and the expected type).
+    #[error("{file}: {message}")]
+    Parse {
+        /// The file.
+        file: String,
+        /// Parser message with line, column, key and expectation.
+        message: String,
+    },
+    /// A value is of the right type but not usable.
+    #[error("{file}: field `{field}`: expected {expected}, found {found}")]
+    Invalid {
+        /// The file.
+        file: String,
+        /// Dotted path of the field.
+        field: String,
+        /// What it must be.
+        expected: String,
+        /// What it is.
+        found: String,
+    },
+}
+
+/// Scenario family, for grouping in the report (the paper's tables).
+#[derive(
+    Clone, Copy, Debug, Deserialize, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Family {
+    /// Scenario 1, stationary obstacle (Table 4).
+    Stationary,
+    /// Scenario 2, obstacle straight ahead at constant speed (Table 5).
+    Straight,
+    /// Scenario 3, cut-in.
+    CutIn,
+    /// Scenario 4, cut-out.
+    CutOut,
+    /// Curved road, scenarios 2-4 (Table 8).
+    Curved,
+    /// Three obstacles (Table 10).
+    Multi,
+    /// Three-lane road.
+    ThreeLane,
+    /// Steer-or-brake decision (Table 11).
+    Braking,
+}
+
+/// Vehicle class as written in a file.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Class {
+    /// Passenger car.
+    PassengerCar,
+    /// Luxury sedan.
+    Sedan,
+    /// Commercial van.
+    Van,
+}
+
+impl From<Class> for VehicleClass {
+    fn from(c: Class) -> Self {
+        match c {
+            Class::PassengerCar => VehicleClass::PassengerCar,
+            Class::Sedan => VehicleClass::Sedan,
+            Class::Van => VehicleClass::Van,
+        }
+    }
+}
+
+/// How an obstacle moves.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum Behaviour {
+    /// Does not move.
+    Stationary,
+    /// Constant speed in its lane.
+    Straight,
+    /// Changes from its lane into `target_lane` (the host's) during the change window.
+    CutIn,
+    /// Changes out of the host's lane into `target_lane` during the change window.
+    CutOut,
+}
+
+/// `[road]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoadSpec {
+    /// Length, m (for plots; the simulation does not stop at the end).
+    pub length_m: f64,
+    /// Number of lanes.
+    pub lanes: u8,
+    /// Lane width, m.
+    pub lane_width_m: f64,
+    /// Curvature of the reference line, 1/m (positive turns left).
+    #[serde(default)]
+    pub curvature_per_m: f64,
+    /// Road profile roughness for the vertical model: RMS height, m.
+    #[serde(default = "default_roughness")]
+    pub roughness_rms_m: f64,
+}
+
+fn default_roughness() -> f64 {
+    0.003
+}
+
+/// `[host]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HostSpec {
+    /// Vehicle class; or give `length_m` and `width_m`.
+    pub class: Option<Class>,
+    /// Explicit length, m.
+    pub length_m: Option<f64>,
+    /// Explicit width, m.
+    pub width_m: Option<f64>,
+    /// Initial and cruise speed, km/h.
+    pub speed_kmh: f64,
+    /// Initial and target lane (0 = rightmost).
+    pub lane: u8,
+}
+
+/// `[[obstacles]]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    /// Vehicle class; or give `length_m` and `width_m`.
+    pub class: Option<Class>,
+    /// Explicit length, m.
+    pub length_m: Option<f64>,
+    /// Explicit width, m.
+    pub width_m: Option<f64>,
+    /// Initial longitudinal position of its centre, m (host starts at 0).
+    pub s_m: f64,
+    /// Initial lane.
+    pub lane: u8,
+    /// Speed, km/h.
+    pub speed_kmh: f64,
+    /// Motion.
+    pub behaviour: Behaviour,
+    /// Lane it changes into (cut-in, cut-out).
+    pub target_lane: Option<u8>,
+    /// When the lane change starts, s.
+    #[serde(default)]
+    pub change_start_s: f64,
+    /// How long it takes, s.
+    #[serde(default = "default_change")]
+    pub change_duration_s: f64,
+}
+
+fn default_change() -> f64 {
+    3.0
+}
+
+/// `[planner]`: overrides of the paper's settings.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerSpec {
+    /// Horizon N: one of 10, 20, 30, 50.
+    pub horizon: Option<usize>,
+    /// Sampling time, s.
+    pub ts_s: Option<f64>,
+    /// Lateral acceleration limit, m/s^2.
+    pub lateral_accel_limit: Option<f64>,
+    /// Brake below this TTC, s.
+    pub ttc_threshold_s: Option<f64>,
+    /// Brake above this overlap (fraction).
+    pub overlap_threshold: Option<f64>,
+}
+
+/// `[paper]`: the values the paper reports for this case, printed beside ours.
+#[derive(Clone, Debug, Default, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperRef {
+    /// Table number.
+    pub table: u8,
+    /// Row or column label in that table.
+    pub label: String,
+    /// MPC step time, ms (MATLAB).
+    pub mpc_ms: Option<f64>,
+    /// ROCMPC step time, ms (MATLAB).
+    pub rocmpc_ms: Option<f64>,
+    /// Decision the paper reports for MPC.
+    pub mpc_decision: Option<String>,
+    /// Decision the paper reports for ROCMPC.
+    pub rocmpc_decision: Option<String>,
+}
+
+/// `[expect]`: what a correct run must show (tests and the report check it).
+#[derive(Clone, Debug, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Expect {
+    /// Avoidance is possible: a collision is a failure.
+    #[serde(default = "yes")]
+    pub avoidable: bool,
+    /// Decision ROCMPC must take at some step ("steer" or "brake").
+    pub rocmpc_decision: Option<String>,
+    /// Decision MPC must take at some step.
+    pub mpc_decision: Option<String>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl Default for Expect {
+    fn default() -> Self {
+        Expect {
+            avoidable: true,
+            rocmpc_decision: None,
+            mpc_decision: None,
+        }
+    }
+}
+
+/// One scenario file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name, unique among the shipped files.
+    pub name: String,
+    /// One line for people.
+    pub description: String,
+    /// Family, for the report.
+    pub family: Family,
+    /// Planning steps to simulate (paper: 120 for scenario 1, 180 otherwise).
+    pub steps: usize,
+    /// Road.
+    pub road: RoadSpec,
+    /// Host vehicle.
+    pub host: HostSpec,
+    /// Obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
+    /// Planner overrides.
+    #[serde(default)]
+    pub planner: PlannerSpec,
+    /// The paper's values for this case.
+    pub paper: Option<PaperRef>,
+    /// What a correct run shows.
+    #[serde(default)]
+    pub expect: Expect,
+}
+
+/// Horizons the host has planners compiled for.
+pub const HORIZONS: [usize; 4] = [10, 20, 30, 50];
+/// Obstacle capacity of the host's planners.
+pub const CAPACITY: usize = 8;
+
+fn dims(class: Option<Class>, l: Option<f64>, w: Option<f64>) -> Option<Dimensions<f64>> {
+    match (class, l, w) {
+        (_, Some(length), Some(width)) => Some(Dimensions { length, width }),
+        (Some(c), None, None) => Some(VehicleClass::from(c).dimensions()),
+        _ => None,
+    }
+}
+
+impl HostSpec {
+    /// Footprint.
+    pub fn size(&self) -> Dimensions<f64> {
+        dims(self.class, self.length_m, self.width_m)
+            .unwrap_or(VehicleClass::PassengerCar.dimensions())
+    }
+}
+
+impl ObstacleSpec {
+    /// Footprint.
+    pub fn size(&self) -> Dimensions<f64> {
+        dims(self.class, self.length_m, self.width_m)
+            .unwrap_or(VehicleClass::PassengerCar.dimensions())
+    }
+}
+
+impl Scenario {
+    /// Read and check a file.
+    ///
+    /// # Errors
+    /// [`ScenarioError`] naming the file, the field and what was expected.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        Self::parse(&text, &file)
+    }
+
+    /// Parse and check TOML text; `file` names it in errors.
+    ///
+    /// # Errors
+    /// [`ScenarioError`] naming the file, the field and what was expected.
+    pub fn parse(text: &str, file: &str) -> Result<Self, ScenarioError> {
+        let sc: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            file: file.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        sc.check(file)?;
+        Ok(sc)
+    }
+
+    fn check(&self, file: &str) -> Result<(), ScenarioError> {
+        let bad = |field: &str, expected: &str, found: String| ScenarioError::Invalid {
+            file: file.to_string(),
+            field: field.to_string(),
+            expected: expected.to_string(),
+            found,
+        };
+        let range = |field: &str, x: f64, lo: f64, hi: f64| {
+            if x.is_finite() && x >= lo && x <= hi {
+                Ok(())
+            } else {
+                Err(bad(
+                    field,
+                    &format!("a number in [{lo}, {hi}]"),
+                    format!("{x}"),
+                ))
+            }
+        };
+        if self.steps == 0 || self.steps > 100_000 {
+            return Err(bad("steps", "1 ..= 100000", self.steps.to_string()));
+        }
+        range("road.length_m", self.road.length_m, 1.0, 1e5)?;
+        if !(1..=8).contains(&self.road.lanes) {
+            return Err(bad("road.lanes", "1 ..= 8", self.road.lanes.to_string()));
+        }
+        range("road.lane_width_m", self.road.lane_width_m, 2.0, 6.0)?;
+        range(
+            "road.curvature_per_m",
+            self.road.curvature_per_m,
+            -0.02,
+            0.02,
+        )?;
+        range("road.roughness_rms_m", self.road.roughness_rms_m, 0.0, 0.05)?;
+        if dims(self.host.class, self.host.length_m, self.host.width_m).is_none() {
+            return Err(bad(
+                "host.class",
+                "a class, or both length_m and width_m",
+                "neither".into(),
+            ));
+        }
+        range("host.speed_kmh", self.host.speed_kmh, 0.0, 200.0)?;
+        if self.host.lane >= self.road.lanes {
+            return Err(bad(
+                "host.lane",
+                "a lane of the road",
+                self.host.lane.to_string(),
+            ));
+        }
+        if self.obstacles.len() > CAPACITY {
+            return Err(bad(
+                "obstacles",
+                &format!("at most {CAPACITY}"),
+                self.obstacles.len().to_string(),
+            ));
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            let f = |name: &str| format!("obstacles[{i}].{name}");
+            if dims(o.class, o.length_m, o.width_m).is_none() {
+                return Err(bad(
+                    &f("class"),
+                    "a class, or both length_m and width_m",
+                    "neither".into(),
+                ));
+            }
+            range(&f("s_m"), o.s_m, -1e4, 1e4)?;
+            range(&f("speed_kmh"), o.speed_kmh, 0.0, 200.0)?;
+            if o.lane >= self.road.lanes {
+                return Err(bad(&f("lane"), "a lane of the road", o.lane.to_string()));
+            }
+            match (o.behaviour, o.target_lane) {
+                (Behaviour::CutIn | Behaviour::CutOut, None) => {
+                    return Err(bad(
+                        &f("target_lane"),
+                        "a lane for a cut-in or cut-out",
+                        "none".into(),
+                    ))
+                }
+                (_, Some(t)) if t >= self.road.lanes => {
+                    return Err(bad(&f("target_lane"), "a lane of the road", t.to_string()))
+                }
+                _ => {}
+            }
+            if o.behaviour == Behaviour::Stationary && o.speed_kmh != 0.0 {
+                return Err(bad(
+                    &f("speed_kmh"),
+                    "0 for a stationary obstacle",
+                    o.speed_kmh.to_string(),
+                ));
+            }
+            range(&f("change_start_s"), o.change_start_s, 0.0, 1e4)?;
+            range(&f("change_duration_s"), o.change_duration_s, 0.5, 30.0)?;
+        }
+        if let Some(n) = self.planner.horizon {
+            if !HORIZONS.contains(&n) {
+                return Err(bad(
+                    "planner.horizon",
+                    "one of 10, 20, 30, 50",
+                    n.to_string(),
+                ));
+            }
+        }
+        if let Some(ts) = self.planner.ts_s {
+            range("planner.ts_s", ts, 0.01, 1.0)?;
+        }
+        if let Some(a) = self.planner.lateral_accel_limit {
+            range("planner.lateral_accel_limit", a, 0.1, 10.0)?;
+        }
+        if let Some(t) = self.planner.ttc_threshold_s {
+            range("planner.ttc_threshold_s", t, 0.0, 10.0)?;
+        }
+        if let Some(o) = self.planner.overlap_threshold {
+            range("planner.overlap_threshold", o, 0.0, 1.0)?;
+        }
+        for (field, d) in [
+            ("expect.rocmpc_decision", &self.expect.rocmpc_decision),
+            ("expect.mpc_decision", &self.expect.mpc_decision),
+        ] {
+            if let Some(d) = d {
+                if d != "steer" && d != "brake" {
+                    return Err(bad(field, "\"steer\" or \"brake\"", format!("{d:?}")));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The horizon to plan with.
+    pub fn horizon(&self) -> usize {
+        self.planner.horizon.unwrap_or(20)
+    }
+}
+
+/// Every shipped scenario, sorted by file name.
+///
+/// # Errors
+/// The first file that fails to load.
+pub fn shipped() -> Result<Vec<(PathBuf, Scenario)>, ScenarioError> {
+    let dir = shipped_dir();
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map_err(|source| ScenarioError::Io {
+            file: dir.display().to_string(),
+            source,
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    paths.sort();
+    paths
+        .into_iter()
+        .map(|p| Scenario::load(&p).map(|s| (p, s)))
+        .collect()
+}
+
+/// Find a shipped scenario by name, or load a path.
+///
+/// # Errors
+/// [`ScenarioError`] when neither a shipped name nor a readable file.
+pub fn resolve(name_or_path: &str) -> Result<Scenario, ScenarioError> {
+    let p = Path::new(name_or_path);
+    if p.exists() {
+        return Scenario::load(p);
+    }
+    let candidate = shipped_dir().join(format!("{name_or_path}.toml"));
+    Scenario::load(&candidate)
+}
