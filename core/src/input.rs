@@ -73,7 +73,8 @@ pub enum InputError {
     },
     /// The road is not wider than the host.
     RoadTooNarrow,
-    /// The host's footprint leaves the road.
+    /// The host's centre is off the road (a footprint partly over an edge is still planned
+    /// for: that is when a plan back is needed most).
     EgoOffRoad,
     /// The obstacle's footprint already intersects the host's.
     ObstacleOverlapsHost {
@@ -93,7 +94,7 @@ impl fmt::Display for InputError {
                 write!(f, "{given} obstacles given, capacity is {capacity}")
             }
             InputError::RoadTooNarrow => write!(f, "road is not wider than the host"),
-            InputError::EgoOffRoad => write!(f, "host footprint is outside the road edges"),
+            InputError::EgoOffRoad => write!(f, "host centre is off the road"),
             InputError::ObstacleOverlapsHost { index } => {
                 write!(f, "obstacle {index} already overlaps the host")
             }
@@ -148,8 +149,7 @@ pub fn validate<T: Real>(
     if road.width() <= host.width {
         return Err(InputError::RoadTooNarrow);
     }
-    let half_w = T::lit(0.5) * host.width;
-    if scene.ego.d.p - half_w < T::zero() || scene.ego.d.p + half_w > road.width() {
+    if scene.ego.d.p < T::zero() || scene.ego.d.p > road.width() {
         return Err(InputError::EgoOffRoad);
     }
     if scene.obstacles.len() > capacity {

@@ -22,13 +22,16 @@
 //!    property of the constraints, not of the tuning.
 //! 4. **Push.** A cut box keeps its nominal size by growing on the far side, up to the road
 //!    edge or another cut, so an obstacle pushes the box away instead of closing it.
+//! 5. **Margins are a buffer.** Laterally, where the box asks for more than the host can
+//!    reach, it asks for the most the host can reach, but never into the hard set where the
+//!    footprints touch ([`relax`]).
 //!
 //! Choosing one side per obstacle leaves one convex region, hence one QP per axis (eq. 5),
 //! where enumerated MPC solves one per combination of sides (eq. 4). How ROCMPC chooses
 //! is in [`planner::Rocmpc`](crate::planner::Rocmpc); enumerated MPC uses the same cuts with
 //! every combination and no feedback box.
 
-use crate::model::{AxisState, Dimensions, Obstacle};
+use crate::model::{AxisState, Dimensions, Obstacle, Road};
 use crate::real::Real;
 
 /// How the host gets by an obstacle.
@@ -78,6 +81,9 @@ pub struct Tube<T, const N: usize> {
     pub d_lo: [T; N],
     /// Lateral extent at steps 1..=N.
     pub d_hi: [T; N],
+    /// The lateral safety margin included in `d_lo` / `d_hi`: without it the tube is the
+    /// hard set where footprints overlap.
+    pub margin_d: T,
 }
 
 /// Safety margins and the box's initial size (section 2.4, Fig. 5).
@@ -96,8 +102,20 @@ pub struct BoxSettings<T> {
 }
 
 impl<T: Real, const N: usize> Tube<T, N> {
-    /// Predict `o` at steps 1..=N (constant velocity) and grow it. O(N).
-    pub fn new(o: &Obstacle<T>, host: &Dimensions<T>, set: &BoxSettings<T>, ts: T) -> Self {
+    /// Predict `o` at steps 1..=N and grow it. O(N).
+    ///
+    /// Longitudinally the prediction is the paper's constant velocity (section 2.3).
+    /// Laterally it is constant velocity *until the centre of the next lane in the direction of
+    /// motion*, where it stops: a vehicle changing lanes ends in a lane, it does not cross the
+    /// road. Pure constant velocity would sweep a cut-in or cut-out across every lane within
+    /// the horizon and leave no side to pass on.
+    pub fn new(
+        o: &Obstacle<T>,
+        host: &Dimensions<T>,
+        set: &BoxSettings<T>,
+        road: &Road<T>,
+        ts: T,
+    ) -> Self {
         let half = T::lit(0.5);
         let hs = half * (o.size.length + host.length) + set.margin_length_factor * o.size.length;
         let hd = half * (o.size.width + host.width) + set.margin_width_factor * o.size.width;
@@ -106,9 +124,29 @@ impl<T: Real, const N: usize> Tube<T, N> {
             s_hi: [T::zero(); N],
             d_lo: [T::zero(); N],
             d_hi: [T::zero(); N],
+            margin_d: set.margin_width_factor * o.size.width,
+        };
+        let w = road.lane_width.to_f64();
+        let top = f64::from(road.lanes.max(1) - 1);
+        let rel = o.d.p.to_f64() / w - 0.5;
+        let stop = if o.d.v > T::zero() {
+            Some(T::lit(
+                (libm::floor(rel) + 1.0).clamp(0.0, top) * w + 0.5 * w,
+            ))
+        } else if o.d.v < T::zero() {
+            Some(T::lit(
+                (libm::ceil(rel) - 1.0).clamp(0.0, top) * w + 0.5 * w,
+            ))
+        } else {
+            None
         };
         for k in 0..N {
-            let (s, d) = o.predict(T::lit((k + 1) as f64) * ts);
+            let (s, mut d) = o.predict(T::lit((k + 1) as f64) * ts);
+            match stop {
+                Some(c) if o.d.v > T::zero() => d = d.min(c.max(o.d.p)),
+                Some(c) => d = d.max(c.min(o.d.p)),
+                None => {}
+            }
             t.s_lo[k] = s - hs;
             t.s_hi[k] = s + hs;
             t.d_lo[k] = d - hd;
@@ -169,6 +207,33 @@ pub fn reach<T: Real, const N: usize>(
         hi[k] = zh.p;
     }
     (lo, hi)
+}
+
+/// Where a box bound asks for more than the host can reach, ask for the most it can reach,
+/// but never past the hard bound (rule 5, below). O(N).
+///
+/// Rule 5 (ours, not the paper's): the safety margin and the road's edge margin are a buffer,
+/// not a wall. When the host has ended up inside one (a plant that tracks its plan
+/// imperfectly will, at the very boundary the plan rides on), a hard box would make the QP
+/// infeasible and throw the host onto the fallback mid-manoeuvre. Instead the bound at those
+/// steps becomes the reachable extreme, clipped to the hard set (footprints touching); only a
+/// host that cannot even stay out of the hard set gets an infeasible QP.
+pub fn relax<T: Real, const N: usize>(
+    lo: &mut [T; N],
+    hi: &mut [T; N],
+    hard_lo: &[T; N],
+    hard_hi: &[T; N],
+    r_lo: &[T; N],
+    r_hi: &[T; N],
+) {
+    for k in 0..N {
+        if lo[k] > r_hi[k] {
+            lo[k] = r_hi[k].max(hard_lo[k]);
+        }
+        if hi[k] < r_lo[k] {
+            hi[k] = r_lo[k].min(hard_hi[k]);
+        }
+    }
 }
 
 /// True when at every step the interval `[lo, hi]` is non-empty and meets `[r_lo, r_hi]`.

@@ -8,5 +8,12 @@
 #![deny(missing_docs)]
 
 pub mod comfort;
+pub mod crosscheck;
 pub mod geometry;
+pub mod output;
+pub mod plant;
+pub mod plot;
+pub mod report;
 pub mod scenario;
+pub mod sim;
+pub mod xcheck;

@@ -1,2 +1,153 @@
-//! The `rocmpc` command.
-fn main() {}
+//! The `rocmpc` command: list the shipped scenarios, simulate one, rebuild the paper's
+//! report, cross-check the solver against Clarabel.
+
+use clap::{Parser, Subcommand};
+use rocmpc_host::plant::PlantKind;
+use rocmpc_host::sim::{self, Controller, Options};
+use rocmpc_host::{output, report, scenario, xcheck};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "rocmpc",
+    version,
+    about = "ROCMPC obstacle-avoidance planner: simulation, report, cross-check"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Controllers {
+    Rocmpc,
+    Mpc,
+    Both,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the shipped scenarios.
+    Scenarios,
+    /// Run one scenario (a shipped name or a TOML file).
+    Simulate {
+        /// Scenario name or path.
+        scenario: String,
+        /// Controller(s).
+        #[arg(long, value_enum, default_value = "both")]
+        controller: Controllers,
+        /// Plant.
+        #[arg(long, value_enum, default_value = "linear")]
+        plant: PlantKind,
+        /// Output directory for CSV, summary.json and plots.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Re-solve every ROCMPC QP with Clarabel and report the worst deviation.
+        #[arg(long)]
+        crosscheck: bool,
+    },
+    /// Run the paper's whole set and write report.md, plots and summary.json.
+    Report {
+        /// Output directory.
+        #[arg(long, default_value = "out/report")]
+        out: PathBuf,
+    },
+    /// Solve QPs from the shipped scenarios and perturbations with both solvers; non-zero
+    /// exit when any case is outside tolerance.
+    Crosscheck {
+        /// Number of cases.
+        #[arg(long, default_value_t = 2000)]
+        cases: usize,
+        /// Seed of the perturbations.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Write every QP with both answers as JSON here.
+        #[arg(long)]
+        dump: Option<PathBuf>,
+    },
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("rocmpc: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
+    match cli.command {
+        Command::Scenarios => {
+            for (path, sc) in scenario::shipped()? {
+                let stem = path
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                println!(
+                    "{stem:<26} {:<11} {}",
+                    format!("{:?}", sc.family).to_lowercase(),
+                    sc.description
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Simulate {
+            scenario: name,
+            controller,
+            plant,
+            out,
+            crosscheck,
+        } => {
+            let sc = scenario::resolve(&name)?;
+            let controllers = match controller {
+                Controllers::Rocmpc => vec![Controller::Rocmpc],
+                Controllers::Mpc => vec![Controller::Mpc],
+                Controllers::Both => vec![Controller::Rocmpc, Controller::Mpc],
+            };
+            let mut summaries = Vec::new();
+            let mut failed = false;
+            for c in controllers {
+                let opt = Options {
+                    controller: c,
+                    plant,
+                    crosscheck,
+                    keep_qps: false,
+                };
+                let r = sim::run(&sc, opt)?;
+                println!("{}", output::one_line(&r.summary));
+                if let Some(x) = &r.summary.crosscheck {
+                    failed |= x.failures > 0;
+                }
+                if let Some(dir) = &out {
+                    output::write_run(dir, &sc, &r)?;
+                }
+                summaries.push(r.summary);
+            }
+            if let Some(dir) = &out {
+                output::write_json(&dir.join("summary.json"), &summaries)?;
+                println!("wrote {}", dir.display());
+            }
+            Ok(if failed {
+                ExitCode::FAILURE
+            } else {
+                ExitCode::SUCCESS
+            })
+        }
+        Command::Report { out } => {
+            report::write(&out)?;
+            println!("wrote {}", out.join("report.md").display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Crosscheck { cases, seed, dump } => {
+            let ok = xcheck::run(cases, seed, dump.as_deref())?;
+            Ok(if ok {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            })
+        }
+    }
+}

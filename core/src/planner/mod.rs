@@ -28,7 +28,7 @@ pub use crate::solver::{SolveStatus, SolverSettings};
 use crate::decision::{must_brake, overlap, time_to_collision};
 use crate::input::validate;
 use crate::model::{AxisState, Control, Dimensions, EgoState, Obstacle, Scene, VehicleClass};
-use crate::output_box::{push, reach, Tube};
+use crate::output_box::{push, reach, relax, Tube};
 use crate::qp::{AxisQp, AxisStep, QpData};
 use crate::real::Real;
 use crate::solver::{Solution, WorkingSet};
@@ -96,9 +96,9 @@ impl<T: Real> Settings<T> {
             output_box: BoxSettings {
                 length_factor: l(3.5),
                 width_factor: l(2.5),
-                margin_length_factor: l(0.25),
-                margin_width_factor: l(0.1),
-                edge_margin: l(0.05),
+                margin_length_factor: l(0.5),
+                margin_width_factor: l(0.25),
+                edge_margin: l(0.3),
             },
             decision: DecisionSettings {
                 ttc_threshold: l(1.0),
@@ -237,9 +237,12 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub tubes: [Option<Tube<T, N>>; M],
     pub centre_s: [T; N],
     pub centre_d: [T; N],
-    /// Road limits of the host centre.
+    /// Road limits of the host centre, with the edge margin.
     pub d_min: T,
     pub d_max: T,
+    /// Road limits of the host centre where it would leave the road.
+    pub d_min_hard: T,
+    pub d_max_hard: T,
     pub lane_d: T,
     pub speed: T,
     pub a_prev: Control<T>,
@@ -462,13 +465,16 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let edge = half * set.host.width + set.output_box.edge_margin;
         let d_min = edge;
         let d_max = scene.road.width() - edge;
+        // Over the edge is not a collision: the hard limit is the centre on the road.
+        let d_min_hard = T::zero();
+        let d_max_hard = scene.road.width();
         let mut tubes = [None; M];
         let mut braking = [false; M];
         let mut threat: Option<Threat<T>> = None;
         for (j, o) in scene.obstacles.iter().enumerate() {
             let mut rel = *o;
             rel.s.p -= s0;
-            tubes[j] = Some(Tube::new(&rel, &set.host, &set.output_box, ts));
+            tubes[j] = Some(Tube::new(&rel, &set.host, &set.output_box, &scene.road, ts));
             let ttc = time_to_collision(&ego, &set.host, &rel);
             let ov = overlap(&ego, &set.host, &rel);
             braking[j] = must_brake(&set.decision, ttc, ov);
@@ -503,6 +509,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             centre_d,
             d_min,
             d_max,
+            d_min_hard,
+            d_max_hard,
             lane_d: scene.road.lane_centre(scene.target.lane),
             speed: scene.target.speed.min(lim.v_max),
             a_prev,
@@ -554,26 +562,19 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         sides: &[Side; M],
         s_lo: &[T; N],
         s_hi: &[T; N],
-    ) -> ([T; N], [T; N]) {
-        let mut cut_lo = [f.d_min; N];
-        let mut cut_hi = [f.d_max; N];
+    ) -> Cuts<T, N> {
+        let mut c = Cuts::road(f);
         for (j, tube) in f.tubes.iter().enumerate() {
             if let Some(tube) = tube {
-                cut(
-                    &mut cut_lo,
-                    &mut cut_hi,
-                    tube,
-                    &tube.meets(s_lo, s_hi),
-                    sides[j],
-                );
+                c.cut(tube, &tube.meets(s_lo, s_hi), sides[j]);
             }
         }
-        (cut_lo, cut_hi)
+        c
     }
 
     /// The whole box. With `feedback` (ROCMPC) the lateral box is the nominal box about the
     /// previous plan, cut and pushed; without it (enumerated MPC) it is the road between the
-    /// cuts.
+    /// cuts; both relaxed to what the host can reach (rule 5).
     pub fn output_box(
         &self,
         f: &Frame<'_, T, N, M>,
@@ -581,12 +582,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         feedback: bool,
     ) -> OutputBox<T, N> {
         let (s_lo, s_hi) = self.longitudinal_box(f, sides);
-        let (cut_lo, cut_hi) = self.lateral_cuts(f, sides, &s_lo, &s_hi);
-        let (d_lo, d_hi) = if feedback {
-            lateral_push(f, &cut_lo, &cut_hi)
-        } else {
-            (cut_lo, cut_hi)
-        };
+        let cuts = self.lateral_cuts(f, sides, &s_lo, &s_hi);
+        let (d_lo, d_hi) = cuts.lateral_box(f, feedback);
         OutputBox {
             s_lo,
             s_hi,
@@ -748,45 +745,82 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 }
 
-/// Apply one obstacle's side to the lateral cuts at the steps in `meets`.
-pub(crate) fn cut<T: Real, const N: usize>(
-    cut_lo: &mut [T; N],
-    cut_hi: &mut [T; N],
-    tube: &Tube<T, N>,
-    meets: &[bool; N],
-    side: Side,
-) {
-    for k in 0..N {
-        if !meets[k] {
-            continue;
-        }
-        match side {
-            Side::Left => cut_lo[k] = cut_lo[k].max(tube.d_hi[k]),
-            Side::Right => cut_hi[k] = cut_hi[k].min(tube.d_lo[k]),
-            _ => {}
-        }
-    }
+/// The lateral cuts of the road and the obstacles: with their margins (`lo`, `hi`) and
+/// without (`hard_lo`, `hard_hi`, where footprints would touch or leave the road).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Cuts<T, const N: usize> {
+    pub lo: [T; N],
+    pub hi: [T; N],
+    pub hard_lo: [T; N],
+    pub hard_hi: [T; N],
 }
 
-/// ROCMPC's lateral box: nominal about the previous plan, cut and pushed (rules 1-4).
-pub(crate) fn lateral_push<T: Real, const N: usize, const M: usize>(
-    f: &Frame<'_, T, N, M>,
-    cut_lo: &[T; N],
-    cut_hi: &[T; N],
-) -> ([T; N], [T; N]) {
-    let mut lo = [T::zero(); N];
-    let mut hi = [T::zero(); N];
-    for k in 0..N {
-        let c = f.centre_d[k];
-        (lo[k], hi[k]) = push(
-            c - f.half_d,
-            c + f.half_d,
-            cut_lo[k],
-            cut_hi[k],
-            f.half_d + f.half_d,
-        );
+impl<T: Real, const N: usize> Cuts<T, N> {
+    /// The road alone: edge margin soft, the road edge itself hard.
+    pub fn road<const M: usize>(f: &Frame<'_, T, N, M>) -> Self {
+        Cuts {
+            lo: [f.d_min; N],
+            hi: [f.d_max; N],
+            hard_lo: [f.d_min_hard; N],
+            hard_hi: [f.d_max_hard; N],
+        }
     }
-    (lo, hi)
+
+    /// Apply one obstacle's side at the steps in `meets`.
+    pub fn cut(&mut self, tube: &Tube<T, N>, meets: &[bool; N], side: Side) {
+        for k in 0..N {
+            if !meets[k] {
+                continue;
+            }
+            match side {
+                Side::Left => {
+                    self.lo[k] = self.lo[k].max(tube.d_hi[k]);
+                    self.hard_lo[k] = self.hard_lo[k].max(tube.d_hi[k] - tube.margin_d);
+                }
+                Side::Right => {
+                    self.hi[k] = self.hi[k].min(tube.d_lo[k]);
+                    self.hard_hi[k] = self.hard_hi[k].min(tube.d_lo[k] + tube.margin_d);
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// The lateral box: with `feedback` (ROCMPC) the nominal box about the previous plan,
+    /// cut and pushed (rules 1-4), else the road between the cuts; then relaxed to what the
+    /// host can reach (rule 5).
+    pub fn lateral_box<const M: usize>(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        feedback: bool,
+    ) -> ([T; N], [T; N]) {
+        let (mut lo, mut hi) = if feedback {
+            let mut lo = [T::zero(); N];
+            let mut hi = [T::zero(); N];
+            for k in 0..N {
+                let c = f.centre_d[k];
+                (lo[k], hi[k]) = push(
+                    c - f.half_d,
+                    c + f.half_d,
+                    self.lo[k],
+                    self.hi[k],
+                    f.half_d + f.half_d,
+                );
+            }
+            (lo, hi)
+        } else {
+            (self.lo, self.hi)
+        };
+        relax(
+            &mut lo,
+            &mut hi,
+            &self.hard_lo,
+            &self.hard_hi,
+            &f.reach_d.0,
+            &f.reach_d.1,
+        );
+        (lo, hi)
+    }
 }
 
 fn count<T: Real, const N: usize>(stats: &mut PlanStats, sol: &Solution<T, N>) {

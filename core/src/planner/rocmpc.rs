@@ -1,8 +1,7 @@
 //! ROCMPC (eq. 5, 8): one side per obstacle, chosen by rule, so one convex QP per axis.
 
 use super::{
-    cut, lateral_push, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side,
-    WarmStart,
+    Cuts, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side, WarmStart,
 };
 use crate::input::InputError;
 use crate::model::Scene;
@@ -34,9 +33,9 @@ pub struct Problems<T, const N: usize, const M: usize> {
 ///    last cycle (real-time feedback: no flip-flopping); failing that, the side of the
 ///    obstacle the box centre is on where they first meet; if the centre is within a tenth
 ///    of a lane of its centre line, the side with more room to the road edge, left on a tie.
-/// 3. A side is taken only if the lateral box it leaves, cut and pushed, is non-empty at
-///    every step and within what the lateral acceleration and jerk limits can reach (O(N)
-///    test). Otherwise the other side is tried. If neither fits, the obstacle is followed
+/// 3. A side is taken only if the lateral box it leaves, cut, pushed and relaxed (rules 4
+///    and 5 of [`output_box`](crate::output_box)), is non-empty at every step and within what
+///    the lateral acceleration and jerk limits can reach (O(N) test). Otherwise the other side is tried. If neither fits, the obstacle is followed
 ///    (or, when it is behind the host, kept behind) and the choice restarts, since the new
 ///    longitudinal box changes which tubes it meets: at most `M + 1` passes.
 ///
@@ -110,8 +109,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         // Bound: every restart turns one more obstacle into Behind/Ahead, at most M.
         'pass: for _ in 0..=M {
             let (s_lo, s_hi) = self.engine.longitudinal_box(f, &sides);
-            let mut cut_lo = [f.d_min; N];
-            let mut cut_hi = [f.d_max; N];
+            let mut cuts = Cuts::road(f);
             for &j in &order[..n_obs] {
                 if matches!(sides[j], Side::Behind | Side::Ahead) {
                     continue;
@@ -146,11 +144,11 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 };
                 let mut chosen = None;
                 for side in [first_choice, other] {
-                    let (mut lo, mut hi) = (cut_lo, cut_hi);
-                    cut(&mut lo, &mut hi, tube, &meets, side);
-                    let (bl, bh) = lateral_push(f, &lo, &hi);
+                    let mut trial = cuts;
+                    trial.cut(tube, &meets, side);
+                    let (bl, bh) = trial.lateral_box(f, true);
                     if reachable(&bl, &bh, &f.reach_d.0, &f.reach_d.1) {
-                        (cut_lo, cut_hi) = (lo, hi);
+                        cuts = trial;
                         chosen = Some(side);
                         break;
                     }

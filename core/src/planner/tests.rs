@@ -372,7 +372,7 @@ fn invalid_scenes_get_typed_errors_and_leave_memory_alone() {
         Err(InputError::OutOfRange(Field::EgoVs))
     );
     let mut e = ego(22.0);
-    e.d.p = 0.5;
+    e.d.p = -0.1;
     assert_eq!(
         p.plan(&scene_with(1.25, e, &good)),
         Err(InputError::EgoOffRoad)

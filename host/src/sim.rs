@@ -1,0 +1,568 @@
+//! The closed-loop simulator: a scenario, a controller, a plant; every planning step timed.
+//!
+//! The plant is integrated at 400 Hz (fast enough for the ISO 2631-1 band limit at 100 Hz),
+//! the planner runs every `Ts`, and the trajectory is recorded at 40 Hz (CarSim's 25 ms).
+
+use crate::comfort::{score, Comfort, Factors};
+use crate::crosscheck::{self, DenseQp, Deviation};
+use crate::geometry::{clearance, Footprint, Frame};
+use crate::plant::{Bicycle, Linear, PlantKind, PlantOutput, Reference};
+use crate::scenario::{Behaviour, Scenario, CAPACITY};
+use rocmpc_core::planner::{Decision, OutputBox, PlanStatus, Planner, Settings};
+use rocmpc_core::{AxisState, EgoState, Obstacle, Road, Scene, Target};
+use rocmpc_core::{EnumeratedMpc, Rocmpc};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Plant integration step, s.
+pub const DT: f64 = 0.0025;
+/// Recording interval, in plant steps (25 ms).
+pub const RECORD_EVERY: usize = 10;
+
+/// Which planner drives the host.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Controller {
+    /// ROCMPC (eq. 5).
+    Rocmpc,
+    /// Enumerated MPC (eq. 4), the paper's baseline.
+    Mpc,
+}
+
+/// One recorded sample (every 25 ms).
+#[derive(Clone, Debug, Serialize)]
+pub struct Sample {
+    /// Time, s.
+    pub t: f64,
+    /// Road frame.
+    pub s: f64,
+    /// Road frame.
+    pub d: f64,
+    /// Road frame.
+    pub vs: f64,
+    /// Road frame.
+    pub vd: f64,
+    /// Cartesian.
+    pub x: f64,
+    /// Cartesian.
+    pub y: f64,
+    /// Felt accelerations, m/s^2.
+    pub ax: f64,
+    /// Felt accelerations.
+    pub ay: f64,
+    /// Felt accelerations.
+    pub az: f64,
+    /// ISO 2631-1 a_w (standard mode).
+    pub a_w: f64,
+    /// Table 2 score of `a_w`.
+    pub score: u8,
+    /// a_w in the paper's mode.
+    pub a_w_paper: f64,
+    /// Table 2 score of `a_w_paper`.
+    pub score_paper: u8,
+    /// Decision of the plan in force.
+    pub decision: &'static str,
+    /// Status of the plan in force.
+    pub status: &'static str,
+    /// Time the plan in force took, us.
+    pub solve_us: f64,
+    /// Smallest clearance to any obstacle at this instant, m.
+    pub clearance: f64,
+    /// Obstacle centres (s, d, x, y).
+    pub obstacles: Vec<(f64, f64, f64, f64)>,
+}
+
+/// One planning step, kept for plots and cross-checks.
+#[derive(Clone, Debug)]
+pub struct Step {
+    /// Time, s.
+    pub t: f64,
+    /// The box (absolute road frame), for plots.
+    pub output_box: (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>),
+    /// The plan's predicted centres (s, d).
+    pub predicted: Vec<(f64, f64)>,
+    /// Planning time, us.
+    pub solve_us: f64,
+    /// Decision.
+    pub decision: Decision,
+    /// Solved or fallback.
+    pub solved: bool,
+    /// Solver iterations (sum).
+    pub iterations: u16,
+    /// Axis QPs solved.
+    pub qps: u16,
+}
+
+/// Percentiles of the step times.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Percentiles {
+    /// Median, us.
+    pub p50: f64,
+    /// 99th percentile, us.
+    pub p99: f64,
+    /// Largest, us.
+    pub max: f64,
+    /// Mean, us.
+    pub mean: f64,
+}
+
+impl Percentiles {
+    /// Of a set of samples (nearest-rank).
+    pub fn of(xs: &[f64]) -> Self {
+        if xs.is_empty() {
+            return Percentiles::default();
+        }
+        let mut v = xs.to_vec();
+        v.sort_by(f64::total_cmp);
+        let rank = |p: f64| v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
+        Percentiles {
+            p50: rank(0.5),
+            p99: rank(0.99),
+            max: v[v.len() - 1],
+            mean: v.iter().sum::<f64>() / v.len() as f64,
+        }
+    }
+}
+
+/// The summary of a run, as `summary.json` holds it.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Family.
+    pub family: crate::scenario::Family,
+    /// Controller.
+    pub controller: Controller,
+    /// Plant.
+    pub plant: PlantKind,
+    /// Planning steps.
+    pub steps: usize,
+    /// Any footprint overlap.
+    pub collision: bool,
+    /// Smallest clearance between footprints over the run, m (sampled at 400 Hz).
+    pub min_clearance_m: f64,
+    /// Largest |lateral acceleration| felt, m/s^2.
+    pub max_abs_lateral_accel: f64,
+    /// Mean Table 2 score, standard mode.
+    pub comfort_score: f64,
+    /// Mean Table 2 score, the paper's mode.
+    pub comfort_score_paper: f64,
+    /// Share of samples per score (10, 8, 6, 4, 2, 0), standard mode.
+    pub comfort_bands: [f64; 6],
+    /// Share of samples per score, paper mode.
+    pub comfort_bands_paper: [f64; 6],
+    /// "brake" if any step braked, else "steer" if any steered, else "cruise".
+    pub decision: &'static str,
+    /// Steps that steered.
+    pub steer_steps: usize,
+    /// Steps that braked.
+    pub brake_steps: usize,
+    /// Steps that returned the fallback.
+    pub fallback_steps: usize,
+    /// Planning time per step, us.
+    pub solve_us: Percentiles,
+    /// Largest active-set changes in one step.
+    pub max_iterations: u16,
+    /// Mean axis QPs per step.
+    pub qps_per_step: f64,
+    /// |d - target lane centre| at the end, m.
+    pub final_lane_error_m: f64,
+    /// Lowest speed, m/s.
+    pub min_speed_mps: f64,
+    /// Expected avoidable (from the scenario).
+    pub avoidable: bool,
+    /// Clarabel cross-check of every step's QPs (ROCMPC only), when requested.
+    pub crosscheck: Option<CrossSummary>,
+}
+
+/// Worst deviation from Clarabel over a run.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct CrossSummary {
+    /// QPs compared.
+    pub qps: usize,
+    /// QPs outside tolerance.
+    pub failures: usize,
+    /// Worst deviations.
+    pub worst: Deviation,
+}
+
+/// Everything a run produces.
+#[derive(Clone, Debug)]
+pub struct Run {
+    /// Summary.
+    pub summary: Summary,
+    /// Samples at 40 Hz.
+    pub samples: Vec<Sample>,
+    /// Planning steps.
+    pub steps: Vec<Step>,
+    /// Dense QPs of every step (when cross-checking), with both answers.
+    pub qps: Vec<(DenseQp, crosscheck::Answer, crosscheck::Answer)>,
+}
+
+/// Options of a run.
+#[derive(Clone, Copy, Debug)]
+pub struct Options {
+    /// Controller.
+    pub controller: Controller,
+    /// Plant.
+    pub plant: PlantKind,
+    /// Re-solve every QP with Clarabel (ROCMPC only).
+    pub crosscheck: bool,
+    /// Keep the dense QPs (for `--dump`).
+    pub keep_qps: bool,
+}
+
+/// Errors of a run.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The planner refused its settings.
+    #[error("scenario {scenario}: planner settings: {error}")]
+    Settings {
+        /// Scenario.
+        scenario: String,
+        /// Why.
+        error: rocmpc_core::planner::SettingsError,
+    },
+    /// The planner refused a scene (the plant left the road, an obstacle touched the host).
+    #[error("scenario {scenario}: step {step}: {error}")]
+    Input {
+        /// Scenario.
+        scenario: String,
+        /// Step.
+        step: usize,
+        /// Why.
+        error: rocmpc_core::planner::InputError,
+    },
+}
+
+/// The planner settings a scenario asks for.
+pub fn settings(sc: &Scenario) -> Settings<f64> {
+    let mut s = Settings::paper();
+    s.host = sc.host.size();
+    if let Some(ts) = sc.planner.ts_s {
+        s.ts = ts;
+    }
+    if let Some(a) = sc.planner.lateral_accel_limit {
+        s.lateral_limits.a_min = -a;
+        s.lateral_limits.a_max = a;
+    }
+    if let Some(t) = sc.planner.ttc_threshold_s {
+        s.decision.ttc_threshold = t;
+    }
+    if let Some(o) = sc.planner.overlap_threshold {
+        s.decision.overlap_threshold = o;
+    }
+    s
+}
+
+/// True state of obstacle `i` at time `t`.
+pub fn obstacle_at(sc: &Scenario, i: usize, t: f64) -> Obstacle<f64> {
+    let o = &sc.obstacles[i];
+    let road = &sc.road;
+    let lane_d = |lane: u8| (lane as f64 + 0.5) * road.lane_width_m;
+    let v = o.speed_kmh / 3.6;
+    let (d, vd) = match (o.behaviour, o.target_lane) {
+        (Behaviour::CutIn | Behaviour::CutOut, Some(target)) => {
+            let (d0, d1) = (lane_d(o.lane), lane_d(target));
+            let tau = ((t - o.change_start_s) / o.change_duration_s).clamp(0.0, 1.0);
+            let moving = t > o.change_start_s && t < o.change_start_s + o.change_duration_s;
+            let pi = std::f64::consts::PI;
+            let d = d0 + (d1 - d0) * 0.5 * (1.0 - (pi * tau).cos());
+            let vd = if moving {
+                (d1 - d0) * 0.5 * pi / o.change_duration_s * (pi * tau).sin()
+            } else {
+                0.0
+            };
+            (d, vd)
+        }
+        _ => (lane_d(o.lane), 0.0),
+    };
+    Obstacle {
+        id: i as u32,
+        size: o.size(),
+        s: AxisState {
+            p: o.s_m + v * t,
+            v,
+        },
+        d: AxisState { p: d, v: vd },
+    }
+}
+
+enum AnyPlanner<const N: usize> {
+    Roc(Box<Rocmpc<f64, N, CAPACITY>>),
+    Mpc(Box<EnumeratedMpc<f64, N, CAPACITY>>),
+}
+
+/// Run a scenario.
+///
+/// # Errors
+/// [`SimError`] when the planner refuses its settings or a scene.
+pub fn run(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
+    match sc.horizon() {
+        10 => run_n::<10>(sc, opt),
+        30 => run_n::<30>(sc, opt),
+        50 => run_n::<50>(sc, opt),
+        _ => run_n::<20>(sc, opt),
+    }
+}
+
+fn status_name(s: PlanStatus) -> &'static str {
+    match s {
+        PlanStatus::Solved => "solved",
+        PlanStatus::Fallback(_) => "fallback",
+    }
+}
+
+fn decision_name(d: Decision) -> &'static str {
+    match d {
+        Decision::Cruise => "cruise",
+        Decision::Steer => "steer",
+        Decision::Brake => "brake",
+    }
+}
+
+fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
+    let set = settings(sc);
+    let err = |error| SimError::Settings {
+        scenario: sc.name.clone(),
+        error,
+    };
+    let mut planner: AnyPlanner<N> = match opt.controller {
+        Controller::Rocmpc => AnyPlanner::Roc(Box::new(Rocmpc::new(set).map_err(err)?)),
+        Controller::Mpc => AnyPlanner::Mpc(Box::new(EnumeratedMpc::new(set).map_err(err)?)),
+    };
+    let road = Road {
+        lanes: sc.road.lanes,
+        lane_width: sc.road.lane_width_m,
+        curvature: sc.road.curvature_per_m,
+    };
+    let target = Target {
+        lane: sc.host.lane,
+        speed: sc.host.speed_kmh / 3.6,
+    };
+    let frame = Frame {
+        k: sc.road.curvature_per_m,
+    };
+    let host = set.host;
+    let ego0 = EgoState {
+        s: AxisState {
+            p: 0.0,
+            v: target.speed,
+        },
+        d: AxisState {
+            p: road.lane_centre(sc.host.lane),
+            v: 0.0,
+        },
+    };
+    let mut linear = Linear::new(ego0, frame);
+    let mut bicycle = Bicycle::new(ego0, frame, sc.road.roughness_rms_m);
+    let output = |lin: &Linear, bic: &Bicycle| -> PlantOutput {
+        match opt.plant {
+            PlantKind::Linear => lin.output(),
+            PlantKind::Bicycle => bic.output(),
+        }
+    };
+    let sub = (set.ts / DT).round().max(1.0) as usize;
+    let mut comfort = Comfort::new(1.0 / DT, Factors::COMFORT);
+    let mut samples = Vec::new();
+    let mut steps = Vec::with_capacity(sc.steps);
+    let mut qps = Vec::new();
+    let mut times = Vec::with_capacity(sc.steps);
+    let (mut min_clear, mut max_lat, mut min_speed) = (f64::INFINITY, 0.0f64, f64::INFINITY);
+    let (mut steer, mut brake, mut fallbacks, mut max_it, mut qp_count) = (0, 0, 0, 0u16, 0usize);
+    let mut cross: Option<CrossSummary> = None;
+    let mut obstacles: Vec<Obstacle<f64>> = Vec::with_capacity(sc.obstacles.len());
+    let dims: Vec<_> = sc.obstacles.iter().map(|o| o.size()).collect();
+
+    for step in 0..sc.steps {
+        let t = step as f64 * set.ts;
+        let now = output(&linear, &bicycle);
+        obstacles.clear();
+        obstacles.extend((0..sc.obstacles.len()).map(|i| obstacle_at(sc, i, t)));
+        let scene = Scene {
+            time: t,
+            ego: now.ego,
+            road,
+            target,
+            obstacles: &obstacles,
+        };
+        if opt.crosscheck {
+            if let AnyPlanner::Roc(p) = &planner {
+                if let Ok(pr) = p.problems(&scene) {
+                    let (lon, lat) = p.axes();
+                    let mut worst = cross.map(|c| c.worst);
+                    let (mut n, mut bad) = (0, 0);
+                    for (axis_qp, data) in [(lon, &pr.lon), (lat, &pr.lat)] {
+                        let dense = DenseQp::from_axis(axis_qp, data);
+                        let ours = crosscheck::in_house(axis_qp, data);
+                        let theirs = crosscheck::clarabel(&dense);
+                        let dev = Deviation::of(&ours, &theirs);
+                        n += 1;
+                        bad += usize::from(!dev.ok());
+                        worst = Some(worst.map_or(dev, |w: Deviation| w.worst(dev)));
+                        if opt.keep_qps {
+                            qps.push((dense, ours, theirs));
+                        }
+                    }
+                    let prev = cross.map_or((0, 0), |c| (c.qps, c.failures));
+                    cross = worst.map(|w| CrossSummary {
+                        qps: prev.0 + n,
+                        failures: prev.1 + bad,
+                        worst: w,
+                    });
+                }
+            }
+        }
+        let t0 = Instant::now();
+        let result = match &mut planner {
+            AnyPlanner::Roc(p) => p.plan(&scene),
+            AnyPlanner::Mpc(p) => p.plan(&scene),
+        };
+        let us = t0.elapsed().as_secs_f64() * 1e6;
+        let plan = result.map_err(|error| SimError::Input {
+            scenario: sc.name.clone(),
+            step,
+            error,
+        })?;
+        times.push(us);
+        match plan.decision {
+            Decision::Steer => steer += 1,
+            Decision::Brake => brake += 1,
+            Decision::Cruise => {}
+        }
+        if plan.status != PlanStatus::Solved {
+            fallbacks += 1;
+        }
+        max_it = max_it.max(plan.stats.max_iterations);
+        qp_count += plan.stats.qps as usize;
+        let OutputBox {
+            s_lo,
+            s_hi,
+            d_lo,
+            d_hi,
+        } = plan.output_box;
+        steps.push(Step {
+            t,
+            output_box: (s_lo.to_vec(), s_hi.to_vec(), d_lo.to_vec(), d_hi.to_vec()),
+            predicted: plan.states.iter().map(|z| (z.s.p, z.d.p)).collect(),
+            solve_us: us,
+            decision: plan.decision,
+            solved: plan.status == PlanStatus::Solved,
+            iterations: plan.stats.iterations,
+            qps: plan.stats.qps,
+        });
+        let reference = Reference {
+            start: now.ego,
+            inputs: &plan.inputs,
+            ts: set.ts,
+        };
+        for k in 0..sub {
+            let tau = k as f64 * DT;
+            match opt.plant {
+                PlantKind::Linear => linear.step(plan.control, DT),
+                PlantKind::Bicycle => bicycle.step(&reference, tau, DT),
+            }
+            let out = output(&linear, &bicycle);
+            let tk = t + (k + 1) as f64 * DT;
+            let c = comfort.push(out.ax, out.ay, out.az);
+            max_lat = max_lat.max(out.ay.abs());
+            min_speed = min_speed.min(out.ego.s.v);
+            let host_fp = Footprint {
+                x: out.x,
+                y: out.y,
+                heading: out.heading,
+                length: host.length,
+                width: host.width,
+            };
+            let mut here = f64::INFINITY;
+            let mut obs_rec = Vec::new();
+            for (i, dim) in dims.iter().enumerate() {
+                let o = obstacle_at(sc, i, tk);
+                let (ox, oy) = frame.to_xy(o.s.p, o.d.p);
+                let heading = frame.heading(o.s.p) + o.d.v.atan2(o.s.v.max(1e-6));
+                let fp = Footprint {
+                    x: ox,
+                    y: oy,
+                    heading,
+                    length: dim.length,
+                    width: dim.width,
+                };
+                here = here.min(clearance(&host_fp, &fp));
+                obs_rec.push((o.s.p, o.d.p, ox, oy));
+            }
+            min_clear = min_clear.min(here);
+            if (step * sub + k + 1) % RECORD_EVERY == 0 {
+                samples.push(Sample {
+                    t: tk,
+                    s: out.ego.s.p,
+                    d: out.ego.d.p,
+                    vs: out.ego.s.v,
+                    vd: out.ego.d.v,
+                    x: out.x,
+                    y: out.y,
+                    ax: out.ax,
+                    ay: out.ay,
+                    az: out.az,
+                    a_w: c.a_w,
+                    score: score(c.a_w),
+                    a_w_paper: c.a_w_paper,
+                    score_paper: score(c.a_w_paper),
+                    decision: decision_name(plan.decision),
+                    status: status_name(plan.status),
+                    solve_us: us,
+                    clearance: here,
+                    obstacles: obs_rec,
+                });
+            }
+        }
+    }
+    let end = output(&linear, &bicycle);
+    let bands = |f: &dyn Fn(&Sample) -> u8| {
+        let mut b = [0.0; 6];
+        for s in &samples {
+            b[(5 - f(s) / 2) as usize] += 1.0;
+        }
+        let n = samples.len().max(1) as f64;
+        b.map(|x| x / n)
+    };
+    let mean = |f: &dyn Fn(&Sample) -> u8| {
+        samples.iter().map(|s| f64::from(f(s))).sum::<f64>() / samples.len().max(1) as f64
+    };
+    let summary = Summary {
+        scenario: sc.name.clone(),
+        family: sc.family,
+        controller: opt.controller,
+        plant: opt.plant,
+        steps: sc.steps,
+        collision: min_clear <= 0.0,
+        min_clearance_m: if dims.is_empty() { f64::NAN } else { min_clear },
+        max_abs_lateral_accel: max_lat,
+        comfort_score: mean(&|s| s.score),
+        comfort_score_paper: mean(&|s| s.score_paper),
+        comfort_bands: bands(&|s| s.score),
+        comfort_bands_paper: bands(&|s| s.score_paper),
+        decision: if brake > 0 {
+            "brake"
+        } else if steer > 0 {
+            "steer"
+        } else {
+            "cruise"
+        },
+        steer_steps: steer,
+        brake_steps: brake,
+        fallback_steps: fallbacks,
+        solve_us: Percentiles::of(&times),
+        max_iterations: max_it,
+        qps_per_step: qp_count as f64 / sc.steps.max(1) as f64,
+        final_lane_error_m: (end.ego.d.p - road.lane_centre(sc.host.lane)).abs(),
+        min_speed_mps: min_speed,
+        avoidable: sc.expect.avoidable,
+        crosscheck: cross,
+    };
+    Ok(Run {
+        summary,
+        samples,
+        steps,
+        qps,
+    })
+}
