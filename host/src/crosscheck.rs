@@ -135,10 +135,10 @@ pub fn clarabel(qp: &DenseQp) -> Answer {
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(400)
-        .tol_gap_abs(1e-12)
-        .tol_gap_rel(1e-12)
-        .tol_feas(1e-12)
-        .tol_ktratio(1e-10)
+        .tol_gap_abs(1e-10)
+        .tol_gap_rel(1e-10)
+        .tol_feas(1e-10)
+        .tol_ktratio(1e-8)
         .build();
     let failed = |status| Answer {
         x: Vec::new(),
@@ -155,6 +155,9 @@ pub fn clarabel(qp: &DenseQp) -> Answer {
     };
     solver.solve();
     let sol = &solver.solution;
+    if std::env::var_os("ROCMPC_DEBUG_CLARABEL").is_some() {
+        eprintln!("clarabel status {:?} after {} iterations", sol.status, sol.iterations);
+    }
     let status = match sol.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => Verdict::Solved,
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {

@@ -173,6 +173,8 @@ pub struct Summary {
     pub avoidable: bool,
     /// Clarabel cross-check of every step's QPs (ROCMPC only), when requested.
     pub crosscheck: Option<CrossSummary>,
+    /// Step at which the run ended early because the footprints overlapped.
+    pub ended_at_step: Option<usize>,
 }
 
 /// Worst deviation from Clarabel over a run.
@@ -371,6 +373,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
     let (mut min_clear, mut max_lat, mut min_speed) = (f64::INFINITY, 0.0f64, f64::INFINITY);
     let (mut steer, mut brake, mut fallbacks, mut max_it, mut qp_count) = (0, 0, 0, 0u16, 0usize);
     let mut cross: Option<CrossSummary> = None;
+    let mut aborted = None;
     let mut obstacles: Vec<Obstacle<f64>> = Vec::with_capacity(sc.obstacles.len());
     let dims: Vec<_> = sc.obstacles.iter().map(|o| o.size()).collect();
 
@@ -419,11 +422,22 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
             AnyPlanner::Mpc(p) => p.plan(&scene),
         };
         let us = t0.elapsed().as_secs_f64() * 1e6;
-        let plan = result.map_err(|error| SimError::Input {
-            scenario: sc.name.clone(),
-            step,
-            error,
-        })?;
+        let plan = match result {
+            Ok(plan) => plan,
+            // The footprints already overlap: the collision is recorded and the run ends.
+            Err(rocmpc_core::planner::InputError::ObstacleOverlapsHost { .. }) => {
+                min_clear = min_clear.min(0.0);
+                aborted = Some(step);
+                break;
+            }
+            Err(error) => {
+                return Err(SimError::Input {
+                    scenario: sc.name.clone(),
+                    step,
+                    error,
+                })
+            }
+        };
         times.push(us);
         match plan.decision {
             Decision::Steer => steer += 1,
@@ -534,7 +548,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         controller: opt.controller,
         plant: opt.plant,
         steps: sc.steps,
-        collision: min_clear <= 0.0,
+        collision: min_clear <= 0.0 || aborted.is_some(),
         min_clearance_m: if dims.is_empty() { f64::NAN } else { min_clear },
         max_abs_lateral_accel: max_lat,
         comfort_score: mean(&|s| s.score),
@@ -558,6 +572,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         min_speed_mps: min_speed,
         avoidable: sc.expect.avoidable,
         crosscheck: cross,
+        ended_at_step: aborted,
     };
     Ok(Run {
         summary,
