@@ -133,7 +133,8 @@ pub fn validate<T: Real>(
 ) -> Result<(), InputError> {
     check(scene.time, -1e9, 1e9, Field::Time)?;
     check(scene.ego.s.p, -MAX_POSITION, MAX_POSITION, Field::EgoS)?;
-    check(scene.ego.s.v, 0.0, MAX_SPEED, Field::EgoVs)?;
+    // A stopped car's measured speed jitters about zero; only clear reversing is refused.
+    check(scene.ego.s.v, -1.0, MAX_SPEED, Field::EgoVs)?;
     check(scene.ego.d.p, -100.0, 100.0, Field::EgoD)?;
     check(scene.ego.d.v, -20.0, 20.0, Field::EgoVd)?;
     let road = &scene.road;

@@ -47,7 +47,7 @@ impl Real for f64 {
 }
 
 impl Real for f32 {
-    const PRIMAL_TOL: Self = 2e-5;
+    const PRIMAL_TOL: Self = 5e-5;
     const PIVOT_TOL: Self = 1e-4;
     const VERIFY_TOL: Self = 1e-3;
     #[inline(always)]

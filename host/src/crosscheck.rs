@@ -155,9 +155,6 @@ pub fn clarabel(qp: &DenseQp) -> Answer {
     };
     solver.solve();
     let sol = &solver.solution;
-    if std::env::var_os("ROCMPC_DEBUG_CLARABEL").is_some() {
-        eprintln!("clarabel status {:?} after {} iterations", sol.status, sol.iterations);
-    }
     let status = match sol.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => Verdict::Solved,
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {

@@ -1,9 +1,483 @@
-//! The report (placeholder until written).
+//! `rocmpc report`: every shipped scenario for both controllers on both plants, and
+//! `report.md` with the paper's Tables 4-11 rebuilt beside the paper's values, the figures
+//! (Figs. 10-13, 15-17) and `summary.json`. Every number in it comes from the run that wrote
+//! it.
+
+use crate::output;
+use crate::plant::PlantKind;
+use crate::plot;
+use crate::scenario::{self, Family, Scenario};
+use crate::sim::{self, Controller, Options, Run, Summary};
+use std::fmt::Write as _;
 use std::path::Path;
-/// Write the report.
+
+struct Entry {
+    sc: Scenario,
+    runs: Vec<Run>,
+}
+
+impl Entry {
+    fn get(&self, c: Controller, p: PlantKind) -> Option<&Run> {
+        self.runs
+            .iter()
+            .find(|r| r.summary.controller == c && r.summary.plant == p)
+    }
+}
+
+/// Does a run show what its scenario expects?
+pub fn meets_expectations(sc: &Scenario, s: &Summary) -> Vec<String> {
+    let mut problems = Vec::new();
+    if sc.expect.avoidable && s.collision {
+        problems.push("collision".to_string());
+    }
+    let want = match s.controller {
+        Controller::Rocmpc => &sc.expect.rocmpc_decision,
+        Controller::Mpc => &sc.expect.mpc_decision,
+    };
+    if let Some(want) = want {
+        let seen = match want.as_str() {
+            "brake" => s.brake_steps > 0,
+            _ => s.steer_steps > 0,
+        };
+        if !seen {
+            problems.push(format!("never decided {want}"));
+        }
+        if want == "brake"
+            && s.min_speed_mps > 0.5
+            && sc.obstacles.iter().all(|o| o.speed_kmh == 0.0)
+        {
+            problems.push("did not stop".to_string());
+        }
+    }
+    problems
+}
+
+fn cpu() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".to_string())
+}
+
+fn fmt_ratio(a: f64, b: f64) -> String {
+    if b > 0.0 {
+        format!("{:.2}x", a / b)
+    } else {
+        "-".into()
+    }
+}
+
+/// Run everything and write the report into `out`.
 ///
 /// # Errors
-/// Always, for now.
-pub fn write(_out: &Path) -> Result<(), Box<dyn std::error::Error>> {
-    Err("report: not yet".into())
+/// Loading, simulating, plotting or writing.
+pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    std::fs::create_dir_all(out)?;
+    let figs = out.join("figures");
+    std::fs::create_dir_all(&figs)?;
+    let shipped = scenario::shipped()?;
+    let combos = [
+        (Controller::Rocmpc, PlantKind::Linear),
+        (Controller::Mpc, PlantKind::Linear),
+        (Controller::Rocmpc, PlantKind::Bicycle),
+        (Controller::Mpc, PlantKind::Bicycle),
+    ];
+    let bar = indicatif::ProgressBar::new((shipped.len() * combos.len()) as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut entries = Vec::new();
+    for (_, sc) in shipped {
+        let mut runs = Vec::new();
+        for (controller, plant) in combos {
+            bar.set_message(format!("{} {controller:?} {plant:?}", sc.name));
+            runs.push(sim::run(
+                &sc,
+                Options {
+                    controller,
+                    plant,
+                    crosscheck: false,
+                    keep_qps: false,
+                },
+            )?);
+            bar.inc(1);
+        }
+        entries.push(Entry { sc, runs });
+    }
+    bar.finish_and_clear();
+    let summaries: Vec<&Summary> = entries
+        .iter()
+        .flat_map(|e| e.runs.iter().map(|r| &r.summary))
+        .collect();
+    output::write_json(&out.join("summary.json"), &summaries)?;
+
+    let mut md = String::new();
+    let date = std::process::Command::new("date")
+        .arg("-u")
+        .arg("+%Y-%m-%d %H:%M UTC")
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
+    writeln!(md, "# rocmpc report\n")?;
+    writeln!(
+        md,
+        "Written by `rocmpc report --out {}` on {date}, on {} ({} cores). Every number below \
+         comes from this run. Step times are wall-clock times of single planning calls in a \
+         release build on a shared machine: compare the ratios within this report, not the \
+         absolute values across machines (`cargo bench --bench latency` measures the worst case \
+         properly).\n",
+        out.display(),
+        cpu(),
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    )?;
+    writeln!(
+        md,
+        "- **Plants.** *linear*: the planner's own double integrator (the paper's MATLAB set-up). \
+         *bicycle*: a dynamic bicycle model with Pacejka tyres tracking the plan, plus a \
+         quarter-car over a road profile (the role CarSim played).\n\
+         - **Comfort.** *standard*: ISO 2631-1 W_d / W_k filters, 1 s running r.m.s., factors \
+         1/1/1 (seated comfort). *paper*: the paper's eq. 10 with constant weights 1.4/1.4/1.0 on \
+         unfiltered accelerations. Both scored per 25 ms sample by Table 2 with the upper-limit \
+         rule (see `host/src/comfort.rs`).\n\
+         - **Paper values** are MATLAB milliseconds on an i7-4770; ours are microseconds.\n"
+    )?;
+
+    // Safety.
+    writeln!(md, "## Safety: every run\n")?;
+    writeln!(
+        md,
+        "| scenario | controller | plant | collision | min clearance [m] | decision | fallback steps | max lat. accel [m/s²] | final lane error [m] | expectations |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|")?;
+    let (mut total, mut met, mut collisions) = (0, 0, 0);
+    for e in &entries {
+        for r in &e.runs {
+            let s = &r.summary;
+            let problems = meets_expectations(&e.sc, s);
+            total += 1;
+            met += usize::from(problems.is_empty());
+            collisions += usize::from(s.collision);
+            writeln!(
+                md,
+                "| {} | {:?} | {:?} | {} | {:.2} | {} | {} | {:.2} | {:.2} | {} |",
+                s.scenario,
+                s.controller,
+                s.plant,
+                if s.collision { "**yes**" } else { "no" },
+                s.min_clearance_m,
+                s.decision,
+                s.fallback_steps,
+                s.max_abs_lateral_accel,
+                s.final_lane_error_m,
+                if problems.is_empty() {
+                    "met".to_string()
+                } else {
+                    format!("**{}**", problems.join(", "))
+                }
+            )?;
+        }
+    }
+    writeln!(
+        md,
+        "\n{met} of {total} runs meet their scenario's expectations; {collisions} collisions.\n"
+    )?;
+
+    // Timing tables.
+    let timing = |md: &mut String, title: &str, fam: &[Family]| -> std::fmt::Result {
+        writeln!(md, "## {title}\n")?;
+        writeln!(
+            md,
+            "| case | paper MPC [ms] | paper ROCMPC [ms] | paper ratio | MPC p50 / max [us] | ROCMPC p50 / max [us] | ratio of medians | QPs per step MPC / ROCMPC |"
+        )?;
+        writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+        for e in entries.iter().filter(|e| fam.contains(&e.sc.family)) {
+            let (Some(m), Some(r)) = (
+                e.get(Controller::Mpc, PlantKind::Linear),
+                e.get(Controller::Rocmpc, PlantKind::Linear),
+            ) else {
+                continue;
+            };
+            let p = e.sc.paper.clone().unwrap_or_default();
+            let (pm, pr) = (
+                p.mpc_ms.unwrap_or(f64::NAN),
+                p.rocmpc_ms.unwrap_or(f64::NAN),
+            );
+            writeln!(
+                md,
+                "| {} | {} | {} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {} | {:.1} / {:.1} |",
+                e.sc.name,
+                if pm.is_nan() {
+                    "-".into()
+                } else {
+                    format!("{pm:.2}")
+                },
+                if pr.is_nan() {
+                    "-".into()
+                } else {
+                    format!("{pr:.2}")
+                },
+                if pm.is_nan() {
+                    "-".into()
+                } else {
+                    fmt_ratio(pm, pr)
+                },
+                m.summary.solve_us.p50,
+                m.summary.solve_us.max,
+                r.summary.solve_us.p50,
+                r.summary.solve_us.max,
+                fmt_ratio(m.summary.solve_us.p50, r.summary.solve_us.p50),
+                m.summary.qps_per_step,
+                r.summary.qps_per_step,
+            )?;
+        }
+        writeln!(md)
+    };
+    timing(
+        &mut md,
+        "Table 4: stationary obstacle (scenario 1), step time, linear plant",
+        &[Family::Stationary],
+    )?;
+    timing(
+        &mut md,
+        "Table 5: obstacle straight ahead (scenario 2), step time, linear plant",
+        &[Family::Straight],
+    )?;
+    timing(
+        &mut md,
+        "Scenarios 3 and 4 (cut-in, cut-out), step time, linear plant (the paper gives no table)",
+        &[Family::CutIn, Family::CutOut],
+    )?;
+    timing(
+        &mut md,
+        "Table 8: curved road, step time, linear plant",
+        &[Family::Curved],
+    )?;
+    timing(
+        &mut md,
+        "Table 10: three obstacles, step time, linear plant",
+        &[Family::Multi],
+    )?;
+    timing(
+        &mut md,
+        "Three-lane road, step time, linear plant",
+        &[Family::ThreeLane],
+    )?;
+
+    // Comfort.
+    let comfort = |md: &mut String,
+                   title: &str,
+                   plant: PlantKind,
+                   names: &[&str]|
+     -> std::fmt::Result {
+        writeln!(md, "## {title}\n")?;
+        writeln!(md, "| scenario | controller | score (standard) | score (paper mode) | share 10 / 8 / 6 / 4 / 2 / 0, standard | share, paper mode |")?;
+        writeln!(md, "|---|---|---|---|---|---|")?;
+        for e in entries
+            .iter()
+            .filter(|e| names.contains(&e.sc.name.as_str()))
+        {
+            for c in [Controller::Mpc, Controller::Rocmpc] {
+                if let Some(r) = e.get(c, plant) {
+                    let s = &r.summary;
+                    let pct = |b: &[f64; 6]| {
+                        b.iter()
+                            .map(|x| format!("{:.0}", x * 100.0))
+                            .collect::<Vec<_>>()
+                            .join(" / ")
+                    };
+                    writeln!(
+                        md,
+                        "| {} | {:?} | {:.2} | {:.2} | {} | {} |",
+                        s.scenario,
+                        c,
+                        s.comfort_score,
+                        s.comfort_score_paper,
+                        pct(&s.comfort_bands),
+                        pct(&s.comfort_bands_paper)
+                    )?;
+                }
+            }
+        }
+        writeln!(md)
+    };
+    comfort(
+        &mut md,
+        "Table 6: comfort, linear plant (paper, MATLAB: scenario 1 MPC 6.81 / ROCMPC 7.15; scenario 2 7.52 / 8.13)",
+        PlantKind::Linear,
+        &["s1-stationary-car", "s2-straight-car-50"],
+    )?;
+    comfort(
+        &mut md,
+        "Table 7: comfort, bicycle plant with vertical model (paper, CarSim: scenario 1 MPC 8.24 / ROCMPC 8.31; scenario 2 8.48 / 8.63)",
+        PlantKind::Bicycle,
+        &["s1-stationary-car", "s2-straight-car-50"],
+    )?;
+    comfort(
+        &mut md,
+        "Table 9: comfort on the curved road (the paper's Table 9 repeats Table 8's timings; these are the first curved-road comfort figures), bicycle plant",
+        PlantKind::Bicycle,
+        &["curved-s2-van", "curved-s3-van", "curved-s4-van"],
+    )?;
+
+    // Decisions.
+    writeln!(
+        md,
+        "## Table 11: steer or brake (TTC 1.00 s, overlap 50 %)\n"
+    )?;
+    writeln!(md, "| scenario | paper MPC | paper ROCMPC | ours MPC | ours ROCMPC | min clearance MPC / ROCMPC [m] | min speed MPC / ROCMPC [m/s] |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|")?;
+    for e in entries.iter().filter(|e| e.sc.family == Family::Braking) {
+        let (Some(m), Some(r)) = (
+            e.get(Controller::Mpc, PlantKind::Linear),
+            e.get(Controller::Rocmpc, PlantKind::Linear),
+        ) else {
+            continue;
+        };
+        let p = e.sc.paper.clone().unwrap_or_default();
+        writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {:.2} / {:.2} | {:.1} / {:.1} |",
+            e.sc.name,
+            p.mpc_decision.unwrap_or_else(|| "-".into()),
+            p.rocmpc_decision.unwrap_or_else(|| "-".into()),
+            m.summary.decision,
+            r.summary.decision,
+            m.summary.min_clearance_m,
+            r.summary.min_clearance_m,
+            m.summary.min_speed_mps,
+            r.summary.min_speed_mps
+        )?;
+    }
+    writeln!(
+        md,
+        "\nBoth planners share the decision rule of Table 3; where our MPC and ROCMPC decide alike, \
+         the paper's split (MPC brakes, ROCMPC steers at 60 km/h) is not reproduced: in our \
+         implementation both start to steer in the same cycle.\n"
+    )?;
+
+    // Figures.
+    writeln!(md, "## Figures\n")?;
+    let fig = |md: &mut String,
+               name: &str,
+               file: &str,
+               caption: &str,
+               cartesian: bool,
+               plant: PlantKind|
+     -> Result<(), Box<dyn std::error::Error>> {
+        if let Some(e) = entries.iter().find(|e| e.sc.name == name) {
+            let runs: Vec<(&str, &Run)> =
+                [(Controller::Rocmpc, "ROCMPC"), (Controller::Mpc, "MPC")]
+                    .iter()
+                    .filter_map(|(c, n)| e.get(*c, plant).map(|r| (*n, r)))
+                    .collect();
+            plot::paths(
+                &figs.join(file),
+                &format!("{caption} ({name}, {plant:?} plant)"),
+                &e.sc,
+                &runs,
+                cartesian,
+            )?;
+            writeln!(md, "![{caption}](figures/{file})\n")?;
+        }
+        Ok(())
+    };
+    fig(
+        &mut md,
+        "s1-stationary-car",
+        "fig10-11-stationary-paths.svg",
+        "Figs. 10-11: stationary obstacle, paths and output boxes",
+        false,
+        PlantKind::Linear,
+    )?;
+    if let Some(e) = entries.iter().find(|e| e.sc.name == "s1-stationary-car") {
+        let lines: Vec<(String, Vec<(f64, f64)>)> =
+            [(Controller::Rocmpc, "ROCMPC"), (Controller::Mpc, "MPC")]
+                .iter()
+                .filter_map(|(c, n)| {
+                    e.get(*c, PlantKind::Linear).map(|r| {
+                        (
+                            n.to_string(),
+                            r.samples.iter().map(|s| (s.t, s.vd)).collect(),
+                        )
+                    })
+                })
+                .collect();
+        plot::series(
+            &figs.join("fig12-lateral-velocity.svg"),
+            "Fig. 12: lateral velocity, scenario 1",
+            "v_d [m/s]",
+            &lines,
+        )?;
+        writeln!(md, "![Fig. 12](figures/fig12-lateral-velocity.svg)\n")?;
+        let lines: Vec<(String, Vec<(f64, f64)>)> =
+            [(Controller::Rocmpc, "ROCMPC"), (Controller::Mpc, "MPC")]
+                .iter()
+                .filter_map(|(c, n)| {
+                    e.get(*c, PlantKind::Bicycle).map(|r| {
+                        (
+                            n.to_string(),
+                            r.samples.iter().map(|s| (s.t, s.a_w)).collect(),
+                        )
+                    })
+                })
+                .collect();
+        plot::series(
+            &figs.join("comfort-scenario1-bicycle.svg"),
+            "a_w (ISO 2631-1), scenario 1, bicycle plant",
+            "a_w [m/s^2]",
+            &lines,
+        )?;
+        writeln!(md, "![comfort](figures/comfort-scenario1-bicycle.svg)\n")?;
+    }
+    for (name, file) in [
+        ("s2-straight-car-50", "fig13-scenario2-paths.svg"),
+        ("s3-cutin-car-50", "fig13-scenario3-paths.svg"),
+        ("s4-cutout-car-50", "fig13-scenario4-paths.svg"),
+    ] {
+        fig(
+            &mut md,
+            name,
+            file,
+            "Fig. 13: dynamic obstacle",
+            false,
+            PlantKind::Linear,
+        )?;
+    }
+    for (name, file) in [
+        ("curved-s2-van", "fig15-16-curved-s2.svg"),
+        ("curved-s3-van", "fig15-16-curved-s3.svg"),
+        ("curved-s4-van", "fig15-16-curved-s4.svg"),
+    ] {
+        fig(
+            &mut md,
+            name,
+            file,
+            "Figs. 15-16: curved road",
+            true,
+            PlantKind::Bicycle,
+        )?;
+    }
+    for (name, file) in [
+        ("multi-s1", "fig17-multi-s1.svg"),
+        ("multi-s2", "fig17-multi-s2.svg"),
+        ("multi-s3", "fig17-multi-s3.svg"),
+        ("multi-s4", "fig17-multi-s4.svg"),
+    ] {
+        fig(
+            &mut md,
+            name,
+            file,
+            "Fig. 17: three obstacles",
+            false,
+            PlantKind::Linear,
+        )?;
+    }
+    std::fs::write(out.join("report.md"), md)?;
+    Ok(())
 }

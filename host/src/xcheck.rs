@@ -88,11 +88,14 @@ impl Rng {
     }
 }
 
+/// One compared QP: its kind, the dense problem, our answer, Clarabel's.
+pub type Case = (Kind, DenseQp, Answer, Answer);
+
 /// The perturbed cases: `cases` QPs (both axes of a scene count as two).
 ///
 /// # Errors
 /// A shipped scenario that fails to load.
-pub fn perturbed(cases: usize, seed: u64) -> Result<Vec<(Kind, DenseQp, Answer, Answer)>, Box<dyn std::error::Error>> {
+pub fn perturbed(cases: usize, seed: u64) -> Result<Vec<Case>, Box<dyn std::error::Error>> {
     let shipped = scenario::shipped()?;
     let mut rng = Rng::new(seed);
     let mut out = Vec::with_capacity(cases);
@@ -113,7 +116,8 @@ pub fn perturbed(cases: usize, seed: u64) -> Result<Vec<(Kind, DenseQp, Answer, 
         let ego = EgoState {
             s: AxisState { p: 0.0, v },
             d: AxisState {
-                p: (road.lane_centre(sc.host.lane) + rng.range(-0.8, 0.8)).clamp(0.9, road.width() - 0.9),
+                p: (road.lane_centre(sc.host.lane) + rng.range(-0.8, 0.8))
+                    .clamp(0.9, road.width() - 0.9),
                 v: rng.range(-0.5, 0.5),
             },
         };
@@ -201,10 +205,18 @@ fn reshape<const N: usize>(
 ///
 /// # Errors
 /// Loading or simulating a shipped scenario, or writing a dump.
-pub fn run(cases: usize, seed: u64, dump: Option<&Path>) -> Result<bool, Box<dyn std::error::Error>> {
+pub fn run(
+    cases: usize,
+    seed: u64,
+    dump: Option<&Path>,
+) -> Result<bool, Box<dyn std::error::Error>> {
     let mut tallies: BTreeMap<Kind, Tally> = BTreeMap::new();
     let mut written = 0usize;
-    let mut write = |kind: Kind, qp: &DenseQp, a: &Answer, b: &Answer| -> Result<(), Box<dyn std::error::Error>> {
+    let mut write = |kind: Kind,
+                     qp: &DenseQp,
+                     a: &Answer,
+                     b: &Answer|
+     -> Result<(), Box<dyn std::error::Error>> {
         if let Some(dir) = dump {
             std::fs::create_dir_all(dir)?;
             let body = serde_json::to_string(&Dump {
@@ -238,14 +250,25 @@ pub fn run(cases: usize, seed: u64, dump: Option<&Path>) -> Result<bool, Box<dyn
     for (kind, qp, ours, theirs) in perturbed(cases, seed)? {
         let d = tallies.entry(kind).or_default().add(&ours, &theirs);
         if !d.ok() {
-            eprintln!("outside tolerance ({kind:?}): {d:?}, ours {:?}, clarabel {:?}", ours.status, theirs.status);
+            eprintln!(
+                "outside tolerance ({kind:?}): {d:?}, ours {:?}, clarabel {:?}",
+                ours.status, theirs.status
+            );
         }
         write(kind, &qp, &ours, &theirs)?;
     }
     let mut ok = true;
     println!(
         "{:<13} {:>7} {:>7} {:>10} {:>8} {:>12} {:>12} {:>12} {:>12}",
-        "kind", "cases", "solved", "infeasible", "failures", "objective", "primal", "stationarity", "clarabel-st"
+        "kind",
+        "cases",
+        "solved",
+        "infeasible",
+        "failures",
+        "objective",
+        "primal",
+        "stationarity",
+        "clarabel-st"
     );
     for (kind, t) in &tallies {
         let w = t.worst.unwrap_or_default();
@@ -269,8 +292,18 @@ pub fn run(cases: usize, seed: u64, dump: Option<&Path>) -> Result<bool, Box<dyn
         crosscheck::RESIDUAL_TOL
     );
     if written > 0 {
-        println!("wrote {written} QPs to {}", dump.map_or(String::new(), |d| d.display().to_string()));
+        println!(
+            "wrote {written} QPs to {}",
+            dump.map_or(String::new(), |d| d.display().to_string())
+        );
     }
-    println!("{}", if ok { "crosscheck: PASS" } else { "crosscheck: FAIL" });
+    println!(
+        "{}",
+        if ok {
+            "crosscheck: PASS"
+        } else {
+            "crosscheck: FAIL"
+        }
+    );
     Ok(ok)
 }

@@ -32,7 +32,8 @@ pub struct Problems<T, const N: usize, const M: usize> {
 ///    [`Side::Clear`]. For one that does, the preferred side is the side it was passed on
 ///    last cycle (real-time feedback: no flip-flopping); failing that, the side of the
 ///    obstacle the box centre is on where they first meet; if the centre is within a tenth
-///    of a lane of its centre line, the side with more room to the road edge, left on a tie.
+///    of a lane of its centre line, the side with more room to the road edge, left on a tie
+///    (within a centimetre, so that f32 and f64 break it alike).
 /// 3. A side is taken only if the lateral box it leaves, cut, pushed and relaxed (rules 4
 ///    and 5 of [`output_box`](crate::output_box)), is non-empty at every step and within what
 ///    the lateral acceleration and jerk limits can reach (O(N) test). Otherwise the other side is tried. If neither fits, the obstacle is followed
@@ -127,7 +128,10 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                         Side::Left
                     } else if c < obs_d - lane_tenth {
                         Side::Right
-                    } else if f.d_max - tube.d_hi[first] >= tube.d_lo[first] - f.d_min {
+                    } else if f.d_max - tube.d_hi[first] + T::lit(0.01)
+                        >= tube.d_lo[first] - f.d_min
+                    {
+                        // Ties within a centimetre go left, in f32 as in f64.
                         Side::Left
                     } else {
                         Side::Right

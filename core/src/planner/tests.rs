@@ -366,7 +366,7 @@ fn invalid_scenes_get_typed_errors_and_leave_memory_alone() {
         Err(InputError::NonFinite(Field::EgoVd))
     );
     let mut e = ego(22.0);
-    e.s.v = -1.0;
+    e.s.v = -1.5;
     assert_eq!(
         p.plan(&scene_with(1.25, e, &good)),
         Err(InputError::OutOfRange(Field::EgoVs))

@@ -1,0 +1,139 @@
+//! End to end: one scenario per family, both controllers, both plants, with assertions that
+//! can fail: no collision, clearance, lane return, no fallback, the expected decision.
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
+
+use rocmpc_host::plant::PlantKind;
+use rocmpc_host::report::meets_expectations;
+use rocmpc_host::scenario;
+use rocmpc_host::sim::{self, Controller, Options};
+
+fn check(name: &str, lane_return: bool) {
+    let sc = scenario::resolve(name).expect("shipped");
+    for plant in [PlantKind::Linear, PlantKind::Bicycle] {
+        for controller in [Controller::Rocmpc, Controller::Mpc] {
+            let r = sim::run(
+                &sc,
+                Options {
+                    controller,
+                    plant,
+                    crosscheck: false,
+                    keep_qps: false,
+                },
+            )
+            .expect("runs");
+            let s = &r.summary;
+            let tag = format!("{name} {controller:?} {plant:?}");
+            assert!(!s.collision, "{tag}: collision");
+            assert!(
+                s.min_clearance_m > 0.2,
+                "{tag}: clearance {}",
+                s.min_clearance_m
+            );
+            assert_eq!(s.fallback_steps, 0, "{tag}: fallback steps");
+            assert!(
+                meets_expectations(&sc, s).is_empty(),
+                "{tag}: {:?}",
+                meets_expectations(&sc, s)
+            );
+            if lane_return {
+                assert!(
+                    s.final_lane_error_m < 0.3,
+                    "{tag}: lane error {}",
+                    s.final_lane_error_m
+                );
+            }
+            // The planner's own model obeys the lateral limit exactly; the bicycle tracks it.
+            let limit = if plant == PlantKind::Linear {
+                1.98 + 1e-6
+            } else {
+                3.0
+            };
+            assert!(
+                s.max_abs_lateral_accel <= limit,
+                "{tag}: lateral accel {}",
+                s.max_abs_lateral_accel
+            );
+            assert!(
+                r.samples.iter().all(|x| x.s.is_finite() && x.d.is_finite()),
+                "{tag}: non-finite"
+            );
+        }
+    }
+}
+
+#[test]
+fn stationary_obstacle() {
+    check("s1-stationary-van", true);
+}
+
+#[test]
+fn slower_vehicle_ahead() {
+    check("s2-straight-sedan-60", true);
+}
+
+#[test]
+fn cut_in() {
+    check("s3-cutin-car-60", false);
+}
+
+#[test]
+fn cut_out() {
+    check("s4-cutout-car-60", false);
+}
+
+#[test]
+fn three_obstacles() {
+    check("multi-s1", true);
+}
+
+#[test]
+fn three_lanes() {
+    check("three-lane-stationary", true);
+}
+
+#[test]
+fn both_lanes_blocked_brakes_and_stops_short() {
+    check("braking-blocked", false);
+    let sc = scenario::resolve("braking-blocked").expect("shipped");
+    let r = sim::run(
+        &sc,
+        Options {
+            controller: Controller::Rocmpc,
+            plant: PlantKind::Bicycle,
+            crosscheck: false,
+            keep_qps: false,
+        },
+    )
+    .expect("runs");
+    let last = r.samples.last().expect("samples");
+    assert!(last.vs < 0.05, "still moving at {}", last.vs);
+    // Stopped behind the vans, not beside them: the front bumper short of their rear.
+    assert!(
+        last.s + 0.5 * 4.30 < 120.0 - 0.5 * 4.57,
+        "stopped at s = {}",
+        last.s
+    );
+}
+
+#[test]
+fn curved_road_cartesian_pass() {
+    let sc = scenario::resolve("curved-s2-van").expect("shipped");
+    for controller in [Controller::Rocmpc, Controller::Mpc] {
+        let r = sim::run(
+            &sc,
+            Options {
+                controller,
+                plant: PlantKind::Bicycle,
+                crosscheck: false,
+                keep_qps: false,
+            },
+        )
+        .expect("runs");
+        assert!(!r.summary.collision, "{controller:?}");
+        assert_eq!(r.summary.fallback_steps, 0, "{controller:?}");
+        // The host really went round the curve: its heading turned by s * curvature.
+        let last = r.samples.last().expect("samples");
+        assert!(last.y > 100.0, "{controller:?}: y = {}", last.y);
+    }
+}

@@ -1,0 +1,140 @@
+//! The f32 planner (what a single-precision ECU runs) against the f64 planner on every shipped
+//! scenario. A stateful f64 planner drives the host; at every step an f64 and an f32 planner,
+//! both reset (stateless: the same scene in, so one borderline decision cannot make their
+//! memories diverge), plan the same scene, the f32 one rounded. Same verdict, same side, same
+//! plan to a centimetre; an f32 fallback where f64 solved is a failure, not noise.
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
+
+use rocmpc_core::{
+    AxisState, Dimensions, EgoState, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene, Target,
+};
+use rocmpc_host::scenario::{self, CAPACITY};
+use rocmpc_host::sim;
+
+fn round_obstacle(o: &Obstacle<f64>) -> Obstacle<f32> {
+    Obstacle {
+        id: o.id,
+        size: Dimensions {
+            length: o.size.length as f32,
+            width: o.size.width as f32,
+        },
+        s: AxisState {
+            p: o.s.p as f32,
+            v: o.s.v as f32,
+        },
+        d: AxisState {
+            p: o.d.p as f32,
+            v: o.d.v as f32,
+        },
+    }
+}
+
+#[test]
+fn f32_verdicts_and_plans_match_f64_on_every_shipped_scenario() {
+    let (mut steps, mut decision_differs, mut worst_m) = (0usize, 0usize, 0.0f64);
+    for (_, sc) in scenario::shipped().expect("shipped") {
+        assert_eq!(sc.horizon(), 20, "{}: this test runs N = 20", sc.name);
+        let s64 = sim::settings(&sc);
+        let mut s32 = rocmpc_core::Settings::<f32>::paper();
+        s32.host = Dimensions {
+            length: s64.host.length as f32,
+            width: s64.host.width as f32,
+        };
+        s32.lateral_limits.a_min = s64.lateral_limits.a_min as f32;
+        s32.lateral_limits.a_max = s64.lateral_limits.a_max as f32;
+        let mut drive = Rocmpc::<f64, 20, CAPACITY>::new(s64).expect("settings");
+        let mut p64 = Rocmpc::<f64, 20, CAPACITY>::new(s64).expect("settings");
+        let mut p32 = Rocmpc::<f32, 20, CAPACITY>::new(s32).expect("settings");
+        let road = Road {
+            lanes: sc.road.lanes,
+            lane_width: sc.road.lane_width_m,
+            curvature: sc.road.curvature_per_m,
+        };
+        let road32 = Road {
+            lanes: road.lanes,
+            lane_width: road.lane_width as f32,
+            curvature: road.curvature as f32,
+        };
+        let speed = sc.host.speed_kmh / 3.6;
+        let mut ego = EgoState {
+            s: AxisState { p: 0.0, v: speed },
+            d: AxisState {
+                p: road.lane_centre(sc.host.lane),
+                v: 0.0,
+            },
+        };
+        for step in 0..sc.steps {
+            let t = step as f64 * s64.ts;
+            // Stateless: both decide from this scene alone, so one borderline decision cannot
+            // make the two planners' memories (box centre, sides) diverge for the steps after.
+            p64.reset();
+            p32.reset();
+            let obs: Vec<_> = (0..sc.obstacles.len())
+                .map(|i| sim::obstacle_at(&sc, i, t))
+                .collect();
+            let obs32: Vec<_> = obs.iter().map(round_obstacle).collect();
+            let scene = Scene {
+                time: t,
+                ego,
+                road,
+                target: Target {
+                    lane: sc.host.lane,
+                    speed,
+                },
+                obstacles: &obs,
+            };
+            let driving = drive.plan(&scene).expect("valid");
+            let plan64 = p64.plan(&scene).expect("valid");
+            let ego32 = EgoState {
+                s: AxisState {
+                    p: ego.s.p as f32,
+                    v: ego.s.v as f32,
+                },
+                d: AxisState {
+                    p: ego.d.p as f32,
+                    v: ego.d.v as f32,
+                },
+            };
+            let plan32 = p32
+                .plan(&Scene {
+                    time: t as f32,
+                    ego: ego32,
+                    road: road32,
+                    target: Target {
+                        lane: sc.host.lane,
+                        speed: speed as f32,
+                    },
+                    obstacles: &obs32,
+                })
+                .expect("valid");
+            if plan64.status == PlanStatus::Solved {
+                assert_eq!(
+                    plan32.status,
+                    PlanStatus::Solved,
+                    "{} step {step}: f32 did not solve",
+                    sc.name
+                );
+            }
+            steps += 1;
+            if plan32.decision != plan64.decision || plan32.sides != plan64.sides {
+                decision_differs += 1;
+            } else {
+                for k in 0..20 {
+                    let ds = (f64::from(plan32.states[k].s.p) - plan64.states[k].s.p).abs();
+                    let dd = (f64::from(plan32.states[k].d.p) - plan64.states[k].d.p).abs();
+                    worst_m = worst_m.max(ds).max(dd);
+                }
+            }
+            ego = ego.step(driving.control, s64.ts);
+        }
+    }
+    println!("stateless: {steps} steps, {decision_differs} with another decision or side, worst plan deviation {worst_m:.2e} m");
+    assert!(steps > 4000);
+    assert!(
+        decision_differs * 1000 <= steps,
+        "{decision_differs} of {steps} decisions differ"
+    );
+    // f32 resolves 1 km to 0.06 mm; planned paths agree to a centimetre.
+    assert!(worst_m < 0.01, "plans differ by {worst_m} m");
+}

@@ -1,0 +1,117 @@
+//! The scenario parser: every shipped file loads, and a bad file gets an error that names the
+//! file, the field and what was expected.
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
+
+use rocmpc_host::scenario::{self, Scenario, ScenarioError};
+
+const GOOD: &str = r#"
+name = "t"
+description = "test"
+family = "stationary"
+steps = 10
+
+[road]
+length_m = 500.0
+lanes = 2
+lane_width_m = 3.0
+
+[host]
+class = "passenger_car"
+speed_kmh = 80
+lane = 0
+
+[[obstacles]]
+class = "van"
+s_m = 100.0
+lane = 0
+speed_kmh = 0.0
+behaviour = "stationary"
+"#;
+
+fn err(text: &str) -> String {
+    match Scenario::parse(text, "bad.toml") {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn every_shipped_scenario_loads_and_names_are_unique() {
+    let all = scenario::shipped().expect("shipped scenarios load");
+    assert!(all.len() >= 28, "{} shipped", all.len());
+    let mut names: Vec<_> = all.iter().map(|(_, s)| s.name.clone()).collect();
+    names.sort();
+    names.dedup();
+    assert_eq!(names.len(), all.len());
+    for (path, sc) in &all {
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        assert_eq!(stem, sc.name, "file name and name field differ");
+    }
+}
+
+#[test]
+fn the_good_text_parses() {
+    let sc = Scenario::parse(GOOD, "good.toml").expect("parses");
+    assert_eq!(sc.obstacles.len(), 1);
+    assert_eq!(sc.horizon(), 20);
+}
+
+#[test]
+fn missing_field_is_named() {
+    let e = err(&GOOD.replace("lane_width_m = 3.0\n", ""));
+    assert!(e.starts_with("bad.toml:"), "{e}");
+    assert!(e.contains("lane_width_m"), "{e}");
+}
+
+#[test]
+fn wrong_type_names_field_and_expectation() {
+    let e = err(&GOOD.replace("s_m = 100.0", "s_m = \"far\""));
+    assert!(
+        e.contains("bad.toml") && e.contains("s_m") && e.contains("expected"),
+        "{e}"
+    );
+}
+
+#[test]
+fn unknown_field_is_refused() {
+    let e = err(&GOOD.replace("lanes = 2", "lanes = 2\nlane_count = 2"));
+    assert!(e.contains("lane_count"), "{e}");
+}
+
+#[test]
+fn unknown_enum_value_lists_the_choices() {
+    let e = err(&GOOD.replace("behaviour = \"stationary\"", "behaviour = \"zigzag\""));
+    assert!(e.contains("zigzag") && e.contains("cut-in"), "{e}");
+}
+
+#[test]
+fn out_of_range_value_names_field_expected_and_found() {
+    let e = err(&GOOD.replace("lane = 0\n\n[[obstacles]]", "lane = 5\n\n[[obstacles]]"));
+    assert_eq!(
+        e,
+        "bad.toml: field `host.lane`: expected a lane of the road, found 5"
+    );
+    let e = err(&GOOD.replace("steps = 10", "steps = 0"));
+    assert!(e.contains("`steps`"), "{e}");
+    let e = err(&GOOD.replace(
+        "s_m = 100.0\nlane = 0\nspeed_kmh = 0.0",
+        "s_m = 100.0\nlane = 0\nspeed_kmh = 30.0",
+    ));
+    assert!(
+        e.contains("obstacles[0].speed_kmh") && e.contains("stationary"),
+        "{e}"
+    );
+    let e = err(&GOOD
+        .replace("behaviour = \"stationary\"", "behaviour = \"cut-in\"")
+        .replace("speed_kmh = 0.0", "speed_kmh = 50.0"));
+    assert!(e.contains("obstacles[0].target_lane"), "{e}");
+}
+
+#[test]
+fn unreadable_file_names_the_file() {
+    match Scenario::load(std::path::Path::new("/nonexistent/x.toml")) {
+        Err(ScenarioError::Io { file, .. }) => assert_eq!(file, "/nonexistent/x.toml"),
+        other => panic!("{other:?}"),
+    }
+}
