@@ -199,6 +199,8 @@ pub struct Run {
     pub steps: Vec<Step>,
     /// Dense QPs of every step (when cross-checking), with both answers.
     pub qps: Vec<(DenseQp, crosscheck::Answer, crosscheck::Answer)>,
+    /// What the planner saw at every step (time, host state, obstacles), for replay.
+    pub scenes: Vec<(f64, EgoState<f64>, Vec<Obstacle<f64>>)>,
 }
 
 /// Options of a run.
@@ -255,6 +257,21 @@ pub fn settings(sc: &Scenario) -> Settings<f64> {
         s.decision.overlap_threshold = o;
     }
     s
+}
+
+/// The road and target of a scenario, as the planner sees them.
+pub fn road_and_target(sc: &Scenario) -> (Road<f64>, Target<f64>) {
+    (
+        Road {
+            lanes: sc.road.lanes,
+            lane_width: sc.road.lane_width_m,
+            curvature: sc.road.curvature_per_m,
+        },
+        Target {
+            lane: sc.host.lane,
+            speed: sc.host.speed_kmh / 3.6,
+        },
+    )
 }
 
 /// True state of obstacle `i` at time `t`.
@@ -333,15 +350,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         Controller::Rocmpc => AnyPlanner::Roc(Box::new(Rocmpc::new(set).map_err(err)?)),
         Controller::Mpc => AnyPlanner::Mpc(Box::new(EnumeratedMpc::new(set).map_err(err)?)),
     };
-    let road = Road {
-        lanes: sc.road.lanes,
-        lane_width: sc.road.lane_width_m,
-        curvature: sc.road.curvature_per_m,
-    };
-    let target = Target {
-        lane: sc.host.lane,
-        speed: sc.host.speed_kmh / 3.6,
-    };
+    let (road, target) = road_and_target(sc);
     let frame = Frame {
         k: sc.road.curvature_per_m,
     };
@@ -369,6 +378,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
     let mut samples = Vec::new();
     let mut steps = Vec::with_capacity(sc.steps);
     let mut qps = Vec::new();
+    let mut scenes = Vec::with_capacity(sc.steps);
     let mut times = Vec::with_capacity(sc.steps);
     let (mut min_clear, mut max_lat, mut min_speed) = (f64::INFINITY, 0.0f64, f64::INFINITY);
     let (mut steer, mut brake, mut fallbacks, mut max_it, mut qp_count) = (0, 0, 0, 0u16, 0usize);
@@ -416,6 +426,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
                 }
             }
         }
+        scenes.push((t, now.ego, obstacles.clone()));
         let t0 = Instant::now();
         let result = match &mut planner {
             AnyPlanner::Roc(p) => p.plan(&scene),
@@ -579,5 +590,6 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         samples,
         steps,
         qps,
+        scenes,
     })
 }

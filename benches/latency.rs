@@ -1,0 +1,755 @@
+//! Worst-case latency of one planning step, side by side with the solvers a user would pick
+//! instead. `cargo bench --bench latency [-- --quick] [-- --json FILE]`.
+//!
+//! Every step of every shipped scenario is replayed (the scenes ROCMPC saw in its own closed
+//! loop on the linear plant) and each planning call is timed on its own, after a warm-up
+//! replay. In the same run: ROCMPC in f64 and f32, enumerated MPC, and the identical ROCMPC QPs
+//! solved by Clarabel. A counting global allocator checks that the in-house planning step
+//! allocates nothing. The full mode writes `benches/RESULTS.md` and `benches/latency.svg`.
+//!
+//! Exit status: non-zero when an in-house step allocates, when Clarabel disagrees with the
+//! in-house solver, or when f32 fails where f64 solved. Never on timing: the machine is shared.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // a harness that cannot run should stop
+
+use plotters::prelude::*;
+use rocmpc_core::{
+    AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Road, Rocmpc,
+    Scene, Settings, Target,
+};
+use rocmpc_host::crosscheck::{self, DenseQp, Deviation};
+use rocmpc_host::plant::PlantKind;
+use rocmpc_host::scenario::{self, Family, Scenario, CAPACITY};
+use rocmpc_host::sim::{self, Controller, Options};
+use serde::Serialize;
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use std::alloc::System;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::time::Instant;
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+const N: usize = 20;
+
+struct Recorded {
+    sc: Scenario,
+    road: Road<f64>,
+    target: Target<f64>,
+    scenes: Vec<(f64, EgoState<f64>, Vec<Obstacle<f64>>)>,
+}
+
+/// One step's planner input, in scalar `T`.
+type Input<T> = (T, EgoState<T>, Vec<Obstacle<T>>, Road<T>, Target<T>);
+/// Scaling row: horizon, obstacles, (ROCMPC p50, p99, MPC p50, p99).
+type ScalingRow = (usize, usize, (f64, f64, f64, f64));
+
+/// One timed sample.
+#[derive(Clone, Debug)]
+struct Sample {
+    us: f64,
+    family: Family,
+    scenario: usize,
+    step: usize,
+    obstacles: usize,
+    iterations: u16,
+    qps: u16,
+    /// Obstacles that constrain the plan (side not `Clear`).
+    in_range: usize,
+}
+
+#[derive(Clone, Debug, Serialize)]
+struct Stats {
+    name: String,
+    steps: usize,
+    p50_us: f64,
+    p99_us: f64,
+    p999_us: f64,
+    max_us: f64,
+    allocations: Option<usize>,
+    /// Median of this over median of ROCMPC f64, per family and overall.
+    ratios: BTreeMap<String, f64>,
+}
+
+fn pct(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1]
+}
+
+fn sorted(xs: impl Iterator<Item = f64>) -> Vec<f64> {
+    let mut v: Vec<f64> = xs.collect();
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+fn to32(o: &Obstacle<f64>) -> Obstacle<f32> {
+    Obstacle {
+        id: o.id,
+        size: Dimensions {
+            length: o.size.length as f32,
+            width: o.size.width as f32,
+        },
+        s: AxisState {
+            p: o.s.p as f32,
+            v: o.s.v as f32,
+        },
+        d: AxisState {
+            p: o.d.p as f32,
+            v: o.d.v as f32,
+        },
+    }
+}
+
+fn ego32(e: &EgoState<f64>) -> EgoState<f32> {
+    EgoState {
+        s: AxisState {
+            p: e.s.p as f32,
+            v: e.s.v as f32,
+        },
+        d: AxisState {
+            p: e.d.p as f32,
+            v: e.d.v as f32,
+        },
+    }
+}
+
+fn settings32(s: &Settings<f64>) -> Settings<f32> {
+    let mut o = Settings::<f32>::paper();
+    o.host = Dimensions {
+        length: s.host.length as f32,
+        width: s.host.width as f32,
+    };
+    o.lateral_limits.a_min = s.lateral_limits.a_min as f32;
+    o.lateral_limits.a_max = s.lateral_limits.a_max as f32;
+    o
+}
+
+/// What one replay of all scenarios yields per step: time, iterations, QPs, verdict.
+struct Replay {
+    samples: Vec<Sample>,
+    allocations: usize,
+    statuses: Vec<bool>,
+}
+
+/// Replay every recorded scenario through a fresh planner made by `make`, timing each call.
+/// `count` wraps every call in an allocation region instead of timing it.
+fn replay<T, P, F>(
+    rec: &[Recorded],
+    mut make: F,
+    convert: impl Fn(&Recorded, usize) -> Input<T>,
+    count: bool,
+) -> Replay
+where
+    T: rocmpc_core::Real,
+    P: Planner<T, N, CAPACITY>,
+    F: FnMut(&Scenario) -> P,
+{
+    let mut out = Replay {
+        samples: Vec::new(),
+        allocations: 0,
+        statuses: Vec::new(),
+    };
+    for (si, r) in rec.iter().enumerate() {
+        let mut planner = make(&r.sc);
+        for step in 0..r.scenes.len() {
+            let (time, ego, obstacles, road, target) = convert(r, step);
+            let scene = Scene {
+                time,
+                ego,
+                road,
+                target,
+                obstacles: &obstacles,
+            };
+            let (plan, us) = if count {
+                let region = Region::new(GLOBAL);
+                let plan = planner.plan(&scene);
+                out.allocations += region.change().allocations;
+                (plan, 0.0)
+            } else {
+                let t0 = Instant::now();
+                let plan = planner.plan(&scene);
+                (plan, t0.elapsed().as_secs_f64() * 1e6)
+            };
+            let plan = plan.expect("recorded scenes are valid");
+            out.statuses.push(plan.status == PlanStatus::Solved);
+            out.samples.push(Sample {
+                us,
+                family: r.sc.family,
+                scenario: si,
+                step,
+                obstacles: obstacles.len(),
+                iterations: plan.stats.max_iterations,
+                qps: plan.stats.qps,
+                in_range: plan
+                    .sides
+                    .iter()
+                    .filter(|(_, s)| *s != rocmpc_core::planner::Side::Clear)
+                    .count(),
+            });
+        }
+    }
+    out
+}
+
+fn conv64(r: &Recorded, k: usize) -> Input<f64> {
+    let (t, e, o) = &r.scenes[k];
+    (*t, *e, o.clone(), r.road, r.target)
+}
+
+fn conv32(r: &Recorded, k: usize) -> Input<f32> {
+    let (t, e, o) = &r.scenes[k];
+    (
+        *t as f32,
+        ego32(e),
+        o.iter().map(to32).collect(),
+        Road {
+            lanes: r.road.lanes,
+            lane_width: r.road.lane_width as f32,
+            curvature: r.road.curvature as f32,
+        },
+        Target {
+            lane: r.target.lane,
+            speed: r.target.speed as f32,
+        },
+    )
+}
+
+fn timed<T, P, F>(
+    name: &str,
+    rec: &[Recorded],
+    mut make: F,
+    convert: impl Fn(&Recorded, usize) -> Input<T> + Copy,
+    reps: usize,
+) -> (Vec<Sample>, usize, Vec<bool>)
+where
+    T: rocmpc_core::Real,
+    P: Planner<T, N, CAPACITY>,
+    F: FnMut(&Scenario) -> P,
+{
+    // Warm-up replay (caches, branch predictors, page faults), then the allocation pass.
+    let _ = replay(rec, &mut make, convert, false);
+    let counted = replay(rec, &mut make, convert, true);
+    let mut samples = Vec::new();
+    for _ in 0..reps {
+        samples.extend(replay(rec, &mut make, convert, false).samples);
+    }
+    eprintln!("  {name}: {} timed steps", samples.len());
+    (samples, counted.allocations, counted.statuses)
+}
+
+fn stats(name: &str, s: &[Sample], allocations: Option<usize>, base: Option<&[Sample]>) -> Stats {
+    let all = sorted(s.iter().map(|x| x.us));
+    let mut ratios = BTreeMap::new();
+    if let Some(base) = base {
+        let fams: Vec<Family> = {
+            let mut f: Vec<Family> = s.iter().map(|x| x.family).collect();
+            f.sort();
+            f.dedup();
+            f
+        };
+        for f in fams {
+            let a = sorted(s.iter().filter(|x| x.family == f).map(|x| x.us));
+            let b = sorted(base.iter().filter(|x| x.family == f).map(|x| x.us));
+            ratios.insert(format!("{f:?}").to_lowercase(), pct(&a, 0.5) / pct(&b, 0.5));
+        }
+        let b = sorted(base.iter().map(|x| x.us));
+        ratios.insert("overall".into(), pct(&all, 0.5) / pct(&b, 0.5));
+        // By the number of obstacles in range (constraining ROCMPC's plan on that step), on the
+        // same steps for both: the replays visit the steps in the same order.
+        if s.len() == base.len() {
+            for k in [0usize, 1, 2, 3] {
+                let idx: Vec<usize> = (0..base.len()).filter(|&i| base[i].in_range == k).collect();
+                if idx.is_empty() {
+                    continue;
+                }
+                let a = sorted(idx.iter().map(|&i| s[i].us));
+                let b = sorted(idx.iter().map(|&i| base[i].us));
+                ratios.insert(format!("{k} in range"), pct(&a, 0.5) / pct(&b, 0.5));
+            }
+        }
+    }
+    Stats {
+        name: name.to_string(),
+        steps: s.len(),
+        p50_us: pct(&all, 0.5),
+        p99_us: pct(&all, 0.99),
+        p999_us: pct(&all, 0.999),
+        max_us: all.last().copied().unwrap_or(f64::NAN),
+        allocations,
+        ratios,
+    }
+}
+
+/// A synthetic scene for the scaling study: `k` obstacles 40 m ahead and beyond, every 30 m,
+/// alternating lanes, at 15 m/s; the host at 25 m/s.
+fn scaling_scene(k: usize) -> Vec<Obstacle<f64>> {
+    (0..k)
+        .map(|i| Obstacle {
+            id: i as u32,
+            size: rocmpc_core::VehicleClass::Sedan.dimensions(),
+            s: AxisState {
+                p: 40.0 + 30.0 * i as f64,
+                v: 15.0,
+            },
+            d: AxisState {
+                p: if i % 2 == 0 { 1.5 } else { 4.5 },
+                v: 0.0,
+            },
+        })
+        .collect()
+}
+
+fn scaling_run<const H: usize, P: Planner<f64, H, 8>>(
+    mut planner: P,
+    k: usize,
+    steps: usize,
+) -> Vec<f64> {
+    let road = Road {
+        lanes: 2,
+        lane_width: 3.0,
+        curvature: 0.0,
+    };
+    let target = Target {
+        lane: 0,
+        speed: 25.0,
+    };
+    let mut obs = scaling_scene(k);
+    let mut ego = EgoState {
+        s: AxisState { p: 0.0, v: 25.0 },
+        d: AxisState { p: 1.5, v: 0.0 },
+    };
+    let ts = 0.25;
+    let mut out = Vec::with_capacity(steps);
+    for step in 0..steps {
+        let scene = Scene {
+            time: step as f64 * ts,
+            ego,
+            road,
+            target,
+            obstacles: &obs,
+        };
+        let t0 = Instant::now();
+        let plan = planner.plan(&scene);
+        let us = t0.elapsed().as_secs_f64() * 1e6;
+        let Ok(plan) = plan else { break };
+        out.push(us);
+        ego = ego.step(plan.control, ts);
+        for o in &mut obs {
+            o.s.p += o.s.v * ts;
+        }
+    }
+    out
+}
+
+fn scaling_row<const H: usize>(k: usize, steps: usize, reps: usize) -> (f64, f64, f64, f64) {
+    let mut roc = Vec::new();
+    let mut mpc = Vec::new();
+    for _ in 0..reps {
+        roc.extend(scaling_run::<H, _>(
+            Rocmpc::<f64, H, 8>::new(Settings::paper()).unwrap(),
+            k,
+            steps,
+        ));
+        mpc.extend(scaling_run::<H, _>(
+            EnumeratedMpc::<f64, H, 8>::new(Settings::paper()).unwrap(),
+            k,
+            steps,
+        ));
+    }
+    let (r, m) = (sorted(roc.into_iter()), sorted(mpc.into_iter()));
+    (pct(&r, 0.5), pct(&r, 0.99), pct(&m, 0.5), pct(&m, 0.99))
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let json = args
+        .iter()
+        .position(|a| a == "--json")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
+    let reps = if quick { 1 } else { 5 };
+    let started = Instant::now();
+    let mut failures: Vec<String> = Vec::new();
+
+    eprintln!("recording scenes from the shipped scenarios (ROCMPC, linear plant)");
+    let mut rec = Vec::new();
+    for (_, sc) in scenario::shipped().expect("shipped scenarios") {
+        if sc.horizon() != N {
+            continue;
+        }
+        let run = sim::run(
+            &sc,
+            Options {
+                controller: Controller::Rocmpc,
+                plant: PlantKind::Linear,
+                crosscheck: false,
+                keep_qps: false,
+            },
+        )
+        .expect("simulates");
+        let (road, target) = sim::road_and_target(&sc);
+        rec.push(Recorded {
+            sc,
+            road,
+            target,
+            scenes: run.scenes,
+        });
+    }
+
+    eprintln!("timing");
+    let (roc64, alloc64, ok64) = timed(
+        "rocmpc-f64",
+        &rec,
+        |sc| Rocmpc::<f64, N, CAPACITY>::new(sim::settings(sc)).unwrap(),
+        conv64,
+        reps,
+    );
+    let (roc32, alloc32, ok32) = timed(
+        "rocmpc-f32",
+        &rec,
+        |sc| Rocmpc::<f32, N, CAPACITY>::new(settings32(&sim::settings(sc))).unwrap(),
+        conv32,
+        reps,
+    );
+    let (mpc64, allocm, _) = timed(
+        "mpc-f64",
+        &rec,
+        |sc| EnumeratedMpc::<f64, N, CAPACITY>::new(sim::settings(sc)).unwrap(),
+        conv64,
+        reps,
+    );
+    for (name, a) in [
+        ("rocmpc-f64", alloc64),
+        ("rocmpc-f32", alloc32),
+        ("mpc-f64", allocm),
+    ] {
+        if a > 0 {
+            failures.push(format!("{name}: {a} allocations in the planning step"));
+        }
+    }
+    let f32_fail = ok64.iter().zip(&ok32).filter(|(a, b)| **a && !**b).count();
+    if f32_fail > 0 {
+        failures.push(format!(
+            "rocmpc-f32 fell back on {f32_fail} steps that f64 solved"
+        ));
+    }
+
+    // Clarabel on the identical ROCMPC QPs: the QPs of each step, taken before the step.
+    eprintln!("  clarabel: solving the identical ROCMPC QPs");
+    let mut clar = Vec::new();
+    let mut disagreements = 0usize;
+    let mut inhouse_qp = Vec::new();
+    for (si, r) in rec.iter().enumerate() {
+        let mut planner = Rocmpc::<f64, N, CAPACITY>::new(sim::settings(&r.sc)).unwrap();
+        let stride = if quick { 4 } else { 1 };
+        for step in 0..r.scenes.len() {
+            let (time, ego, obstacles, road, target) = conv64(r, step);
+            let scene = Scene {
+                time,
+                ego,
+                road,
+                target,
+                obstacles: &obstacles,
+            };
+            if step % stride == 0 {
+                let pr = planner.problems(&scene).unwrap();
+                let (lon, lat) = planner.axes();
+                let mut total = 0.0;
+                let mut ours_total = 0.0;
+                for (axis, data) in [(lon, &pr.lon), (lat, &pr.lat)] {
+                    let dense = DenseQp::from_axis(axis, data);
+                    let t0 = Instant::now();
+                    let theirs = crosscheck::clarabel(&dense);
+                    total += t0.elapsed().as_secs_f64() * 1e6;
+                    let t1 = Instant::now();
+                    let ours = crosscheck::in_house(axis, data);
+                    ours_total += t1.elapsed().as_secs_f64() * 1e6;
+                    if !Deviation::of(&ours, &theirs).ok() {
+                        disagreements += 1;
+                    }
+                }
+                let mk = |us| Sample {
+                    us,
+                    family: r.sc.family,
+                    scenario: si,
+                    step,
+                    obstacles: obstacles.len(),
+                    iterations: 0,
+                    qps: 2,
+                    in_range: 0,
+                };
+                clar.push(mk(total));
+                inhouse_qp.push(mk(ours_total));
+            }
+            planner.plan(&scene).unwrap();
+        }
+    }
+    if disagreements > 0 {
+        failures.push(format!(
+            "clarabel disagrees with the in-house solver on {disagreements} QPs"
+        ));
+    }
+
+    let mut all = vec![
+        stats("rocmpc-f64 (in-house)", &roc64, Some(alloc64), Some(&roc64)),
+        stats("rocmpc-f32 (in-house)", &roc32, Some(alloc32), Some(&roc64)),
+        stats(
+            "enumerated-mpc-f64 (in-house)",
+            &mpc64,
+            Some(allocm),
+            Some(&roc64),
+        ),
+    ];
+    // Clarabel is compared on the same QPs against the in-house solver of the same QPs (cold
+    // start, two axes), not against whole planning steps.
+    let mut cs = stats(
+        "clarabel on the ROCMPC QPs (setup + solve, both axes)",
+        &clar,
+        None,
+        Some(&inhouse_qp),
+    );
+    cs.ratios.insert(
+        "note: ratios against in-house cold solves of the same QPs".into(),
+        1.0,
+    );
+    all.push(cs);
+    all.push(stats(
+        "in-house cold solve of the same QPs (both axes)",
+        &inhouse_qp,
+        None,
+        None,
+    ));
+
+    // Iterations and the bound.
+    let mut hist: BTreeMap<u16, usize> = BTreeMap::new();
+    for s in &roc64 {
+        *hist.entry(s.iterations).or_default() += 1;
+    }
+    let cap = Settings::<f64>::paper().solver.max_iterations;
+    let max_qps = roc64.iter().map(|s| s.qps).max().unwrap_or(0);
+    // Worst cost per iteration: steps with the most iterations, time over iterations.
+    let per_iter = roc64
+        .iter()
+        .filter(|s| s.iterations >= 4)
+        .map(|s| s.us / f64::from(s.iterations))
+        .fold(0.0, f64::max);
+    let zero_iter_max = roc64
+        .iter()
+        .filter(|s| s.iterations == 0)
+        .map(|s| s.us)
+        .fold(0.0, f64::max);
+    let bound = zero_iter_max + f64::from(max_qps.max(4)) * f64::from(cap) * per_iter;
+
+    // Scaling.
+    eprintln!("scaling");
+    let (steps, sreps) = if quick { (12, 1) } else { (60, 3) };
+    let mut scaling = Vec::new();
+    let ks: Vec<usize> = if quick {
+        vec![0, 1, 3, 8]
+    } else {
+        (0..=8).collect()
+    };
+    for &k in &ks {
+        scaling.push((10usize, k, scaling_row::<10>(k, steps, sreps)));
+        scaling.push((20, k, scaling_row::<20>(k, steps, sreps)));
+        scaling.push((30, k, scaling_row::<30>(k, steps, sreps)));
+        scaling.push((50, k, scaling_row::<50>(k, steps, sreps)));
+    }
+
+    // Report.
+    let mut md = String::new();
+    let cmd = if quick {
+        "cargo bench --bench latency -- --quick"
+    } else {
+        "cargo bench --bench latency"
+    };
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_default();
+    let date = std::process::Command::new("date")
+        .arg("-u")
+        .arg("+%Y-%m-%d %H:%M UTC")
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
+    writeln!(md, "# Latency results\n\nWritten by `{cmd}` on {date}; {cpu}, {} cores; release profile (fat LTO). Each planning call timed on its own after a warm-up replay, {reps} timed replay(s) of every step of every shipped scenario (N = {N}, capacity {CAPACITY}). The machine is shared: compare ratios within this run.\n", std::thread::available_parallelism().map_or(0, |n| n.get())).unwrap();
+    writeln!(md, "| planner / solver | steps | p50 [us] | p99 [us] | p99.9 [us] | max [us] | allocations in the step |\n|---|---|---|---|---|---|---|").unwrap();
+    for s in &all {
+        writeln!(
+            md,
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} |",
+            s.name,
+            s.steps,
+            s.p50_us,
+            s.p99_us,
+            s.p999_us,
+            s.max_us,
+            s.allocations.map_or("-".into(), |a| a.to_string())
+        )
+        .unwrap();
+    }
+    writeln!(md, "\n## Ratios of medians against ROCMPC in-house f64\n").unwrap();
+    let keys: Vec<String> = all[0].ratios.keys().cloned().collect();
+    writeln!(
+        md,
+        "| planner | {} |\n|---|{}",
+        keys.join(" | "),
+        "---|".repeat(keys.len())
+    )
+    .unwrap();
+    for s in all.iter().take(3) {
+        writeln!(
+            md,
+            "| {} | {} |",
+            s.name,
+            keys.iter()
+                .map(|k| s.ratios.get(k).map_or("-".into(), |v| format!("{v:.2}")))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        )
+        .unwrap();
+    }
+    let cr = all[3].ratios.get("overall").copied().unwrap_or(f64::NAN);
+    writeln!(md, "\nClarabel on the identical QPs (setup and solve of both axes) against the in-house solver's cold solve of the same QPs: median ratio {cr:.1}x.\n\nOSQP (`osqp` crate, 0.6 series) and `tinympc-rs` are not in this run yet.\n").unwrap();
+    writeln!(md, "## Iterations per step (ROCMPC f64, largest of the step's QPs)\n\n| iterations | steps |\n|---|---|").unwrap();
+    for (it, n) in &hist {
+        writeln!(md, "| {it} | {n} |").unwrap();
+    }
+    writeln!(md, "\nIteration cap per QP: {cap}. Largest per-step iteration count observed: {}. Worst measured cost per iteration (step time over iterations, steps with >= 4): {per_iter:.3} us; slowest step with no iteration: {zero_iter_max:.2} us; at most {} QPs per step (plan and braking second chance). Bound: {zero_iter_max:.2} + {} x {cap} x {per_iter:.3} = **{bound:.0} us** per step, against the observed maximum {:.2} us.\n", hist.keys().max().copied().unwrap_or(0), max_qps.max(4), max_qps.max(4), all[0].max_us).unwrap();
+    writeln!(md, "## Slowest ROCMPC f64 steps\n\n| us | scenario | step | obstacles | iterations | QPs |\n|---|---|---|---|---|---|").unwrap();
+    let mut slow = roc64.clone();
+    slow.sort_by(|a, b| b.us.total_cmp(&a.us));
+    for s in slow.iter().take(8) {
+        writeln!(
+            md,
+            "| {:.2} | {} | {} | {} | {} | {} |",
+            s.us, rec[s.scenario].sc.name, s.step, s.obstacles, s.iterations, s.qps
+        )
+        .unwrap();
+    }
+    writeln!(md, "\n## Scaling (synthetic: obstacles every 30 m from 40 m ahead, alternating lanes, 15 m/s; host 25 m/s)\n\n| N | obstacles | ROCMPC p50 [us] | ROCMPC p99 [us] | MPC p50 [us] | MPC p99 [us] | MPC / ROCMPC (p50) |\n|---|---|---|---|---|---|---|").unwrap();
+    for (n, k, (rp50, rp99, mp50, mp99)) in &scaling {
+        writeln!(
+            md,
+            "| {n} | {k} | {rp50:.2} | {rp99:.2} | {mp50:.2} | {mp99:.2} | {:.2} |",
+            mp50 / rp50
+        )
+        .unwrap();
+    }
+    writeln!(
+        md,
+        "\nTotal harness time: {:.0} s.",
+        started.elapsed().as_secs_f64()
+    )
+    .unwrap();
+    println!("{md}");
+
+    if !quick {
+        std::fs::write(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/benches/RESULTS.md"),
+            &md,
+        )
+        .expect("write RESULTS.md");
+        plot_scaling(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/benches/latency.svg"),
+            &scaling,
+        );
+    }
+    if let Some(path) = json {
+        #[derive(Serialize)]
+        struct Out<'a> {
+            results: &'a [Stats],
+            iteration_cap: u16,
+            bound_us: f64,
+            failures: &'a [String],
+        }
+        std::fs::write(
+            &path,
+            serde_json::to_string_pretty(&Out {
+                results: &all,
+                iteration_cap: cap,
+                bound_us: bound,
+                failures: &failures,
+            })
+            .unwrap(),
+        )
+        .expect("write json");
+    }
+    if failures.is_empty() {
+        println!("latency: PASS (no allocation in the in-house step, solvers agree, f32 solves where f64 does)");
+    } else {
+        for f in &failures {
+            println!("latency: FAIL: {f}");
+        }
+        std::process::exit(1);
+    }
+}
+
+fn plot_scaling(path: &str, rows: &[ScalingRow]) {
+    let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
+    root.fill(&WHITE).unwrap();
+    let ymax = rows.iter().map(|r| r.2 .2).fold(1.0, f64::max) * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "planning step p50 vs obstacles, per horizon N",
+            ("sans-serif", 18),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0f64..8f64, (1f64..ymax).log_scale())
+        .unwrap();
+    chart
+        .configure_mesh()
+        .x_desc("obstacles")
+        .y_desc("p50 [us]")
+        .draw()
+        .unwrap();
+    let colours = [
+        RGBColor(0, 90, 181),
+        RGBColor(220, 50, 32),
+        RGBColor(0, 150, 70),
+        RGBColor(120, 60, 160),
+    ];
+    for (i, n) in [10usize, 20, 30, 50].iter().enumerate() {
+        let c = colours[i];
+        let roc: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.0 == *n)
+            .map(|r| (r.1 as f64, r.2 .0))
+            .collect();
+        let mpc: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.0 == *n)
+            .map(|r| (r.1 as f64, r.2 .2))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(roc, c.stroke_width(2)))
+            .unwrap()
+            .label(format!("ROCMPC N={n}"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        chart
+            .draw_series(LineSeries::new(mpc, c.mix(0.5).stroke_width(1)))
+            .unwrap()
+            .label(format!("MPC N={n}"))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], c.mix(0.5).stroke_width(1))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .unwrap();
+    root.present().unwrap();
+}
