@@ -282,6 +282,118 @@ fn stats(name: &str, s: &[Sample], allocations: Option<usize>, base: Option<&[Sa
     }
 }
 
+/// The ROCMPC in-house samples at the steps OSQP solved (it solves every `stride`-th step).
+#[cfg(feature = "osqp")]
+fn roc64_every(roc64: &[Sample], osqp: &[Sample]) -> Vec<Sample> {
+    osqp.iter()
+        .filter_map(|o| {
+            roc64
+                .iter()
+                .find(|r| r.scenario == o.scenario && r.step == o.step)
+                .cloned()
+        })
+        .collect()
+}
+
+/// OSQP the way a user would run it: one problem per axis, set up once with the constant
+/// Hessian and rows, then per step new linear term and bounds, warm-started.
+#[cfg(feature = "osqp")]
+fn osqp_pass(rec: &[Recorded], quick: bool) -> (Vec<Sample>, (f64, usize)) {
+    use rocmpc_core::qp::{AxisQp, QpData};
+    use rocmpc_core::solver::BLOCKS;
+    const INF: f64 = 1e30;
+    fn setup(axis: &AxisQp<f64, N>, qp: &QpData<f64, N>) -> osqp::Problem {
+        let h = axis.hessian();
+        let p = osqp::CscMatrix::from_row_iter_dense(
+            N,
+            N,
+            (0..N).flat_map(|i| (0..N).map(move |j| h[(i, j)])),
+        )
+        .into_upper_tri();
+        let rows: Vec<f64> = (0..BLOCKS)
+            .flat_map(|b| (0..N).flat_map(move |i| axis.row(b, i)))
+            .collect();
+        let a = osqp::CscMatrix::from_row_iter_dense(BLOCKS * N, N, rows);
+        let (l, u) = bounds(qp);
+        let settings = osqp::Settings::default()
+            .verbose(false)
+            .eps_abs(1e-6)
+            .eps_rel(1e-6)
+            .polish(true)
+            .warm_start(true);
+        osqp::Problem::new(p, &qp.f, a, &l, &u, &settings).expect("osqp setup")
+    }
+    fn bounds(qp: &QpData<f64, N>) -> (Vec<f64>, Vec<f64>) {
+        let c = |x: f64| x.clamp(-INF, INF);
+        (
+            (0..BLOCKS).flat_map(|b| qp.lo[b].map(c)).collect(),
+            (0..BLOCKS).flat_map(|b| qp.hi[b].map(c)).collect(),
+        )
+    }
+    let mut out = Vec::new();
+    let (mut worst, mut verdicts) = (0.0f64, 0usize);
+    for (si, r) in rec.iter().enumerate() {
+        let mut planner = Rocmpc::<f64, N, CAPACITY>::new(sim::settings(&r.sc)).unwrap();
+        let mut problems: Option<[osqp::Problem; 2]> = None;
+        let stride = if quick { 4 } else { 1 };
+        for step in 0..r.scenes.len() {
+            let (time, ego, obstacles, road, target) = conv64(r, step);
+            let scene = Scene {
+                time,
+                ego,
+                road,
+                target,
+                obstacles: &obstacles,
+            };
+            let pr = planner.problems(&scene).unwrap();
+            let (lon, lat) = planner.axes();
+            let probs = problems.get_or_insert_with(|| [setup(lon, &pr.lon), setup(lat, &pr.lat)]);
+            if step % stride == 0 {
+                let mut total = 0.0;
+                for (k, (axis, data)) in [(lon, &pr.lon), (lat, &pr.lat)].into_iter().enumerate() {
+                    let (l, u) = bounds(data);
+                    let t0 = Instant::now();
+                    probs[k].update_lin_cost(&data.f);
+                    probs[k].update_bounds(&l, &u);
+                    let status = probs[k].solve();
+                    total += t0.elapsed().as_secs_f64() * 1e6;
+                    let ours = crosscheck::in_house(axis, data);
+                    match status {
+                        osqp::Status::Solved(sol) | osqp::Status::SolvedInaccurate(sol) => {
+                            if ours.status == crosscheck::Verdict::Solved {
+                                worst = worst.max(
+                                    (sol.obj_val() - ours.objective).abs()
+                                        / ours.objective.abs().max(1.0),
+                                );
+                            } else {
+                                verdicts += 1;
+                            }
+                        }
+                        osqp::Status::PrimalInfeasible(_)
+                        | osqp::Status::PrimalInfeasibleInaccurate(_) => {
+                            verdicts += usize::from(ours.status != crosscheck::Verdict::Infeasible);
+                        }
+                        _ => verdicts += 1,
+                    }
+                }
+                out.push(Sample {
+                    us: total,
+                    family: r.sc.family,
+                    scenario: si,
+                    step,
+                    obstacles: obstacles.len(),
+                    iterations: 0,
+                    qps: 2,
+                    in_range: 0,
+                });
+            }
+            planner.plan(&scene).unwrap();
+        }
+    }
+    eprintln!("  osqp: {} steps", out.len());
+    (out, (worst, verdicts))
+}
+
 /// A synthetic scene for the scaling study: `k` obstacles 40 m ahead and beyond, every 30 m,
 /// alternating lanes, at 15 m/s; the host at 25 m/s.
 fn scaling_scene(k: usize) -> Vec<Obstacle<f64>> {
@@ -492,6 +604,8 @@ fn main() {
             "clarabel disagrees with the in-house solver on {disagreements} QPs"
         ));
     }
+    #[cfg(feature = "osqp")]
+    let (osqp_samples, osqp_worst) = osqp_pass(&rec, quick);
 
     let mut all = vec![
         stats("rocmpc-f64 (in-house)", &roc64, Some(alloc64), Some(&roc64)),
@@ -522,6 +636,23 @@ fn main() {
         None,
         None,
     ));
+    #[cfg(feature = "osqp")]
+    let osqp_note = {
+        let base = roc64_every(&roc64, &osqp_samples);
+        let mut os = stats(
+            "osqp on the ROCMPC QPs (set up once per axis, warm-started, eps 1e-6, polished)",
+            &osqp_samples,
+            None,
+            Some(&base),
+        );
+        let ratio = os.ratios.get("overall").copied().unwrap_or(f64::NAN);
+        os.ratios
+            .insert("note: ratios against ROCMPC in-house steps".into(), 1.0);
+        all.push(os);
+        format!("OSQP (`osqp` 0.6, C library built with cmake) on the identical QPs, set up once per axis and updated per step: median {ratio:.1}x the whole ROCMPC in-house step on the same steps; worst objective deviation from the in-house solver {:.1e} relative, {} QPs with another verdict (OSQP is a first-order method; it is reported, not judged).", osqp_worst.0, osqp_worst.1)
+    };
+    #[cfg(not(feature = "osqp"))]
+    let osqp_note = "OSQP was not in this run: `cargo bench --bench latency --features osqp` adds it (needs cmake: `apt-get install cmake`).".to_string();
 
     // Iterations and the bound.
     let mut hist: BTreeMap<u16, usize> = BTreeMap::new();
@@ -619,7 +750,7 @@ fn main() {
         .unwrap();
     }
     let cr = all[3].ratios.get("overall").copied().unwrap_or(f64::NAN);
-    writeln!(md, "\nClarabel on the identical QPs (setup and solve of both axes) against the in-house solver's cold solve of the same QPs: median ratio {cr:.1}x.\n\nOSQP (`osqp` crate, 0.6 series) and `tinympc-rs` are not in this run yet.\n").unwrap();
+    writeln!(md, "\nClarabel on the identical QPs (setup and solve of both axes) against the in-house solver's cold solve of the same QPs: median ratio {cr:.1}x.\n\n{osqp_note}\n\n`tinympc-rs` is not in this run: its ADMM takes box constraints on states and inputs per step, which covers eq. 6 and the output box, but not the rate rows of eq. 7 without augmenting the state with the previous input; that port is not written yet.\n").unwrap();
     writeln!(md, "## Iterations per step (ROCMPC f64, largest of the step's QPs)\n\n| iterations | steps |\n|---|---|").unwrap();
     for (it, n) in &hist {
         writeln!(md, "| {it} | {n} |").unwrap();
