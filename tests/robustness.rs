@@ -1,0 +1,339 @@
+//! Robustness of the planning core: every input answered with a plan or a typed error, no
+//! panic, no NaN reaching the actuator, solved plans within their limits; degenerate traffic
+//! with a defined outcome each; randomized closed-loop traffic.
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
+
+use proptest::prelude::*;
+use rocmpc_core::planner::{Decision, FallbackReason, Side};
+use rocmpc_core::{
+    AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Plan, PlanStatus, Planner, Road, Rocmpc, Scene, Settings, Target, VehicleClass,
+};
+
+const N: usize = 20;
+const M: usize = 8;
+
+fn road(lanes: u8) -> Road<f64> {
+    Road {
+        lanes,
+        lane_width: 3.0,
+        curvature: 0.0,
+    }
+}
+
+fn ego(s: f64, v: f64, d: f64) -> EgoState<f64> {
+    EgoState {
+        s: AxisState { p: s, v },
+        d: AxisState { p: d, v: 0.0 },
+    }
+}
+
+fn car(id: u32, s: f64, v: f64, d: f64) -> Obstacle<f64> {
+    Obstacle {
+        id,
+        size: VehicleClass::PassengerCar.dimensions(),
+        s: AxisState { p: s, v },
+        d: AxisState { p: d, v: 0.0 },
+    }
+}
+
+/// The invariants of every answer: finite everywhere; when solved, inputs within their limits
+/// and the host's centre on the road.
+fn check_plan(plan: &Plan<f64, N, M>, settings: &Settings<f64>, road: &Road<f64>, speed: f64) {
+    for (k, (z, u)) in plan.states.iter().zip(&plan.inputs).enumerate() {
+        for x in [z.s.p, z.s.v, z.d.p, z.d.v, u.a_s, u.a_d] {
+            assert!(x.is_finite(), "non-finite value at step {k}: {plan:?}");
+        }
+        if plan.status == PlanStatus::Solved {
+            let lon = &settings.longitudinal_limits;
+            let lat = &settings.lateral_limits;
+            let centripetal = speed * speed * road.curvature;
+            assert!(u.a_s >= lon.a_min - 1e-6 && u.a_s <= lon.a_max + 1e-6, "a_s {} at {k}", u.a_s);
+            assert!(u.a_d + centripetal >= lat.a_min - 1e-6 && u.a_d + centripetal <= lat.a_max + 1e-6, "a_d {} at {k}", u.a_d);
+            assert!(z.d.p >= -1e-6 && z.d.p <= road.width() + 1e-6, "d {} off the road at {k}", z.d.p);
+            assert!(z.s.v >= -1e-6, "reversing at {k}");
+        }
+    }
+    assert_eq!(plan.control, plan.inputs[0]);
+}
+
+fn both(scene: &Scene<'_, f64>) -> [Plan<f64, N, M>; 2] {
+    let mut r = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let mut e = EnumeratedMpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    [r.plan(scene).expect("valid"), e.plan(scene).expect("valid")]
+}
+
+fn scene<'a>(e: EgoState<f64>, lanes: u8, obstacles: &'a [Obstacle<f64>]) -> Scene<'a, f64> {
+    Scene {
+        time: 0.0,
+        ego: e,
+        road: road(lanes),
+        target: Target { lane: 0, speed: 25.0 },
+        obstacles,
+    }
+}
+
+// Degenerate traffic, one defined outcome each.
+
+#[test]
+fn obstacle_appearing_close_ahead_gets_an_emergency_answer() {
+    // 9 m ahead at 25 m/s closing on a stationary car: no side is reachable in time.
+    let obs = [car(1, 9.0, 0.0, 1.5)];
+    for plan in both(&scene(ego(0.0, 25.0, 1.5), 2, &obs)) {
+        check_plan(&plan, &Settings::paper(), &road(2), 25.0);
+        assert_eq!(plan.decision, Decision::Brake);
+        assert!(plan.control.a_s < -1.0, "must brake: {:?}", plan.control);
+    }
+}
+
+#[test]
+fn obstacles_side_by_side_block_the_road_and_the_host_brakes() {
+    let obs = [car(1, 60.0, 5.0, 1.5), car(2, 60.0, 5.0, 4.5)];
+    for plan in both(&scene(ego(0.0, 25.0, 1.5), 2, &obs)) {
+        check_plan(&plan, &Settings::paper(), &road(2), 25.0);
+        assert_eq!(plan.status, PlanStatus::Solved);
+        assert_eq!(plan.decision, Decision::Brake);
+        assert!(plan.sides.iter().any(|(_, s)| *s == Side::Behind));
+    }
+}
+
+#[test]
+fn a_faster_obstacle_ahead_needs_nothing() {
+    let obs = [car(1, 30.0, 35.0, 1.5)];
+    for plan in both(&scene(ego(0.0, 25.0, 1.5), 2, &obs)) {
+        check_plan(&plan, &Settings::paper(), &road(2), 25.0);
+        assert_eq!(plan.status, PlanStatus::Solved);
+        assert!(plan.threat.is_none_or(|t| t.ttc.is_none()), "no time to collision with a faster car");
+        assert!(plan.control.a_d.abs() < 0.1, "no swerve for a car pulling away: {:?}", plan.control);
+    }
+}
+
+#[test]
+fn a_last_moment_cut_in_is_answered_by_braking() {
+    // Cutting in 12 m ahead from the left lane at 2 m/s lateral speed.
+    let mut o = car(1, 14.0, 15.0, 4.0);
+    o.d.v = -2.0;
+    for plan in both(&scene(ego(0.0, 25.0, 1.5), 2, &[o])) {
+        check_plan(&plan, &Settings::paper(), &road(2), 25.0);
+        assert!(plan.control.a_s < 0.0, "must brake: {:?}", plan.control);
+    }
+}
+
+#[test]
+fn full_capacity_of_obstacles_is_planned_in_bounded_effort() {
+    let obs: Vec<_> = (0..M).map(|i| car(i as u32, 40.0 + 25.0 * i as f64, 10.0, if i % 2 == 0 { 1.5 } else { 4.5 })).collect();
+    let cap = Settings::<f64>::paper().solver.max_iterations;
+    for plan in both(&scene(ego(0.0, 25.0, 1.5), 2, &obs)) {
+        check_plan(&plan, &Settings::paper(), &road(2), 25.0);
+        assert_eq!(plan.sides.len(), M);
+        assert!(plan.stats.max_iterations <= cap);
+        // ROCMPC: at most the plan and the braking second chance; MPC: 2^k paths plus one.
+        assert!(plan.stats.qps as usize <= 2 * ((1 << M) + 1));
+    }
+    let mut r = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    assert!(r.plan(&scene(ego(0.0, 25.0, 1.5), 2, &obs)).unwrap().stats.qps <= 4);
+}
+
+#[test]
+fn an_obstacle_on_the_road_edge_is_passed_on_the_free_side() {
+    // A car straddling the right edge of the right lane.
+    let obs = [car(1, 70.0, 0.0, 0.6)];
+    let mut r = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let plan = r.plan(&scene(ego(0.0, 22.0, 1.5), 2, &obs)).unwrap();
+    check_plan(&plan, &Settings::paper(), &road(2), 22.0);
+    assert_eq!(plan.sides[0].1, Side::Left);
+}
+
+#[test]
+fn host_off_centre_or_at_standstill_is_planned() {
+    for (v, d) in [(0.0, 1.5), (25.0, 0.9), (25.0, 5.2), (0.0, 0.9), (-0.3, 1.5)] {
+        for plan in both(&scene(ego(0.0, v, d), 2, &[])) {
+            check_plan(&plan, &Settings::paper(), &road(2), v);
+            assert_eq!(plan.status, PlanStatus::Solved, "v {v} d {d}");
+        }
+    }
+}
+
+#[test]
+fn an_unavoidable_scene_is_a_marked_fallback_not_garbage() {
+    let obs = [car(1, 7.0, 0.0, 1.5), car(2, 7.0, 0.0, 4.5)];
+    let mut r = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let plan = r.plan(&scene(ego(0.0, 30.0, 1.5), 2, &obs)).unwrap();
+    check_plan(&plan, &Settings::paper(), &road(2), 30.0);
+    assert_eq!(plan.status, PlanStatus::Fallback(FallbackReason::Infeasible));
+}
+
+// Arbitrary inputs.
+
+fn any_f64() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        8 => -200.0..200.0f64,
+        1 => Just(f64::NAN),
+        1 => Just(f64::INFINITY),
+        1 => Just(-1e12),
+        1 => Just(0.0),
+    ]
+}
+
+fn any_obstacle() -> impl Strategy<Value = Obstacle<f64>> {
+    (0u32..4, -5.0..10.0f64, 0.0..3.0f64, any_f64(), -60.0..60.0f64, -1.0..8.0f64, -3.0..3.0f64).prop_map(|(id, l, w, s, vs, d, vd)| Obstacle {
+        id,
+        size: Dimensions { length: l, width: w },
+        s: AxisState { p: s, v: vs },
+        d: AxisState { p: d, v: vd },
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// Any scene: a plan satisfying the invariants, or a typed error; never a panic. Several
+    /// cycles, so memory and warm starts are exercised, with time sometimes going backwards.
+    #[test]
+    fn every_input_gets_a_plan_or_a_typed_error(
+        lanes in 0u8..5,
+        v in -5.0..60.0f64,
+        d in -1.0..12.0f64,
+        curvature in -0.02..0.02f64,
+        obstacles in proptest::collection::vec(any_obstacle(), 0..10),
+        dts in proptest::collection::vec(-0.1..0.6f64, 1..5),
+    ) {
+        let r = Road { lanes, lane_width: 3.0, curvature };
+        let mut planners: (Rocmpc<f64, N, M>, EnumeratedMpc<f64, N, M>) =
+            (Rocmpc::new(Settings::paper()).unwrap(), EnumeratedMpc::new(Settings::paper()).unwrap());
+        let mut t = 0.0;
+        for dt in dts {
+            t += dt;
+            let sc = Scene { time: t, ego: ego(0.0, v, d), road: r, target: Target { lane: 0, speed: 25.0 }, obstacles: &obstacles };
+            for result in [planners.0.plan(&sc), planners.1.plan(&sc)] {
+                if let Ok(plan) = result {
+                    check_plan(&plan, &Settings::paper(), &r, v);
+                }
+            }
+        }
+    }
+}
+
+// Randomized closed-loop traffic.
+
+/// xorshift64*.
+struct Rng(u64);
+impl Rng {
+    fn unit(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.unit()
+    }
+}
+
+fn overlap(a: (f64, f64), da: Dimensions<f64>, b: (f64, f64), db: Dimensions<f64>) -> bool {
+    (a.0 - b.0).abs() < 0.5 * (da.length + db.length) && (a.1 - b.1).abs() < 0.5 * (da.width + db.width)
+}
+
+/// The checker's definition of avoidable: braking as hard as the limits allow from the first
+/// instant never touches an obstacle. A collision in an avoidable scenario is the planner's.
+fn avoidable(e: EgoState<f64>, obs: &[Obstacle<f64>], steps: usize, ts: f64) -> bool {
+    let host = Settings::<f64>::paper().host;
+    let a_min = Settings::<f64>::paper().longitudinal_limits.a_min;
+    let mut z = e;
+    for k in 0..steps * 10 {
+        let t = k as f64 * ts / 10.0;
+        let a = if z.s.v > 0.0 { a_min } else { 0.0 };
+        z.s = z.s.step(a, ts / 10.0);
+        z.s.v = z.s.v.max(0.0);
+        for o in obs {
+            if overlap((z.s.p, z.d.p), host, o.predict(t + ts / 10.0), o.size) {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+#[test]
+fn randomized_closed_loop_traffic() {
+    let (mut runs, mut steps, mut collisions, mut fallbacks, mut unavoidable, mut max_it) = (0, 0, 0, 0, 0, 0u16);
+    let settings = Settings::<f64>::paper();
+    let ts = settings.ts;
+    let mut rng = Rng(0x5DEECE66D);
+    let scenarios = 1000;
+    for case in 0..scenarios {
+        let lanes = if case % 2 == 0 { 2 } else { 3 };
+        let r = road(lanes);
+        let lane = (rng.unit() * lanes as f64) as u8;
+        let speed = rng.range(15.0, 30.0);
+        let e0 = EgoState {
+            s: AxisState { p: 0.0, v: speed },
+            d: AxisState { p: r.lane_centre(lane), v: 0.0 },
+        };
+        let n_obs = 1 + (rng.unit() * 4.0) as usize;
+        let obs: Vec<_> = (0..n_obs)
+            .map(|i| {
+                let ol = (rng.unit() * lanes as f64) as u8;
+                let mut o = car(i as u32, rng.range(30.0, 200.0), rng.range(0.0, speed), r.lane_centre(ol));
+                o.size = [VehicleClass::PassengerCar, VehicleClass::Sedan, VehicleClass::Van][i % 3].dimensions();
+                o
+            })
+            .filter(|o| !overlap((0.0, e0.d.p), settings.host, (o.s.p, o.d.p), o.size))
+            .collect();
+        let horizon_steps = 60;
+        if !avoidable(e0, &obs, horizon_steps, ts) {
+            unavoidable += 1;
+            continue;
+        }
+        for enumerated in [false, true] {
+            let mut p: Box<dyn Planner<f64, N, M>> = if enumerated {
+                Box::new(EnumeratedMpc::<f64, N, M>::new(settings).unwrap())
+            } else {
+                Box::new(Rocmpc::<f64, N, M>::new(settings).unwrap())
+            };
+            let mut e = e0;
+            let mut collided = false;
+            runs += 1;
+            for k in 0..horizon_steps {
+                let t = k as f64 * ts;
+                let now: Vec<_> = obs.iter().map(|o| {
+                    let mut m = *o;
+                    m.s.p += m.s.v * t;
+                    m
+                }).collect();
+                let sc = Scene { time: t, ego: e, road: r, target: Target { lane, speed }, obstacles: &now };
+                let plan = match p.plan(&sc) {
+                    Ok(plan) => plan,
+                    Err(rocmpc_core::planner::InputError::ObstacleOverlapsHost { .. }) => {
+                        collided = true;
+                        break;
+                    }
+                    Err(err) => panic!("case {case}: {err}"),
+                };
+                check_plan(&plan, &settings, &r, e.s.v);
+                steps += 1;
+                fallbacks += usize::from(plan.status != PlanStatus::Solved);
+                max_it = max_it.max(plan.stats.max_iterations);
+                for sub in 1..=10 {
+                    let dt = ts * sub as f64 / 10.0;
+                    let z = e.step(plan.control, dt);
+                    for o in &now {
+                        collided |= overlap((z.s.p, z.d.p), settings.host, o.predict(dt), o.size);
+                    }
+                }
+                e = e.step(plan.control, ts);
+                e.s.v = e.s.v.max(0.0);
+            }
+            if collided {
+                collisions += 1;
+                eprintln!("collision: case {case}, enumerated {enumerated}, obstacles {obs:?}");
+            }
+        }
+    }
+    println!(
+        "randomized closed loop: {runs} runs ({scenarios} scenarios drawn, {unavoidable} unavoidable skipped), {steps} steps, {collisions} collisions, {fallbacks} fallback steps, max iterations {max_it}"
+    );
+    assert!(runs >= 1900, "{runs} runs");
+    assert_eq!(collisions, 0);
+    assert!(max_it <= settings.solver.max_iterations);
+}
