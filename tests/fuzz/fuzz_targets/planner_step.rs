@@ -5,7 +5,10 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use rocmpc_core::{AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Real, Road, Rocmpc, Scene, Settings, Target};
+use rocmpc_core::{
+    AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Real, Road,
+    Rocmpc, Scene, Settings, Target,
+};
 
 const N: usize = 20;
 const M: usize = 4;
@@ -14,7 +17,9 @@ struct Bytes<'a>(&'a [u8]);
 
 impl Bytes<'_> {
     fn u8(&mut self) -> u8 {
-        let Some((b, rest)) = self.0.split_first() else { return 0 };
+        let Some((b, rest)) = self.0.split_first() else {
+            return 0;
+        };
         self.0 = rest;
         *b
     }
@@ -33,7 +38,12 @@ impl Bytes<'_> {
     }
 }
 
-fn check<T: Real, const K: usize>(plan: &rocmpc_core::Plan<T, N, K>, s: &Settings<T>, road: &Road<T>, v: T) {
+fn check<T: Real, const K: usize>(
+    plan: &rocmpc_core::Plan<T, N, K>,
+    s: &Settings<T>,
+    road: &Road<T>,
+    v: T,
+) {
     for (z, u) in plan.states.iter().zip(&plan.inputs) {
         for x in [z.s.p, z.s.v, z.d.p, z.d.v, u.a_s, u.a_d] {
             assert!(x.finite(), "non-finite output");
@@ -41,8 +51,14 @@ fn check<T: Real, const K: usize>(plan: &rocmpc_core::Plan<T, N, K>, s: &Setting
         if plan.status == PlanStatus::Solved {
             let tol = T::lit(1e-3);
             let c = v * v * road.curvature;
-            assert!(u.a_s >= s.longitudinal_limits.a_min - tol && u.a_s <= s.longitudinal_limits.a_max + tol);
-            assert!(u.a_d + c >= s.lateral_limits.a_min - tol && u.a_d + c <= s.lateral_limits.a_max + tol);
+            assert!(
+                u.a_s >= s.longitudinal_limits.a_min - tol
+                    && u.a_s <= s.longitudinal_limits.a_max + tol
+            );
+            assert!(
+                u.a_d + c >= s.lateral_limits.a_min - tol
+                    && u.a_d + c <= s.lateral_limits.a_max + tol
+            );
             assert!(z.d.p >= -tol && z.d.p <= road.width() + tol);
         }
     }
@@ -56,19 +72,50 @@ fuzz_target!(|data: &[u8]| {
     let mut time = 0.0;
     for _cycle in 0..(1 + b.u8() % 4) {
         time += b.f64(-0.5, 1.0);
-        let road = Road { lanes: b.u8() % 5, lane_width: b.f64(0.0, 6.0), curvature: b.f64(-0.05, 0.05) };
-        let ego = EgoState { s: AxisState { p: b.f64(-1e3, 1e3), v: b.f64(-5.0, 60.0) }, d: AxisState { p: b.f64(-1.0, 12.0), v: b.f64(-4.0, 4.0) } };
-        let target = Target { lane: b.u8() % 4, speed: b.f64(-5.0, 60.0) };
+        let road = Road {
+            lanes: b.u8() % 5,
+            lane_width: b.f64(0.0, 6.0),
+            curvature: b.f64(-0.05, 0.05),
+        };
+        let ego = EgoState {
+            s: AxisState {
+                p: b.f64(-1e3, 1e3),
+                v: b.f64(-5.0, 60.0),
+            },
+            d: AxisState {
+                p: b.f64(-1.0, 12.0),
+                v: b.f64(-4.0, 4.0),
+            },
+        };
+        let target = Target {
+            lane: b.u8() % 4,
+            speed: b.f64(-5.0, 60.0),
+        };
         let n = (b.u8() % (M as u8 + 3)) as usize;
         let obstacles: Vec<Obstacle<f64>> = (0..n)
             .map(|i| Obstacle {
                 id: u32::from(b.u8() % 8) + i as u32 * 0,
-                size: Dimensions { length: b.f64(-1.0, 12.0), width: b.f64(-1.0, 4.0) },
-                s: AxisState { p: b.f64(-100.0, 300.0), v: b.f64(-40.0, 60.0) },
-                d: AxisState { p: b.f64(-2.0, 14.0), v: b.f64(-5.0, 5.0) },
+                size: Dimensions {
+                    length: b.f64(-1.0, 12.0),
+                    width: b.f64(-1.0, 4.0),
+                },
+                s: AxisState {
+                    p: b.f64(-100.0, 300.0),
+                    v: b.f64(-40.0, 60.0),
+                },
+                d: AxisState {
+                    p: b.f64(-2.0, 14.0),
+                    v: b.f64(-5.0, 5.0),
+                },
             })
             .collect();
-        let scene = Scene { time, ego, road, target, obstacles: &obstacles };
+        let scene = Scene {
+            time,
+            ego,
+            road,
+            target,
+            obstacles: &obstacles,
+        };
         if let Ok(p) = roc.plan(&scene) {
             check(&p, &Settings::paper(), &road, ego.s.v);
         }
@@ -79,17 +126,42 @@ fuzz_target!(|data: &[u8]| {
             .iter()
             .map(|o| Obstacle {
                 id: o.id,
-                size: Dimensions { length: o.size.length as f32, width: o.size.width as f32 },
-                s: AxisState { p: o.s.p as f32, v: o.s.v as f32 },
-                d: AxisState { p: o.d.p as f32, v: o.d.v as f32 },
+                size: Dimensions {
+                    length: o.size.length as f32,
+                    width: o.size.width as f32,
+                },
+                s: AxisState {
+                    p: o.s.p as f32,
+                    v: o.s.v as f32,
+                },
+                d: AxisState {
+                    p: o.d.p as f32,
+                    v: o.d.v as f32,
+                },
             })
             .collect();
-        let road32 = Road { lanes: road.lanes, lane_width: road.lane_width as f32, curvature: road.curvature as f32 };
+        let road32 = Road {
+            lanes: road.lanes,
+            lane_width: road.lane_width as f32,
+            curvature: road.curvature as f32,
+        };
         let scene32 = Scene {
             time: time as f32,
-            ego: EgoState { s: AxisState { p: ego.s.p as f32, v: ego.s.v as f32 }, d: AxisState { p: ego.d.p as f32, v: ego.d.v as f32 } },
+            ego: EgoState {
+                s: AxisState {
+                    p: ego.s.p as f32,
+                    v: ego.s.v as f32,
+                },
+                d: AxisState {
+                    p: ego.d.p as f32,
+                    v: ego.d.v as f32,
+                },
+            },
             road: road32,
-            target: Target { lane: target.lane, speed: target.speed as f32 },
+            target: Target {
+                lane: target.lane,
+                speed: target.speed as f32,
+            },
             obstacles: &o32,
         };
         if let Ok(p) = roc32.plan(&scene32) {

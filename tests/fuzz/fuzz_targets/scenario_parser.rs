@@ -6,7 +6,9 @@ use libfuzzer_sys::fuzz_target;
 use rocmpc_host::scenario::Scenario;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
     match Scenario::parse(text, "fuzz.toml") {
         Ok(sc) => {
             assert!(sc.steps > 0);

@@ -1,0 +1,6 @@
+/* MPS2 AN386 as QEMU models it: 4 MiB SSRAM at 0 (code), 4 MiB at 0x20000000 (data). */
+MEMORY
+{
+  FLASH : ORIGIN = 0x00000000, LENGTH = 4M
+  RAM   : ORIGIN = 0x20000000, LENGTH = 4M
+}

@@ -1,0 +1,157 @@
+//! The f32 ROCMPC planner as Cortex-M4F firmware: no allocator, no std. It drives the
+//! planner's own model through a canned scenario (scenario 1, a stationary van 150 m ahead of
+//! a host at 80 km/h) and prints every plan's control and status over semihosting, as the bits
+//! of the f32 values so the host can compare them exactly. Then it reports the deepest stack
+//! use of one planning call, measured by painting the stack.
+#![no_std]
+#![no_main]
+
+use cortex_m_rt::entry;
+use cortex_m_semihosting::{debug, hprintln};
+use panic_semihosting as _;
+use rocmpc_core::{
+    AxisState, EgoState, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene, Settings, Target,
+    VehicleClass,
+};
+
+const STEPS: usize = 120;
+const PAINT: u32 = 0xDEAD_BEEF;
+/// Bytes of stack below the caller painted before each call.
+const PAINT_BYTES: usize = 96 * 1024;
+
+static mut PLANNER: Option<Rocmpc<f32, 20, 4>> = None;
+
+#[inline(never)]
+fn paint() -> usize {
+    let sp = cortex_m::register::msp::read() as usize;
+    let bottom = sp - PAINT_BYTES;
+    let mut p = bottom;
+    while p < sp - 64 {
+        // SAFETY: the region below the current stack pointer is unused stack (RAM is 4 MiB,
+        // the image uses far less), and nothing else runs.
+        unsafe { core::ptr::write_volatile(p as *mut u32, PAINT) };
+        p += 4;
+    }
+    bottom
+}
+
+fn used(bottom: usize, top: usize) -> usize {
+    let mut p = bottom;
+    // SAFETY: reads back the region painted by `paint`.
+    while p < top && unsafe { core::ptr::read_volatile(p as *const u32) } == PAINT {
+        p += 4;
+    }
+    top - p
+}
+
+#[entry]
+fn main() -> ! {
+    let settings = Settings::<f32>::paper();
+    // The planner state lives in a static, as firmware would place it: not on the stack.
+    // SAFETY: single-threaded, no interrupts use it.
+    let planner = unsafe {
+        let slot = &mut *core::ptr::addr_of_mut!(PLANNER);
+        *slot = Rocmpc::new(settings).ok();
+        match slot.as_mut() {
+            Some(p) => p,
+            None => {
+                hprintln!("settings refused");
+                debug::exit(debug::EXIT_FAILURE);
+                loop {}
+            }
+        }
+    };
+    hprintln!(
+        "state f32 N20 M4 {}",
+        core::mem::size_of::<Rocmpc<f32, 20, 4>>()
+    );
+    hprintln!(
+        "state f32 N20 M8 {}",
+        core::mem::size_of::<Rocmpc<f32, 20, 8>>()
+    );
+    hprintln!(
+        "state f32 N30 M4 {}",
+        core::mem::size_of::<Rocmpc<f32, 30, 4>>()
+    );
+    hprintln!(
+        "state f32 N30 M8 {}",
+        core::mem::size_of::<Rocmpc<f32, 30, 8>>()
+    );
+    hprintln!(
+        "state f64 N20 M4 {}",
+        core::mem::size_of::<Rocmpc<f64, 20, 4>>()
+    );
+    hprintln!(
+        "state f64 N20 M8 {}",
+        core::mem::size_of::<Rocmpc<f64, 20, 8>>()
+    );
+    hprintln!(
+        "state f64 N30 M4 {}",
+        core::mem::size_of::<Rocmpc<f64, 30, 4>>()
+    );
+    hprintln!(
+        "state f64 N30 M8 {}",
+        core::mem::size_of::<Rocmpc<f64, 30, 8>>()
+    );
+    let road = Road {
+        lanes: 2,
+        lane_width: 3.0,
+        curvature: 0.0,
+    };
+    let target = Target {
+        lane: 0,
+        speed: 80.0 / 3.6,
+    };
+    let mut ego = EgoState {
+        s: AxisState {
+            p: 0.0,
+            v: 80.0 / 3.6,
+        },
+        d: AxisState { p: 1.5, v: 0.0 },
+    };
+    let obstacles = [Obstacle {
+        id: 0,
+        size: VehicleClass::Van.dimensions(),
+        s: AxisState { p: 150.0, v: 0.0 },
+        d: AxisState { p: 1.5, v: 0.0 },
+    }];
+    let mut deepest = 0usize;
+    for step in 0..STEPS {
+        let scene = Scene {
+            time: step as f32 * settings.ts,
+            ego,
+            road,
+            target,
+            obstacles: &obstacles,
+        };
+        let top = cortex_m::register::msp::read() as usize;
+        let bottom = paint();
+        let plan = planner.plan(&scene);
+        deepest = deepest.max(used(bottom, top));
+        match plan {
+            Ok(plan) => {
+                let status = if plan.status == PlanStatus::Solved {
+                    0
+                } else {
+                    1
+                };
+                hprintln!(
+                    "plan {} {:08x} {:08x} {}",
+                    step,
+                    plan.control.a_s.to_bits(),
+                    plan.control.a_d.to_bits(),
+                    status
+                );
+                ego = ego.step(plan.control, settings.ts);
+            }
+            Err(_) => {
+                hprintln!("plan {} error", step);
+                debug::exit(debug::EXIT_FAILURE);
+            }
+        }
+    }
+    hprintln!("stack {} bytes", deepest);
+    hprintln!("done");
+    debug::exit(debug::EXIT_SUCCESS);
+    loop {}
+}

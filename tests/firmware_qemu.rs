@@ -1,0 +1,187 @@
+//! The core as Cortex-M4F firmware: `tests/firmware` is built for `thumbv7em-none-eabihf`
+//! (no std, no allocator), run under QEMU (`mps2-an386`, Cortex-M4), and every control it
+//! prints is compared with the host's f32 planner on the same closed loop. Both compute in
+//! IEEE single precision with the same operations in the same order (Rust does not fuse
+//! multiply-adds on its own), so the controls must be bit-identical. Also bounds the
+//! planner state and the stack of one planning call. Skips, saying why, when QEMU or the
+//! target is missing (`.ci/run` installs both).
+
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
+
+use rocmpc_core::{
+    AxisState, EgoState, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene, Settings, Target,
+    VehicleClass,
+};
+use std::path::Path;
+use std::process::Command;
+
+/// Bounds the test holds the firmware to.
+const MAX_STACK_BYTES: usize = 12 * 1024;
+const MAX_STATE_F32_N20_M4: usize = 48 * 1024;
+
+fn missing() -> Option<String> {
+    if Command::new("qemu-system-arm")
+        .arg("--version")
+        .output()
+        .is_err()
+    {
+        return Some("qemu-system-arm is not installed (apt-get install qemu-system-arm)".into());
+    }
+    let targets = Command::new("rustup")
+        .args(["target", "list", "--installed"])
+        .output();
+    match targets {
+        Ok(o) if String::from_utf8_lossy(&o.stdout).contains("thumbv7em-none-eabihf") => None,
+        _ => Some("the thumbv7em-none-eabihf target is not installed (rustup target add thumbv7em-none-eabihf)".into()),
+    }
+}
+
+#[test]
+fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
+    if let Some(why) = missing() {
+        println!("SKIPPED firmware_on_qemu: {why}");
+        return;
+    }
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/firmware");
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let build = Command::new(cargo)
+        .current_dir(&dir)
+        .args(["build", "--release"])
+        .env_remove("CARGO_TARGET_DIR")
+        .env_remove("RUSTFLAGS")
+        .status()
+        .expect("cargo runs");
+    assert!(build.success(), "firmware build failed");
+    let elf = dir.join("target/thumbv7em-none-eabihf/release/rocmpc-firmware");
+    let out = Command::new("timeout")
+        .arg("120")
+        .arg("qemu-system-arm")
+        .args([
+            "-machine",
+            "mps2-an386",
+            "-cpu",
+            "cortex-m4",
+            "-nographic",
+            "-semihosting-config",
+            "enable=on,target=native",
+            "-kernel",
+        ])
+        .arg(&elf)
+        .output()
+        .expect("qemu runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "firmware failed: {text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.lines().any(|l| l == "done"),
+        "firmware did not finish: {text}"
+    );
+
+    // The host's f32 planner on the same closed loop.
+    let settings = Settings::<f32>::paper();
+    let mut planner = Rocmpc::<f32, 20, 4>::new(settings).unwrap();
+    let road = Road {
+        lanes: 2,
+        lane_width: 3.0,
+        curvature: 0.0,
+    };
+    let target = Target {
+        lane: 0,
+        speed: 80.0 / 3.6,
+    };
+    let mut ego = EgoState {
+        s: AxisState {
+            p: 0.0,
+            v: 80.0 / 3.6,
+        },
+        d: AxisState { p: 1.5, v: 0.0 },
+    };
+    let obstacles = [Obstacle {
+        id: 0,
+        size: VehicleClass::Van.dimensions(),
+        s: AxisState { p: 150.0, v: 0.0 },
+        d: AxisState { p: 1.5, v: 0.0 },
+    }];
+    let plans: Vec<&str> = text.lines().filter(|l| l.starts_with("plan ")).collect();
+    assert_eq!(plans.len(), 120, "{text}");
+    let mut steered = 0;
+    for (step, line) in plans.iter().enumerate() {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        let plan = planner
+            .plan(&Scene {
+                time: step as f32 * settings.ts,
+                ego,
+                road,
+                target,
+                obstacles: &obstacles,
+            })
+            .unwrap();
+        let want = format!(
+            "plan {step} {:08x} {:08x} {}",
+            plan.control.a_s.to_bits(),
+            plan.control.a_d.to_bits(),
+            u8::from(plan.status != PlanStatus::Solved)
+        );
+        assert_eq!(*line, want, "step {step}: firmware vs host ({f:?})");
+        steered += usize::from(plan.control.a_d != 0.0);
+        ego = ego.step(plan.control, settings.ts);
+    }
+    assert!(
+        steered > 10,
+        "the canned scenario must make the planner work"
+    );
+
+    let value = |key: &str| -> usize {
+        text.lines()
+            .find_map(|l| l.strip_prefix(key))
+            .and_then(|v| v.trim().split_whitespace().next()?.parse().ok())
+            .unwrap_or_else(|| panic!("no `{key}` in {text}"))
+    };
+    let stack = value("stack");
+    let state = value("state f32 N20 M4");
+    println!("firmware: stack of one planning call {stack} bytes, planner state (f32, N 20, M 4) {state} bytes");
+    for l in text.lines().filter(|l| l.starts_with("state ")) {
+        println!("firmware: {l} bytes");
+    }
+    assert!(
+        stack <= MAX_STACK_BYTES,
+        "stack {stack} > {MAX_STACK_BYTES}"
+    );
+    assert!(
+        state <= MAX_STATE_F32_N20_M4,
+        "state {state} > {MAX_STATE_F32_N20_M4}"
+    );
+    // Flash and RAM of the image, from its section headers.
+    if let Ok(o) = Command::new("readelf")
+        .args(["-S", "-W"])
+        .arg(&elf)
+        .output()
+    {
+        let (mut flash, mut ram) = (0usize, 0usize);
+        for l in String::from_utf8_lossy(&o.stdout).lines() {
+            let cols: Vec<&str> = l.split_whitespace().collect();
+            let Some(i) = cols.iter().position(|c| c.starts_with('.')) else {
+                continue;
+            };
+            let (name, size) = (
+                cols[i],
+                cols.get(i + 4)
+                    .and_then(|s| usize::from_str_radix(s, 16).ok())
+                    .unwrap_or(0),
+            );
+            match name {
+                ".vector_table" | ".text" | ".rodata" => flash += size,
+                ".data" => {
+                    flash += size;
+                    ram += size;
+                }
+                ".bss" | ".uninit" => ram += size,
+                _ => {}
+            }
+        }
+        println!("firmware: image flash {flash} bytes, static RAM {ram} bytes");
+    }
+}
