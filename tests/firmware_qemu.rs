@@ -17,7 +17,7 @@ use std::process::Command;
 
 /// Bounds the test holds the firmware to.
 const MAX_STACK_BYTES: usize = 12 * 1024;
-const MAX_STATE_F32_N20_M4: usize = 48 * 1024;
+const MAX_STATE_F32_N20_M4: usize = 28 * 1024;
 
 fn missing() -> Option<String> {
     if Command::new("qemu-system-arm")

@@ -37,12 +37,7 @@ impl<T: Real, const N: usize> Prediction<T, N> {
 
     /// Free response `Phi z_0`: positions and velocities with zero input.
     pub fn free(&self, z0: AxisState<T>) -> ([T; N], [T; N]) {
-        let mut p = [T::zero(); N];
-        let v = [z0.v; N];
-        for k in 0..N {
-            p[k] = z0.p + T::lit((k + 1) as f64) * self.ts * z0.v;
-        }
-        (p, v)
+        free_response(z0, self.ts)
     }
 
     /// States after each of the `N` steps of applying `a` from `z0` (eq. 2 rolled out).
@@ -55,6 +50,17 @@ impl<T: Real, const N: usize> Prediction<T, N> {
         }
         out
     }
+}
+
+/// Free response `Phi z_0` for sampling time `ts`: positions and velocities of steps 1..=N
+/// with zero input. O(N), needs no matrix.
+pub fn free_response<T: Real, const N: usize>(z0: AxisState<T>, ts: T) -> ([T; N], [T; N]) {
+    let mut p = [T::zero(); N];
+    let v = [z0.v; N];
+    for k in 0..N {
+        p[k] = z0.p + T::lit((k + 1) as f64) * ts * z0.v;
+    }
+    (p, v)
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 //! step.
 
 use crate::model::AxisState;
-use crate::prediction::Prediction;
+use crate::prediction::{free_response, Prediction};
 use crate::real::{dot, Real};
 use crate::solver::{Ldp, Rows, Solution, SolveStatus, SolverSettings, WorkingSet, BLOCKS};
 use nalgebra::SMatrix;
@@ -82,14 +82,13 @@ pub struct QpData<T, const N: usize> {
 /// The constant part of one axis QP, built once.
 #[derive(Clone, Debug)]
 pub struct AxisQp<T: Real, const N: usize> {
-    /// Prediction matrices.
-    pub prediction: Prediction<T, N>,
+    /// Sampling time, s.
+    pub ts: T,
     /// Cost weights.
     pub weights: AxisWeights<T>,
     /// Limits.
     pub limits: AxisLimits<T>,
     h: SMatrix<T, N, N>,
-    a: [SMatrix<T, N, N>; BLOCKS],
     rows: AxisRows<T>,
     ldp: Ldp<T, N>,
 }
@@ -134,9 +133,8 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
     /// Build `H`, the rows `A = [I; D; G_p; G_v]` and their factorisation. `None` when `H`
     /// is not positive definite (non-positive input weight).
     pub fn new(ts: T, weights: AxisWeights<T>, limits: AxisLimits<T>) -> Option<Self> {
-        let prediction = Prediction::new(ts);
         let rows = AxisRows { ts };
-        let a = rows.dense();
+        let a: [SMatrix<T, N, N>; BLOCKS] = rows.dense();
         let (d, g_p, g_v) = (a[RATE], a[POSITION], a[VELOCITY]);
         // H = G_p' Q G_p + G_v' Q_v G_v + R + D' S D, written out: generic nalgebra operators
         // on a `RealField` parameter resolve to the scalar product.
@@ -154,11 +152,10 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         }
         let ldp = Ldp::new(&h, &rows)?;
         Some(AxisQp {
-            prediction,
+            ts,
             weights,
             limits,
             h,
-            a,
             rows,
             ldp,
         })
@@ -169,11 +166,21 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         &self.h
     }
 
-    /// Row `i` of block `b` of the constant constraint matrix.
+    /// Row `i` of block `b` of the constant constraint matrix, from its structure (the dense
+    /// blocks are not kept: they would double the planner's memory for no use on the planning
+    /// path).
     pub fn row(&self, b: usize, i: usize) -> [T; N] {
+        let ts = self.ts;
         let mut out = [T::zero(); N];
-        for j in 0..N {
-            out[j] = self.a[b][(i, j)];
+        for j in 0..=i.min(N - 1) {
+            out[j] = match b {
+                INPUT => T::lit(f64::from(u8::from(j == i))),
+                RATE if j == i => T::one(),
+                RATE if j + 1 == i => -T::one(),
+                RATE => T::zero(),
+                POSITION => ts * ts * (T::lit((i - j) as f64) + T::lit(0.5)),
+                _ => ts,
+            };
         }
         out
     }
@@ -182,7 +189,7 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
     pub fn data(&self, st: &AxisStep<T, N>) -> QpData<T, N> {
         let w = &self.weights;
         let lim = &self.limits;
-        let (fp, fv) = self.prediction.free(st.z0);
+        let (fp, fv) = free_response::<T, N>(st.z0, self.ts);
         let mut ep = [T::zero(); N];
         let mut ev = [T::zero(); N];
         let mut c = T::lit(0.5) * w.s * st.a_prev * st.a_prev;
@@ -194,7 +201,7 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         // f = G_p' Q e_p + G_v' Q_v e_v - D' S e_0 a_prev. Both G are Toeplitz, so
         // (G_p' e)_j = Ts^2 (S1_j + S0_j / 2) and (G_v' e)_j = Ts S0_j with the suffix sums
         // S0_j = sum_{k>=j} e_k and S1_j = sum_{k>=j} (k - j) e_k = S1_{j+1} + S0_{j+1}: O(N).
-        let ts = self.prediction.ts;
+        let ts = self.ts;
         let mut f = [T::zero(); N];
         let (mut s0p, mut s1p, mut s0v) = (T::zero(), T::zero(), T::zero());
         for j in (0..N).rev() {
@@ -558,5 +565,40 @@ mod tests {
             "same problem, same set: no change needed"
         );
         assert_eq!(cold.x, warm.x);
+    }
+}
+
+#[cfg(test)]
+mod row_tests {
+    use super::*;
+
+    #[test]
+    fn structured_rows_equal_the_dense_blocks() {
+        let qp = AxisQp::<f64, 12>::new(
+            0.25,
+            AxisWeights {
+                q: 1.0,
+                q_v: 1.0,
+                r: 1.0,
+                s: 1.0,
+            },
+            AxisLimits {
+                a_min: -1.0,
+                a_max: 1.0,
+                jerk: 1.0,
+                v_min: -1.0,
+                v_max: 1.0,
+            },
+        )
+        .expect("positive definite");
+        let dense: [SMatrix<f64, 12, 12>; BLOCKS] = AxisRows { ts: 0.25 }.dense();
+        for b in 0..BLOCKS {
+            for i in 0..12 {
+                let row = qp.row(b, i);
+                for j in 0..12 {
+                    assert_eq!(row[j], dense[b][(i, j)], "block {b} row {i} col {j}");
+                }
+            }
+        }
     }
 }

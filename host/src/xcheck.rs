@@ -179,7 +179,7 @@ fn reshape<const N: usize>(
             let x = crosscheck::in_house(axis, &free).x;
             let mut p = 0.0;
             let mut v = 0.0;
-            let ts = axis.prediction.ts;
+            let ts = axis.ts;
             let shift = rng.range(-0.5, 0.5);
             for k in 0..N {
                 let a = x.get(k).copied().unwrap_or(0.0);
