@@ -85,8 +85,9 @@ pub enum SolveStatus {
 pub struct SolverSettings<T> {
     /// Hard cap on active-set changes per solve.
     pub max_iterations: u16,
-    /// Primal feasibility tolerance: the largest distance, in the least-distance variables,
-    /// by which a point may lie outside a row's half-space.
+    /// Primal feasibility tolerance: the largest amount by which a solved point may miss a
+    /// row's bound, both relative to `max(1, |bound|)` in the problem's own units and as a
+    /// distance in the least-distance variables.
     pub primal_tol: T,
     /// Relative pivot under which a row counts as dependent on the working set.
     pub pivot_tol: T,
@@ -345,23 +346,30 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             }
             x = self.back_substitute(&uv);
 
-            // Most violated row, measured as distance to its half-space in u: since
-            // m_i u - (hi_i + m_i v) = a_i x - hi_i, the rows are evaluated on x through
-            // their structure (`Rows::apply`), not as a dense product with M.
+            // A row is violated when it misses its bound by more than the tolerance, either in
+            // the problem's own units (relative to max(1, |bound|)) or as a distance from its
+            // half-space in u; of those, the one farthest in u enters. Since m_i u - (hi_i + m_i v) = a_i x - hi_i,
+            // both are read off `A x`, evaluated through the rows' structure
+            // (`Rows::apply`), not as a dense product with M.
             let ax = rows.apply(&x);
             let mut worst = T::zero();
             let mut add: Option<(RowId, bool)> = None;
             for b in 0..BLOCKS {
                 for i in 0..N {
-                    let s = self.inv_norm[b][i];
-                    let hi_v = (ax[b][i] - hi[b][i]) * s;
-                    let lo_v = (lo[b][i] - ax[b][i]) * s;
-                    let (viol, upper) = if hi_v > lo_v {
-                        (hi_v, true)
+                    let over = ax[b][i] - hi[b][i];
+                    let under = lo[b][i] - ax[b][i];
+                    let (excess, bound, upper) = if over > under {
+                        (over, hi[b][i], true)
                     } else {
-                        (lo_v, false)
+                        (under, lo[b][i], false)
                     };
-                    if viol > settings.primal_tol && viol > worst {
+                    let viol = excess * self.inv_norm[b][i];
+                    if excess <= settings.primal_tol * T::one().max(bound.abs())
+                        && viol <= settings.primal_tol
+                    {
+                        continue;
+                    }
+                    if viol > worst {
                         let id = RowId {
                             block: b as u8,
                             row: i as u8,

@@ -49,7 +49,9 @@ fn check<T: Real, const K: usize>(
             assert!(x.finite(), "non-finite output");
         }
         if plan.status == PlanStatus::Solved {
-            let tol = T::lit(1e-3);
+            // Solved plans hold their rows to the solver's verification tolerance relative to
+            // max(1, |bound|) (1e-7 in f64, 1e-3 in f32), here taken at the largest limit, 8.
+            let tol = T::VERIFY_TOL * T::lit(8.0);
             let c = v * v * road.curvature;
             assert!(
                 u.a_s >= s.longitudinal_limits.a_min - tol
@@ -59,7 +61,10 @@ fn check<T: Real, const K: usize>(
                 u.a_d + c >= s.lateral_limits.a_min - tol
                     && u.a_d + c <= s.lateral_limits.a_max + tol
             );
-            assert!(z.d.p >= -tol && z.d.p <= road.width() + tol);
+            assert!(
+                z.d.p >= -tol * T::one().max(road.width())
+                    && z.d.p <= road.width() * (T::one() + tol) + tol
+            );
         }
     }
 }
@@ -116,10 +121,19 @@ fuzz_target!(|data: &[u8]| {
             target,
             obstacles: &obstacles,
         };
+        if std::env::var_os("FUZZ_DEBUG").is_some() {
+            eprintln!("scene {scene:?}");
+        }
         if let Ok(p) = roc.plan(&scene) {
+            if std::env::var_os("FUZZ_DEBUG").is_some() {
+                eprintln!("roc {p:?}");
+            }
             check(&p, &Settings::paper(), &road, ego.s.v);
         }
         if let Ok(p) = mpc.plan(&scene) {
+            if std::env::var_os("FUZZ_DEBUG").is_some() {
+                eprintln!("mpc {p:?}");
+            }
             check(&p, &Settings::paper(), &road, ego.s.v);
         }
         let o32: Vec<Obstacle<f32>> = obstacles
@@ -165,6 +179,9 @@ fuzz_target!(|data: &[u8]| {
             obstacles: &o32,
         };
         if let Ok(p) = roc32.plan(&scene32) {
+            if std::env::var_os("FUZZ_DEBUG").is_some() {
+                eprintln!("roc32 {p:?}");
+            }
             check(&p, &Settings::paper(), &road32, ego.s.v as f32);
         }
     }
