@@ -7,7 +7,8 @@
 use proptest::prelude::*;
 use rocmpc_core::planner::{Decision, FallbackReason, Side};
 use rocmpc_core::{
-    AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Plan, PlanStatus, Planner, Road, Rocmpc, Scene, Settings, Target, VehicleClass,
+    AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Plan, PlanStatus, Planner, Road,
+    Rocmpc, Scene, Settings, Target, VehicleClass,
 };
 
 const N: usize = 20;
@@ -48,9 +49,21 @@ fn check_plan(plan: &Plan<f64, N, M>, settings: &Settings<f64>, road: &Road<f64>
             let lon = &settings.longitudinal_limits;
             let lat = &settings.lateral_limits;
             let centripetal = speed * speed * road.curvature;
-            assert!(u.a_s >= lon.a_min - 1e-6 && u.a_s <= lon.a_max + 1e-6, "a_s {} at {k}", u.a_s);
-            assert!(u.a_d + centripetal >= lat.a_min - 1e-6 && u.a_d + centripetal <= lat.a_max + 1e-6, "a_d {} at {k}", u.a_d);
-            assert!(z.d.p >= -1e-6 && z.d.p <= road.width() + 1e-6, "d {} off the road at {k}", z.d.p);
+            assert!(
+                u.a_s >= lon.a_min - 1e-6 && u.a_s <= lon.a_max + 1e-6,
+                "a_s {} at {k}",
+                u.a_s
+            );
+            assert!(
+                u.a_d + centripetal >= lat.a_min - 1e-6 && u.a_d + centripetal <= lat.a_max + 1e-6,
+                "a_d {} at {k}",
+                u.a_d
+            );
+            assert!(
+                z.d.p >= -1e-6 && z.d.p <= road.width() + 1e-6,
+                "d {} off the road at {k}",
+                z.d.p
+            );
             assert!(z.s.v >= -1e-6, "reversing at {k}");
         }
     }
@@ -68,7 +81,10 @@ fn scene<'a>(e: EgoState<f64>, lanes: u8, obstacles: &'a [Obstacle<f64>]) -> Sce
         time: 0.0,
         ego: e,
         road: road(lanes),
-        target: Target { lane: 0, speed: 25.0 },
+        target: Target {
+            lane: 0,
+            speed: 25.0,
+        },
         obstacles,
     }
 }
@@ -103,8 +119,15 @@ fn a_faster_obstacle_ahead_needs_nothing() {
     for plan in both(&scene(ego(0.0, 25.0, 1.5), 2, &obs)) {
         check_plan(&plan, &Settings::paper(), &road(2), 25.0);
         assert_eq!(plan.status, PlanStatus::Solved);
-        assert!(plan.threat.is_none_or(|t| t.ttc.is_none()), "no time to collision with a faster car");
-        assert!(plan.control.a_d.abs() < 0.1, "no swerve for a car pulling away: {:?}", plan.control);
+        assert!(
+            plan.threat.is_none_or(|t| t.ttc.is_none()),
+            "no time to collision with a faster car"
+        );
+        assert!(
+            plan.control.a_d.abs() < 0.1,
+            "no swerve for a car pulling away: {:?}",
+            plan.control
+        );
     }
 }
 
@@ -121,7 +144,16 @@ fn a_last_moment_cut_in_is_answered_by_braking() {
 
 #[test]
 fn full_capacity_of_obstacles_is_planned_in_bounded_effort() {
-    let obs: Vec<_> = (0..M).map(|i| car(i as u32, 40.0 + 25.0 * i as f64, 10.0, if i % 2 == 0 { 1.5 } else { 4.5 })).collect();
+    let obs: Vec<_> = (0..M)
+        .map(|i| {
+            car(
+                i as u32,
+                40.0 + 25.0 * i as f64,
+                10.0,
+                if i % 2 == 0 { 1.5 } else { 4.5 },
+            )
+        })
+        .collect();
     let cap = Settings::<f64>::paper().solver.max_iterations;
     for plan in both(&scene(ego(0.0, 25.0, 1.5), 2, &obs)) {
         check_plan(&plan, &Settings::paper(), &road(2), 25.0);
@@ -131,7 +163,13 @@ fn full_capacity_of_obstacles_is_planned_in_bounded_effort() {
         assert!(plan.stats.qps as usize <= 2 * ((1 << M) + 1));
     }
     let mut r = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
-    assert!(r.plan(&scene(ego(0.0, 25.0, 1.5), 2, &obs)).unwrap().stats.qps <= 4);
+    assert!(
+        r.plan(&scene(ego(0.0, 25.0, 1.5), 2, &obs))
+            .unwrap()
+            .stats
+            .qps
+            <= 4
+    );
 }
 
 #[test]
@@ -146,7 +184,13 @@ fn an_obstacle_on_the_road_edge_is_passed_on_the_free_side() {
 
 #[test]
 fn host_off_centre_or_at_standstill_is_planned() {
-    for (v, d) in [(0.0, 1.5), (25.0, 0.9), (25.0, 5.2), (0.0, 0.9), (-0.3, 1.5)] {
+    for (v, d) in [
+        (0.0, 1.5),
+        (25.0, 0.9),
+        (25.0, 5.2),
+        (0.0, 0.9),
+        (-0.3, 1.5),
+    ] {
         for plan in both(&scene(ego(0.0, v, d), 2, &[])) {
             check_plan(&plan, &Settings::paper(), &road(2), v);
             assert_eq!(plan.status, PlanStatus::Solved, "v {v} d {d}");
@@ -160,7 +204,10 @@ fn an_unavoidable_scene_is_a_marked_fallback_not_garbage() {
     let mut r = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
     let plan = r.plan(&scene(ego(0.0, 30.0, 1.5), 2, &obs)).unwrap();
     check_plan(&plan, &Settings::paper(), &road(2), 30.0);
-    assert_eq!(plan.status, PlanStatus::Fallback(FallbackReason::Infeasible));
+    assert_eq!(
+        plan.status,
+        PlanStatus::Fallback(FallbackReason::Infeasible)
+    );
 }
 
 // Arbitrary inputs.
@@ -176,12 +223,24 @@ fn any_f64() -> impl Strategy<Value = f64> {
 }
 
 fn any_obstacle() -> impl Strategy<Value = Obstacle<f64>> {
-    (0u32..4, -5.0..10.0f64, 0.0..3.0f64, any_f64(), -60.0..60.0f64, -1.0..8.0f64, -3.0..3.0f64).prop_map(|(id, l, w, s, vs, d, vd)| Obstacle {
-        id,
-        size: Dimensions { length: l, width: w },
-        s: AxisState { p: s, v: vs },
-        d: AxisState { p: d, v: vd },
-    })
+    (
+        0u32..4,
+        -5.0..10.0f64,
+        0.0..3.0f64,
+        any_f64(),
+        -60.0..60.0f64,
+        -1.0..8.0f64,
+        -3.0..3.0f64,
+    )
+        .prop_map(|(id, l, w, s, vs, d, vd)| Obstacle {
+            id,
+            size: Dimensions {
+                length: l,
+                width: w,
+            },
+            s: AxisState { p: s, v: vs },
+            d: AxisState { p: d, v: vd },
+        })
 }
 
 proptest! {
@@ -205,10 +264,8 @@ proptest! {
         for dt in dts {
             t += dt;
             let sc = Scene { time: t, ego: ego(0.0, v, d), road: r, target: Target { lane: 0, speed: 25.0 }, obstacles: &obstacles };
-            for result in [planners.0.plan(&sc), planners.1.plan(&sc)] {
-                if let Ok(plan) = result {
-                    check_plan(&plan, &Settings::paper(), &r, v);
-                }
+            for plan in [planners.0.plan(&sc), planners.1.plan(&sc)].into_iter().flatten() {
+                check_plan(&plan, &Settings::paper(), &r, v);
             }
         }
     }
@@ -231,7 +288,8 @@ impl Rng {
 }
 
 fn overlap(a: (f64, f64), da: Dimensions<f64>, b: (f64, f64), db: Dimensions<f64>) -> bool {
-    (a.0 - b.0).abs() < 0.5 * (da.length + db.length) && (a.1 - b.1).abs() < 0.5 * (da.width + db.width)
+    (a.0 - b.0).abs() < 0.5 * (da.length + db.length)
+        && (a.1 - b.1).abs() < 0.5 * (da.width + db.width)
 }
 
 /// The checker's definition of avoidable: braking as hard as the limits allow from the first
@@ -256,7 +314,8 @@ fn avoidable(e: EgoState<f64>, obs: &[Obstacle<f64>], steps: usize, ts: f64) -> 
 
 #[test]
 fn randomized_closed_loop_traffic() {
-    let (mut runs, mut steps, mut collisions, mut fallbacks, mut unavoidable, mut max_it) = (0, 0, 0, 0, 0, 0u16);
+    let (mut runs, mut steps, mut collisions, mut fallbacks, mut unavoidable, mut max_it) =
+        (0, 0, 0, 0, 0, 0u16);
     let settings = Settings::<f64>::paper();
     let ts = settings.ts;
     let mut rng = Rng(0x5DEECE66D);
@@ -268,14 +327,27 @@ fn randomized_closed_loop_traffic() {
         let speed = rng.range(15.0, 30.0);
         let e0 = EgoState {
             s: AxisState { p: 0.0, v: speed },
-            d: AxisState { p: r.lane_centre(lane), v: 0.0 },
+            d: AxisState {
+                p: r.lane_centre(lane),
+                v: 0.0,
+            },
         };
         let n_obs = 1 + (rng.unit() * 4.0) as usize;
         let obs: Vec<_> = (0..n_obs)
             .map(|i| {
                 let ol = (rng.unit() * lanes as f64) as u8;
-                let mut o = car(i as u32, rng.range(30.0, 200.0), rng.range(0.0, speed), r.lane_centre(ol));
-                o.size = [VehicleClass::PassengerCar, VehicleClass::Sedan, VehicleClass::Van][i % 3].dimensions();
+                let mut o = car(
+                    i as u32,
+                    rng.range(30.0, 200.0),
+                    rng.range(0.0, speed),
+                    r.lane_centre(ol),
+                );
+                o.size = [
+                    VehicleClass::PassengerCar,
+                    VehicleClass::Sedan,
+                    VehicleClass::Van,
+                ][i % 3]
+                    .dimensions();
                 o
             })
             .filter(|o| !overlap((0.0, e0.d.p), settings.host, (o.s.p, o.d.p), o.size))
@@ -296,12 +368,21 @@ fn randomized_closed_loop_traffic() {
             runs += 1;
             for k in 0..horizon_steps {
                 let t = k as f64 * ts;
-                let now: Vec<_> = obs.iter().map(|o| {
-                    let mut m = *o;
-                    m.s.p += m.s.v * t;
-                    m
-                }).collect();
-                let sc = Scene { time: t, ego: e, road: r, target: Target { lane, speed }, obstacles: &now };
+                let now: Vec<_> = obs
+                    .iter()
+                    .map(|o| {
+                        let mut m = *o;
+                        m.s.p += m.s.v * t;
+                        m
+                    })
+                    .collect();
+                let sc = Scene {
+                    time: t,
+                    ego: e,
+                    road: r,
+                    target: Target { lane, speed },
+                    obstacles: &now,
+                };
                 let plan = match p.plan(&sc) {
                     Ok(plan) => plan,
                     Err(rocmpc_core::planner::InputError::ObstacleOverlapsHost { .. }) => {
