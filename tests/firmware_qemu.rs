@@ -137,7 +137,7 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
     let value = |key: &str| -> usize {
         text.lines()
             .find_map(|l| l.strip_prefix(key))
-            .and_then(|v| v.trim().split_whitespace().next()?.parse().ok())
+            .and_then(|v| v.split_whitespace().next()?.parse().ok())
             .unwrap_or_else(|| panic!("no `{key}` in {text}"))
     };
     let stack = value("stack");
