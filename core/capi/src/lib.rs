@@ -1,0 +1,329 @@
+//! C interface to the f32 ROCMPC planner (horizon 20, up to 8 obstacles), the configuration
+//! a single-precision ECU runs.
+//!
+//! Everything lives in storage the caller provides: the planner state (`RocmpcPlanner`, of
+//! `ROCMPC_PLANNER_BYTES` bytes aligned to 8), the scene and the plan. Nothing allocates,
+//! nothing panics across the boundary: every function returns a `RocmpcError` code.
+#![cfg_attr(target_os = "none", no_std)]
+
+/// On bare metal a staticlib needs its own panic handler; nothing in the planning path
+/// panics on validated input, and an unreachable panic halts.
+#[cfg(target_os = "none")]
+#[panic_handler]
+fn halt(_: &core::panic::PanicInfo<'_>) -> ! {
+    loop {}
+}
+
+use core::mem::{align_of, size_of};
+use rocmpc_core::planner::{Decision, FallbackReason, InputError, PlanStatus};
+use rocmpc_core::{
+    AxisState, Dimensions, EgoState, Obstacle, Planner, Road, Rocmpc, Scene, Settings, Target,
+};
+
+/// Planning horizon, steps.
+pub const ROCMPC_HORIZON: usize = 20;
+/// Obstacle capacity.
+pub const ROCMPC_MAX_OBSTACLES: usize = 8;
+
+type Inner = Rocmpc<f32, ROCMPC_HORIZON, ROCMPC_MAX_OBSTACLES>;
+
+/// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
+/// width).
+#[cfg(target_pointer_width = "64")]
+pub const ROCMPC_PLANNER_BYTES: usize = 24776;
+/// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
+/// width).
+#[cfg(target_pointer_width = "32")]
+pub const ROCMPC_PLANNER_BYTES: usize = 24752;
+
+const _: () = assert!(
+    size_of::<Inner>() <= ROCMPC_PLANNER_BYTES,
+    "ROCMPC_PLANNER_BYTES too small"
+);
+const _: () = assert!(
+    size_of::<Inner>() + 64 > ROCMPC_PLANNER_BYTES,
+    "ROCMPC_PLANNER_BYTES too large"
+);
+const _: () = assert!(
+    align_of::<Inner>() <= 8,
+    "planner needs more than 8-byte alignment"
+);
+
+/// Storage for one planner: declare it (static or on a large enough stack), pass it to
+/// `rocmpc_init`, then to every `rocmpc_plan`. Opaque; 8-byte aligned.
+#[repr(C, align(8))]
+pub struct RocmpcPlanner {
+    /// Do not touch.
+    pub opaque: [u8; ROCMPC_PLANNER_BYTES],
+    /// Set by `rocmpc_init`; `rocmpc_plan` refuses storage that was never initialised.
+    pub magic: u32,
+}
+
+const MAGIC: u32 = 0x524f_434d; // "ROCM"
+
+/// Result codes. Zero is success.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RocmpcError {
+    /// Success.
+    Ok = 0,
+    /// A field is NaN or infinite; `RocmpcPlan::error_field` says which.
+    NonFinite = 1,
+    /// A field is out of its physical range; `RocmpcPlan::error_field` says which.
+    OutOfRange = 2,
+    /// `obstacle_count` exceeds `ROCMPC_MAX_OBSTACLES`.
+    TooManyObstacles = 3,
+    /// The road is not wider than the host.
+    RoadTooNarrow = 4,
+    /// The host's centre is off the road.
+    EgoOffRoad = 5,
+    /// An obstacle already overlaps the host (`error_field` is its index).
+    ObstacleOverlapsHost = 6,
+    /// `time` did not increase since the previous call.
+    TimeNotIncreasing = 7,
+    /// The planner storage was not initialised by `rocmpc_init`.
+    NotInitialised = 8,
+    /// The default settings were refused (should not happen).
+    BadSettings = 9,
+}
+
+/// One axis of the host's state.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RocmpcState {
+    /// Position along the road, m.
+    pub s: f32,
+    /// Speed along the road, m/s.
+    pub vs: f32,
+    /// Lateral position from the right road edge, m.
+    pub d: f32,
+    /// Lateral speed, m/s.
+    pub vd: f32,
+}
+
+/// An obstacle.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RocmpcObstacle {
+    /// Track id, stable across cycles.
+    pub id: u32,
+    /// Footprint, m.
+    pub length: f32,
+    /// Footprint, m.
+    pub width: f32,
+    /// Centre and velocity in the road frame.
+    pub state: RocmpcState,
+}
+
+/// One cycle's input.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RocmpcScene {
+    /// Monotonic time, s.
+    pub time: f32,
+    /// Host state.
+    pub ego: RocmpcState,
+    /// Lanes, counted from the right edge.
+    pub lanes: u8,
+    /// Lane to keep.
+    pub target_lane: u8,
+    /// Lane width, m.
+    pub lane_width: f32,
+    /// Road curvature, 1/m, positive turning left.
+    pub curvature: f32,
+    /// Cruise speed, m/s.
+    pub target_speed: f32,
+    /// Obstacles present in `obstacles[0..obstacle_count]`.
+    pub obstacle_count: u32,
+    /// Obstacles.
+    pub obstacles: [RocmpcObstacle; ROCMPC_MAX_OBSTACLES],
+}
+
+/// One cycle's output.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RocmpcPlan {
+    /// Longitudinal acceleration to apply now, m/s^2.
+    pub a_s: f32,
+    /// Lateral acceleration to apply now, m/s^2.
+    pub a_d: f32,
+    /// 0: optimal plan; 1: fallback (maximum braking), see `fallback_reason`.
+    pub fallback: u8,
+    /// 0 none, 1 infeasible, 2 iteration cap, 3 invalid problem.
+    pub fallback_reason: u8,
+    /// 0 cruise, 1 steer, 2 brake.
+    pub decision: u8,
+    /// On an error: the field (see `rocmpc_core::input::Field`, numbered in declaration
+    /// order; obstacle fields 100 + 10 * index + quantity) or obstacle index.
+    pub error_field: u32,
+    /// Active-set changes in this call.
+    pub iterations: u16,
+    /// Axis QPs solved in this call.
+    pub qps: u16,
+    /// Predicted host states at steps 1..=20.
+    pub states: [RocmpcState; ROCMPC_HORIZON],
+}
+
+fn inner(p: &mut RocmpcPlanner) -> &mut Inner {
+    // SAFETY: `RocmpcPlanner` is at least as large and as aligned as `Inner` (asserted at
+    // compile time), and `rocmpc_init` (checked through `magic`) wrote an `Inner` there.
+    #[allow(unsafe_code)]
+    unsafe {
+        &mut *p.opaque.as_mut_ptr().cast::<Inner>()
+    }
+}
+
+/// Initialise `planner` with the paper's settings. Call once before `rocmpc_plan`; calling
+/// again resets the planner.
+#[allow(unsafe_code)]
+#[no_mangle]
+pub extern "C" fn rocmpc_init(planner: &mut RocmpcPlanner) -> RocmpcError {
+    let Ok(p) = Inner::new(Settings::paper()) else {
+        return RocmpcError::BadSettings;
+    };
+    // SAFETY: as in `inner`: the storage is large and aligned enough; `write` does not read
+    // or drop what was there.
+    unsafe { planner.opaque.as_mut_ptr().cast::<Inner>().write(p) };
+    planner.magic = MAGIC;
+    RocmpcError::Ok
+}
+
+fn field_code(e: &InputError) -> u32 {
+    use rocmpc_core::input::{Field, ObstacleField};
+    let f = match e {
+        InputError::NonFinite(f) | InputError::OutOfRange(f) => *f,
+        InputError::ObstacleOverlapsHost { index } => return u32::from(*index),
+        _ => return 0,
+    };
+    match f {
+        Field::Time => 1,
+        Field::EgoS => 2,
+        Field::EgoVs => 3,
+        Field::EgoD => 4,
+        Field::EgoVd => 5,
+        Field::RoadLanes => 6,
+        Field::RoadLaneWidth => 7,
+        Field::RoadCurvature => 8,
+        Field::TargetLane => 9,
+        Field::TargetSpeed => 10,
+        Field::Obstacle { index, field } => {
+            100 + 10 * u32::from(index)
+                + match field {
+                    ObstacleField::Length => 0,
+                    ObstacleField::Width => 1,
+                    ObstacleField::S => 2,
+                    ObstacleField::Vs => 3,
+                    ObstacleField::D => 4,
+                    ObstacleField::Vd => 5,
+                }
+        }
+    }
+}
+
+fn state(a: &RocmpcState) -> EgoState<f32> {
+    EgoState {
+        s: AxisState { p: a.s, v: a.vs },
+        d: AxisState { p: a.d, v: a.vd },
+    }
+}
+
+/// Plan one cycle. On success `plan` holds the control and the prediction; on an error it
+/// holds the failing field in `error_field` and the rest is zero.
+#[allow(unsafe_code)]
+#[no_mangle]
+pub extern "C" fn rocmpc_plan(
+    planner: &mut RocmpcPlanner,
+    scene: &RocmpcScene,
+    plan: &mut RocmpcPlan,
+) -> RocmpcError {
+    *plan = RocmpcPlan::default();
+    if planner.magic != MAGIC {
+        return RocmpcError::NotInitialised;
+    }
+    if scene.obstacle_count as usize > ROCMPC_MAX_OBSTACLES {
+        return RocmpcError::TooManyObstacles;
+    }
+    let mut obstacles = [Obstacle {
+        id: 0,
+        size: Dimensions {
+            length: 0.0,
+            width: 0.0,
+        },
+        s: AxisState::default(),
+        d: AxisState::default(),
+    }; ROCMPC_MAX_OBSTACLES];
+    let n = scene.obstacle_count as usize;
+    for (o, c) in obstacles.iter_mut().zip(&scene.obstacles).take(n) {
+        let st = state(&c.state);
+        *o = Obstacle {
+            id: c.id,
+            size: Dimensions {
+                length: c.length,
+                width: c.width,
+            },
+            s: st.s,
+            d: st.d,
+        };
+    }
+    let s = Scene {
+        time: scene.time,
+        ego: state(&scene.ego),
+        road: Road {
+            lanes: scene.lanes,
+            lane_width: scene.lane_width,
+            curvature: scene.curvature,
+        },
+        target: Target {
+            lane: scene.target_lane,
+            speed: scene.target_speed,
+        },
+        obstacles: &obstacles[..n],
+    };
+    match inner(planner).plan(&s) {
+        Ok(p) => {
+            plan.a_s = p.control.a_s;
+            plan.a_d = p.control.a_d;
+            (plan.fallback, plan.fallback_reason) = match p.status {
+                PlanStatus::Solved => (0, 0),
+                PlanStatus::Fallback(FallbackReason::Infeasible) => (1, 1),
+                PlanStatus::Fallback(FallbackReason::IterationLimit) => (1, 2),
+                PlanStatus::Fallback(FallbackReason::InvalidProblem) => (1, 3),
+            };
+            plan.decision = match p.decision {
+                Decision::Cruise => 0,
+                Decision::Steer => 1,
+                Decision::Brake => 2,
+            };
+            plan.iterations = p.stats.iterations;
+            plan.qps = p.stats.qps;
+            for (o, z) in plan.states.iter_mut().zip(&p.states) {
+                *o = RocmpcState {
+                    s: z.s.p,
+                    vs: z.s.v,
+                    d: z.d.p,
+                    vd: z.d.v,
+                };
+            }
+            RocmpcError::Ok
+        }
+        Err(e) => {
+            plan.error_field = field_code(&e);
+            match e {
+                InputError::NonFinite(_) => RocmpcError::NonFinite,
+                InputError::OutOfRange(_) => RocmpcError::OutOfRange,
+                InputError::TooManyObstacles { .. } => RocmpcError::TooManyObstacles,
+                InputError::RoadTooNarrow => RocmpcError::RoadTooNarrow,
+                InputError::EgoOffRoad => RocmpcError::EgoOffRoad,
+                InputError::ObstacleOverlapsHost { .. } => RocmpcError::ObstacleOverlapsHost,
+                InputError::TimeNotIncreasing => RocmpcError::TimeNotIncreasing,
+            }
+        }
+    }
+}
+
+/// `sizeof(RocmpcPlanner)` as Rust sees it, for a C-side check against the header.
+#[allow(unsafe_code)]
+#[no_mangle]
+pub extern "C" fn rocmpc_planner_bytes() -> usize {
+    size_of::<RocmpcPlanner>()
+}

@@ -1,0 +1,71 @@
+/* A C program against the static library: plans scenario 1 (a stationary van 150 m ahead of
+   a host at 80 km/h) in closed loop with the planner's own model, and checks the result:
+   the host steers past the van without touching it and returns to its lane; a NaN input is
+   refused with the right code and field; uninitialised storage is refused. Exit 0 on pass. */
+#include "rocmpc.h"
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+static RocmpcPlanner planner; /* caller-provided storage, no heap */
+
+int main(void) {
+  if (sizeof(RocmpcPlanner) != rocmpc_planner_bytes()) {
+    printf("FAIL: sizeof(RocmpcPlanner) %zu, library says %zu\n", sizeof(RocmpcPlanner), rocmpc_planner_bytes());
+    return 1;
+  }
+  RocmpcScene scene;
+  RocmpcPlan plan;
+  memset(&scene, 0, sizeof scene);
+  if (rocmpc_plan(&planner, &scene, &plan) != RocmpcError_NotInitialised) {
+    printf("FAIL: uninitialised storage accepted\n");
+    return 1;
+  }
+  if (rocmpc_init(&planner) != RocmpcError_Ok) {
+    printf("FAIL: init\n");
+    return 1;
+  }
+  const float ts = 0.25f, v0 = 80.0f / 3.6f;
+  scene.lanes = 2;
+  scene.lane_width = 3.0f;
+  scene.target_lane = 0;
+  scene.target_speed = v0;
+  scene.ego = (RocmpcState){.s = 0.0f, .vs = v0, .d = 1.5f, .vd = 0.0f};
+  scene.obstacle_count = 1;
+  scene.obstacles[0] = (RocmpcObstacle){.id = 7, .length = 4.57f, .width = 1.84f, .state = {.s = 150.0f, .vs = 0.0f, .d = 1.5f, .vd = 0.0f}};
+  float max_d = 0.0f, min_gap = 1e9f;
+  int steered = 0, fallbacks = 0;
+  for (int k = 0; k < 120; ++k) {
+    scene.time = (float)k * ts;
+    RocmpcError e = rocmpc_plan(&planner, &scene, &plan);
+    if (e != RocmpcError_Ok) {
+      printf("FAIL: step %d error %d field %u\n", k, (int)e, plan.error_field);
+      return 1;
+    }
+    fallbacks += plan.fallback;
+    steered += plan.decision == 1;
+    RocmpcState *x = &scene.ego;
+    x->s += ts * x->vs + 0.5f * ts * ts * plan.a_s;
+    x->vs += ts * plan.a_s;
+    x->d += ts * x->vd + 0.5f * ts * ts * plan.a_d;
+    x->vd += ts * plan.a_d;
+    if (x->d > max_d) max_d = x->d;
+    float ds = fabsf(x->s - 150.0f) - 0.5f * (4.30f + 4.57f);
+    float dd = fabsf(x->d - 1.5f) - 0.5f * (1.67f + 1.84f);
+    float gap = ds > dd ? ds : dd;
+    if (gap < min_gap) min_gap = gap;
+  }
+  printf("steered %d steps, fallbacks %d, max d %.3f m, min gap %.3f m, final d %.3f m\n", steered, fallbacks, max_d, min_gap, scene.ego.d);
+  if (fallbacks != 0 || steered < 10 || min_gap <= 0.0f || max_d < 3.0f || fabsf(scene.ego.d - 1.5f) > 0.1f) {
+    printf("FAIL: closed loop\n");
+    return 1;
+  }
+  scene.time += ts;
+  scene.obstacles[0].state.vs = NAN;
+  if (rocmpc_plan(&planner, &scene, &plan) != RocmpcError_NonFinite || plan.error_field != 103) {
+    printf("FAIL: NaN obstacle speed not refused as field 103 (got field %u)\n", plan.error_field);
+    return 1;
+  }
+  printf("PASS\n");
+  return 0;
+}
