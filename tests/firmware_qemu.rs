@@ -19,7 +19,7 @@ use std::process::Command;
 const MAX_STACK_BYTES: usize = 12 * 1024;
 /// Calls to `panic_bounds_check` left in the image (a ratchet: lower it as they are removed,
 /// never raise it).
-const MAX_PANIC_SITES: usize = 41;
+const MAX_PANIC_SITES: usize = 5;
 const MAX_STATE_F32_N20_M4: usize = 28 * 1024;
 
 fn missing() -> Option<String> {
@@ -188,12 +188,28 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
         println!("firmware: image flash {flash} bytes, static RAM {ram} bytes");
     }
     // Panic paths left: calls to the bounds-check panic in the disassembly.
-    if let Ok(o) = Command::new("llvm-objdump").args(["-d", "--no-show-raw-insn"]).arg(&elf).output() {
+    if let Ok(o) = Command::new("llvm-objdump")
+        .args(["-d", "--no-show-raw-insn"])
+        .arg(&elf)
+        .output()
+    {
         let dis = String::from_utf8_lossy(&o.stdout);
-        let sites = dis.lines().filter(|l| l.contains("bl") && l.contains("panic_bounds_check")).count();
-        let fmt = dis.lines().filter(|l| l.contains("bl") && l.contains("<core::panicking::panic_fmt") || l.contains("panic_fmt>")).count();
+        let sites = dis
+            .lines()
+            .filter(|l| l.contains("bl") && l.contains("panic_bounds_check"))
+            .count();
+        let fmt = dis
+            .lines()
+            .filter(|l| {
+                l.contains("bl") && l.contains("<core::panicking::panic_fmt")
+                    || l.contains("panic_fmt>")
+            })
+            .count();
         println!("firmware: {sites} call sites of panic_bounds_check, {fmt} of panic_fmt (llvm-objdump -d)");
-        assert!(sites <= MAX_PANIC_SITES, "{sites} bounds-check panic sites, more than {MAX_PANIC_SITES}");
+        assert!(
+            sites <= MAX_PANIC_SITES,
+            "{sites} bounds-check panic sites, more than {MAX_PANIC_SITES}"
+        );
     } else {
         println!("firmware: llvm-objdump not found, panic sites not counted");
     }

@@ -299,7 +299,7 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         let mut dual_infeasibility = T::zero();
         let mut complementarity = T::zero();
         for (id, upper, lam) in ws.active() {
-            let (b, i) = (id.block as usize, id.row as usize);
+            let (b, i) = id.at::<N>();
             let row = self.row(b, i);
             let sgn = if upper { lam } else { -lam };
             for j in 0..N {

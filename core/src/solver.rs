@@ -66,6 +66,18 @@ pub struct RowId {
     pub row: u8,
 }
 
+impl RowId {
+    /// `(block, row)` as indices, clamped into range: a `RowId` is only ever made in range,
+    /// and the clamp lets the compiler drop the bounds checks (and their panic paths).
+    #[inline(always)]
+    pub fn at<const N: usize>(self) -> (usize, usize) {
+        (
+            (self.block as usize).min(BLOCKS - 1),
+            (self.row as usize).min(N.saturating_sub(1)),
+        )
+    }
+}
+
 /// How a solve ended. Every outcome has a status; only `Solved` carries a usable point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SolveStatus {
@@ -195,12 +207,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
     /// `m_p . m_q` for two rows.
     #[inline]
     fn row_dot(&self, p: RowId, q: RowId) -> T {
-        let (bp, ip, bq, iq) = (
-            p.block as usize,
-            p.row as usize,
-            q.block as usize,
-            q.row as usize,
-        );
+        let ((bp, ip), (bq, iq)) = (p.at::<N>(), q.at::<N>());
         let mut acc = T::zero();
         for j in 0..N {
             acc += self.mt[bp][j][ip] * self.mt[bq][j][iq];
@@ -267,13 +274,10 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         }
         // A warm-start row whose active bound has become infinite cannot stay active.
         let mut k = 0;
-        while k < ws.len {
+        while k < ws.n() {
             let id = ws.id[k];
-            let bound = if ws.upper[k] {
-                dhi[id.block as usize][id.row as usize]
-            } else {
-                dlo[id.block as usize][id.row as usize]
-            };
+            let (b, i) = id.at::<N>();
+            let bound = if ws.upper[k] { dhi[b][i] } else { dlo[b][i] };
             if bound.finite() {
                 k += 1;
             } else {
@@ -293,20 +297,17 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         while iterations < settings.max_iterations {
             // Multipliers of the equality-constrained problem on W.
             let mut rhs = [T::zero(); N];
-            for k in 0..ws.len {
+            for k in 0..ws.n() {
                 let id = ws.id[k];
-                rhs[k] = if ws.upper[k] {
-                    -dhi[id.block as usize][id.row as usize]
-                } else {
-                    dlo[id.block as usize][id.row as usize]
-                };
+                let (b, i) = id.at::<N>();
+                rhs[k] = if ws.upper[k] { -dhi[b][i] } else { dlo[b][i] };
             }
             let lam_star = ws.solve_gram(rhs);
 
             // Step from the current dual point towards it, dropping the first blocking row.
             let mut t = T::one();
             let mut blocking = None;
-            for k in 0..ws.len {
+            for k in 0..ws.n() {
                 let p = lam_star[k] - ws.lambda[k];
                 if p < T::zero() {
                     let tk = -ws.lambda[k] / p;
@@ -317,7 +318,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 }
             }
             if let Some(kb) = blocking {
-                for k in 0..ws.len {
+                for k in 0..ws.n() {
                     ws.lambda[k] += t * (lam_star[k] - ws.lambda[k]);
                 }
                 ws.remove(kb);
@@ -328,9 +329,9 @@ impl<T: Real, const N: usize> Ldp<T, N> {
 
             // Primal point u = -sum lambda_k s_k m_k, and a = R^-1 (u - v).
             u = [T::zero(); N];
-            for k in 0..ws.len {
+            for k in 0..ws.n() {
                 let id = ws.id[k];
-                let (b, i) = (id.block as usize, id.row as usize);
+                let (b, i) = id.at::<N>();
                 let w = if ws.upper[k] {
                     -ws.lambda[k]
                 } else {
@@ -388,7 +389,10 @@ impl<T: Real, const N: usize> Ldp<T, N> {
 
             // Add it; when it depends on W, first move along the dual null-space direction
             // until a row of W leaves (or prove infeasibility: DAQP, Algorithm 1).
-            let n2 = self.norm2[id.block as usize][id.row as usize];
+            let n2 = {
+                let (b, i) = id.at::<N>();
+                self.norm2[b][i]
+            };
             let mut lam_new = T::zero();
             // Bound: each pass removes one row from W, and W holds at most N rows.
             loop {
@@ -411,7 +415,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 }
                 let mut t = T::zero();
                 let mut blocking = None;
-                for k in 0..ws.len {
+                for k in 0..ws.n() {
                     if alpha[k] > T::zero() {
                         let tk = ws.lambda[k] / alpha[k];
                         if blocking.is_none() || tk < t {
@@ -424,7 +428,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                     status = SolveStatus::Infeasible;
                     break;
                 };
-                for k in 0..ws.len {
+                for k in 0..ws.n() {
                     ws.lambda[k] -= t * alpha[k];
                 }
                 lam_new += t;
@@ -496,16 +500,23 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
 
     /// The active rows with their side (`true` = upper bound) and multiplier, after a solve.
     pub fn active(&self) -> impl Iterator<Item = (RowId, bool, T)> + '_ {
-        (0..self.len).map(move |k| (self.id[k], self.upper[k], self.lambda[k]))
+        (0..self.n()).map(move |k| (self.id[k], self.upper[k], self.lambda[k]))
+    }
+
+    /// `len`, with the invariant `len <= N` stated so that indexing below it needs no bounds
+    /// check (and has no panic path).
+    #[inline(always)]
+    fn n(&self) -> usize {
+        self.len.min(N)
     }
 
     fn contains(&self, id: RowId) -> bool {
-        self.id[..self.len].contains(&id)
+        self.id[..self.n()].contains(&id)
     }
 
     /// Solve `(L D L') y = rhs` on the first `len` entries.
     fn solve_gram(&self, mut y: [T; N]) -> [T; N] {
-        let n = self.len;
+        let n = self.n();
         for r in 0..n {
             for c in 0..r {
                 y[r] -= self.l[r][c] * y[c];
@@ -526,7 +537,7 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
     /// `n2`: its `L` entries, its pivot, and `alpha = G_W^-1 c` (the combination of `W` that
     /// reproduces it when the pivot vanishes).
     fn border(&self, gram: impl Fn(usize) -> T, n2: T) -> ([T; N], T, [T; N]) {
-        let n = self.len;
+        let n = self.n();
         let mut r = [T::zero(); N];
         for k in 0..n {
             let mut acc = gram(k);
@@ -551,7 +562,11 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
     }
 
     fn push(&mut self, id: RowId, upper: bool, l_new: [T; N], d_new: T, lambda: T) {
-        let n = self.len;
+        let n = self.n();
+        // The caller adds only below capacity; the test makes that visible to the compiler.
+        if n >= N {
+            return;
+        }
         self.l[n][..n].copy_from_slice(&l_new[..n]);
         self.dg[n] = d_new;
         self.id[n] = id;
@@ -563,7 +578,10 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
     /// Drop row `k`: a rank-one update of the trailing factor with column `k`, then close
     /// the gap (Gill, Golub, Murray and Saunders, method C1).
     fn remove(&mut self, k: usize) {
-        let n = self.len;
+        let n = self.n();
+        if k >= n {
+            return;
+        }
         let mut w = [T::zero(); N];
         for r in k + 1..n {
             w[r] = self.l[r][k];
