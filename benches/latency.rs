@@ -13,8 +13,8 @@
 
 use plotters::prelude::*;
 use rocmpc_core::{
-    AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Road, Rocmpc,
-    Scene, Settings, Target,
+    AxisState, Cast, Dimensions, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Road,
+    Rocmpc, Scene, Settings, Target,
 };
 use rocmpc_host::crosscheck::{self, DenseQp, Deviation};
 use rocmpc_host::plant::PlantKind;
@@ -82,37 +82,6 @@ fn sorted(xs: impl Iterator<Item = f64>) -> Vec<f64> {
     let mut v: Vec<f64> = xs.collect();
     v.sort_by(f64::total_cmp);
     v
-}
-
-fn to32(o: &Obstacle<f64>) -> Obstacle<f32> {
-    Obstacle {
-        id: o.id,
-        size: Dimensions {
-            length: o.size.length as f32,
-            width: o.size.width as f32,
-        },
-        s: AxisState {
-            p: o.s.p as f32,
-            v: o.s.v as f32,
-        },
-        d: AxisState {
-            p: o.d.p as f32,
-            v: o.d.v as f32,
-        },
-    }
-}
-
-fn ego32(e: &EgoState<f64>) -> EgoState<f32> {
-    EgoState {
-        s: AxisState {
-            p: e.s.p as f32,
-            v: e.s.v as f32,
-        },
-        d: AxisState {
-            p: e.d.p as f32,
-            v: e.d.v as f32,
-        },
-    }
 }
 
 fn settings32(s: &Settings<f64>) -> Settings<f32> {
@@ -202,17 +171,10 @@ fn conv32(r: &Recorded, k: usize) -> Input<f32> {
     let (t, e, o) = &r.scenes[k];
     (
         *t as f32,
-        ego32(e),
-        o.iter().map(to32).collect(),
-        Road {
-            lanes: r.road.lanes,
-            lane_width: r.road.lane_width as f32,
-            curvature: r.road.curvature as f32,
-        },
-        Target {
-            lane: r.target.lane,
-            speed: r.target.speed as f32,
-        },
+        e.cast(),
+        o.iter().map(Cast::cast).collect(),
+        r.road.cast(),
+        r.target.cast(),
     )
 }
 

@@ -7,28 +7,10 @@
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
 use rocmpc_core::{
-    AxisState, Dimensions, EgoState, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene, Target,
+    AxisState, Cast, Dimensions, EgoState, PlanStatus, Planner, Road, Rocmpc, Scene, Target,
 };
 use rocmpc_host::scenario::{self, CAPACITY};
 use rocmpc_host::sim;
-
-fn round_obstacle(o: &Obstacle<f64>) -> Obstacle<f32> {
-    Obstacle {
-        id: o.id,
-        size: Dimensions {
-            length: o.size.length as f32,
-            width: o.size.width as f32,
-        },
-        s: AxisState {
-            p: o.s.p as f32,
-            v: o.s.v as f32,
-        },
-        d: AxisState {
-            p: o.d.p as f32,
-            v: o.d.v as f32,
-        },
-    }
-}
 
 #[test]
 fn f32_verdicts_and_plans_match_f64_on_every_shipped_scenario() {
@@ -51,11 +33,7 @@ fn f32_verdicts_and_plans_match_f64_on_every_shipped_scenario() {
             lane_width: sc.road.lane_width_m,
             curvature: sc.road.curvature_per_m,
         };
-        let road32 = Road {
-            lanes: road.lanes,
-            lane_width: road.lane_width as f32,
-            curvature: road.curvature as f32,
-        };
+        let road32: Road<f32> = road.cast();
         let speed = sc.host.speed_kmh / 3.6;
         let mut ego = EgoState {
             s: AxisState { p: 0.0, v: speed },
@@ -73,7 +51,7 @@ fn f32_verdicts_and_plans_match_f64_on_every_shipped_scenario() {
             let obs: Vec<_> = (0..sc.obstacles.len())
                 .map(|i| sim::obstacle_at(&sc, i, t))
                 .collect();
-            let obs32: Vec<_> = obs.iter().map(round_obstacle).collect();
+            let obs32: Vec<_> = obs.iter().map(Cast::cast).collect();
             let scene = Scene {
                 time: t,
                 ego,
@@ -86,16 +64,7 @@ fn f32_verdicts_and_plans_match_f64_on_every_shipped_scenario() {
             };
             let driving = drive.plan(&scene).expect("valid");
             let plan64 = p64.plan(&scene).expect("valid");
-            let ego32 = EgoState {
-                s: AxisState {
-                    p: ego.s.p as f32,
-                    v: ego.s.v as f32,
-                },
-                d: AxisState {
-                    p: ego.d.p as f32,
-                    v: ego.d.v as f32,
-                },
-            };
+            let ego32: EgoState<f32> = ego.cast();
             let plan32 = p32
                 .plan(&Scene {
                     time: t as f32,

@@ -38,7 +38,7 @@ pub mod real;
 pub mod solver;
 
 pub use model::{
-    AxisState, Control, Dimensions, EgoState, Obstacle, Road, Scene, Target, VehicleClass,
+    AxisState, Cast, Control, Dimensions, EgoState, Obstacle, Road, Scene, Target, VehicleClass,
 };
 pub use planner::{
     Decision, EnumeratedMpc, FallbackReason, Plan, PlanStatus, Planner, Rocmpc, Settings,

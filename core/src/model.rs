@@ -165,3 +165,60 @@ pub struct Scene<'a, T> {
     /// Obstacles present, at most the planner's capacity `M`.
     pub obstacles: &'a [Obstacle<T>],
 }
+
+/// Conversion between scalars: perception often runs in f64, an ECU's planner in f32.
+pub trait Cast<U> {
+    /// The same value in scalar `U` (rounded to nearest when narrowing).
+    fn cast(&self) -> U;
+}
+
+impl<T: Real, U: Real> Cast<AxisState<U>> for AxisState<T> {
+    fn cast(&self) -> AxisState<U> {
+        AxisState {
+            p: U::lit(self.p.to_f64()),
+            v: U::lit(self.v.to_f64()),
+        }
+    }
+}
+
+impl<T: Real, U: Real> Cast<EgoState<U>> for EgoState<T> {
+    fn cast(&self) -> EgoState<U> {
+        EgoState {
+            s: self.s.cast(),
+            d: self.d.cast(),
+        }
+    }
+}
+
+impl<T: Real, U: Real> Cast<Obstacle<U>> for Obstacle<T> {
+    fn cast(&self) -> Obstacle<U> {
+        Obstacle {
+            id: self.id,
+            size: Dimensions {
+                length: U::lit(self.size.length.to_f64()),
+                width: U::lit(self.size.width.to_f64()),
+            },
+            s: self.s.cast(),
+            d: self.d.cast(),
+        }
+    }
+}
+
+impl<T: Real, U: Real> Cast<Road<U>> for Road<T> {
+    fn cast(&self) -> Road<U> {
+        Road {
+            lanes: self.lanes,
+            lane_width: U::lit(self.lane_width.to_f64()),
+            curvature: U::lit(self.curvature.to_f64()),
+        }
+    }
+}
+
+impl<T: Real, U: Real> Cast<Target<U>> for Target<T> {
+    fn cast(&self) -> Target<U> {
+        Target {
+            lane: self.lane,
+            speed: U::lit(self.speed.to_f64()),
+        }
+    }
+}

@@ -2,7 +2,7 @@
 //! obstacle and a slower vehicle without collision and return to their lane.
 
 use super::*;
-use crate::model::{Road, Target};
+use crate::model::{Cast, Road, Target};
 
 const N: usize = 20;
 const M: usize = 4;
@@ -258,35 +258,10 @@ fn f32_planner_follows_the_f64_planner_closely() {
         let t = step as f64 * 0.25;
         let plan64 = p64.plan(&scene_with(t, ego64, &obs64)).unwrap();
         // The f32 planner sees the same state, rounded.
-        let o = obs64[0];
-        let obs32 = [Obstacle {
-            id: o.id,
-            size: Dimensions {
-                length: o.size.length as f32,
-                width: o.size.width as f32,
-            },
-            s: AxisState {
-                p: o.s.p as f32,
-                v: o.s.v as f32,
-            },
-            d: AxisState {
-                p: o.d.p as f32,
-                v: o.d.v as f32,
-            },
-        }];
-        let ego32 = EgoState {
-            s: AxisState {
-                p: ego64.s.p as f32,
-                v: ego64.s.v as f32,
-            },
-            d: AxisState {
-                p: ego64.d.p as f32,
-                v: ego64.d.v as f32,
-            },
-        };
+        let obs32: [Obstacle<f32>; 1] = [obs64[0].cast()];
         let scene32 = Scene {
             time: t as f32,
-            ego: ego32,
+            ego: ego64.cast(),
             road: Road {
                 lanes: 2,
                 lane_width: 3.0f32,

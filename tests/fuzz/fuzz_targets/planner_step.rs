@@ -6,8 +6,8 @@
 
 use libfuzzer_sys::fuzz_target;
 use rocmpc_core::{
-    AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Real, Road,
-    Rocmpc, Scene, Settings, Target,
+    AxisState, Cast, Dimensions, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Real,
+    Road, Rocmpc, Scene, Settings, Target,
 };
 
 const N: usize = 20;
@@ -136,46 +136,13 @@ fuzz_target!(|data: &[u8]| {
             }
             check(&p, &Settings::paper(), &road, ego.s.v);
         }
-        let o32: Vec<Obstacle<f32>> = obstacles
-            .iter()
-            .map(|o| Obstacle {
-                id: o.id,
-                size: Dimensions {
-                    length: o.size.length as f32,
-                    width: o.size.width as f32,
-                },
-                s: AxisState {
-                    p: o.s.p as f32,
-                    v: o.s.v as f32,
-                },
-                d: AxisState {
-                    p: o.d.p as f32,
-                    v: o.d.v as f32,
-                },
-            })
-            .collect();
-        let road32 = Road {
-            lanes: road.lanes,
-            lane_width: road.lane_width as f32,
-            curvature: road.curvature as f32,
-        };
+        let o32: Vec<Obstacle<f32>> = obstacles.iter().map(Cast::cast).collect();
+        let road32: Road<f32> = road.cast();
         let scene32 = Scene {
             time: time as f32,
-            ego: EgoState {
-                s: AxisState {
-                    p: ego.s.p as f32,
-                    v: ego.s.v as f32,
-                },
-                d: AxisState {
-                    p: ego.d.p as f32,
-                    v: ego.d.v as f32,
-                },
-            },
+            ego: ego.cast(),
             road: road32,
-            target: Target {
-                lane: target.lane,
-                speed: target.speed as f32,
-            },
+            target: target.cast(),
             obstacles: &o32,
         };
         if let Ok(p) = roc32.plan(&scene32) {
