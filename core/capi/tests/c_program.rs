@@ -37,6 +37,21 @@ fn committed_header_is_the_generated_one() {
 
 #[test]
 fn a_c_program_plans_through_the_static_library() {
+    // `cargo test` builds the library as an rlib for the tests; the staticlib a C program
+    // links is made by a build of the library itself, in the same profile.
+    let release = profile_dir().file_name().is_some_and(|n| n == "release");
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut build = Command::new(cargo);
+    build
+        .current_dir(manifest())
+        .args(["build", "-p", "rocmpc-capi", "--lib"]);
+    if release {
+        build.arg("--release");
+    }
+    assert!(
+        build.status().expect("cargo runs").success(),
+        "building the staticlib failed"
+    );
     let lib = profile_dir().join("librocmpc_capi.a");
     assert!(lib.exists(), "no {}", lib.display());
     let exe = profile_dir().join("rocmpc-c-test");
