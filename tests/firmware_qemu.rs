@@ -17,9 +17,6 @@ use std::process::Command;
 
 /// Bounds the test holds the firmware to.
 const MAX_STACK_BYTES: usize = 12 * 1024;
-/// Calls to `panic_bounds_check` left in the image (a ratchet: lower it as they are removed,
-/// never raise it).
-const MAX_PANIC_SITES: usize = 5;
 const MAX_STATE_F32_N20_M4: usize = 28 * 1024;
 
 fn missing() -> Option<String> {
@@ -47,14 +44,26 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
     }
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/firmware");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let build = Command::new(cargo)
-        .current_dir(&dir)
-        .args(["build", "--release"])
-        .env_remove("CARGO_TARGET_DIR")
-        .env_remove("RUSTFLAGS")
-        .status()
-        .expect("cargo runs");
-    assert!(build.success(), "firmware build failed");
+    let build = |bin: &str| {
+        Command::new(&cargo)
+            .current_dir(&dir)
+            .args(["build", "--release", "--bin", bin])
+            .env_remove("CARGO_TARGET_DIR")
+            .env_remove("RUSTFLAGS")
+            .status()
+            .expect("cargo runs")
+            .success()
+    };
+    assert!(build("rocmpc-firmware"), "firmware build failed");
+    // Panic freedom: this image links panic-never; it links only if no planning call
+    // (ROCMPC f32 and f64, enumerated MPC f32) can reach a panic.
+    assert!(
+        build("panic-check"),
+        "panic-check did not link: a panic path is reachable from a planning call"
+    );
+    println!(
+        "firmware: panic-check linked with panic-never: no reachable panic in the planning calls"
+    );
     let elf = dir.join("target/thumbv7em-none-eabihf/release/rocmpc-firmware");
     let out = Command::new("timeout")
         .arg("120")
@@ -206,10 +215,7 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
             })
             .count();
         println!("firmware: {sites} call sites of panic_bounds_check, {fmt} of panic_fmt (llvm-objdump -d)");
-        assert!(
-            sites <= MAX_PANIC_SITES,
-            "{sites} bounds-check panic sites, more than {MAX_PANIC_SITES}"
-        );
+        assert_eq!(sites + fmt, 0, "panic paths are back in the firmware image");
     } else {
         println!("firmware: llvm-objdump not found, panic sites not counted");
     }

@@ -583,8 +583,8 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
             return;
         }
         let mut w = [T::zero(); N];
-        for r in k + 1..n {
-            w[r] = self.l[r][k];
+        for (wr, row) in w.iter_mut().zip(&self.l).take(n).skip(k + 1) {
+            *wr = row[k];
         }
         let mut alpha = self.dg[k];
         for i in k + 1..n {
@@ -594,23 +594,33 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
             let beta = p * alpha / d_new;
             alpha = alpha * d_old / d_new;
             self.dg[i] = d_new;
-            for r in i + 1..n {
-                w[r] -= p * self.l[r][i];
-                self.l[r][i] += beta * w[r];
+            for (wr, row) in w.iter_mut().zip(self.l.iter_mut()).take(n).skip(i + 1) {
+                *wr -= p * row[i];
+                row[i] += beta * *wr;
             }
         }
+        // Close the gap: rows below k move up one, and in them the columns right of k move
+        // left one. Iterators, not indices: no bounds check, so no panic path.
         for r in k + 1..n {
-            for c in 0..k {
-                self.l[r - 1][c] = self.l[r][c];
+            let (Some(row), Some(up)) = (self.l.get(r).copied(), self.l.get_mut(r - 1)) else {
+                break;
+            };
+            for (dst, src) in up.iter_mut().zip(row.iter()).take(k) {
+                *dst = *src;
             }
-            for c in k + 1..r {
-                self.l[r - 1][c - 1] = self.l[r][c];
+            for (dst, src) in up
+                .iter_mut()
+                .skip(k)
+                .zip(row.iter().skip(k + 1))
+                .take(r - k - 1)
+            {
+                *dst = *src;
             }
-            self.dg[r - 1] = self.dg[r];
-            self.id[r - 1] = self.id[r];
-            self.upper[r - 1] = self.upper[r];
-            self.lambda[r - 1] = self.lambda[r];
         }
+        self.dg.copy_within(k + 1..n, k);
+        self.id.copy_within(k + 1..n, k);
+        self.upper.copy_within(k + 1..n, k);
+        self.lambda.copy_within(k + 1..n, k);
         self.len = n - 1;
     }
 }

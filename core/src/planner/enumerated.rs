@@ -59,7 +59,10 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
         let e = &self.engine;
         let f = e.frame(scene)?;
         let mut base = [Side::Clear; M];
-        for j in 0..f.obstacles.len() {
+        // `.min(M)`, `get` and clamps restate what validation guarantees so that no bounds
+        // check (and no panic path) is left.
+        let last = M.saturating_sub(1);
+        for j in 0..f.obstacles.len().min(M) {
             if f.braking[j] {
                 base[j] = Side::Behind;
             }
@@ -70,8 +73,10 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
         for (j, tube) in f.tubes.iter().enumerate() {
             if let Some(tube) = tube {
                 if base[j] == Side::Clear && tube.meets(&s_lo, &s_hi).iter().any(|m| *m) {
-                    in_range[k] = j;
-                    k += 1;
+                    if let Some(slot) = in_range.get_mut(k) {
+                        *slot = j;
+                        k += 1;
+                    }
                 }
             }
         }
@@ -79,8 +84,8 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
         let mut best: Option<Candidate<T, N, M>> = None;
         for combo in 0..(1usize << k) {
             let mut sides = base;
-            for (bit, &j) in in_range[..k].iter().enumerate() {
-                sides[j] = if combo >> bit & 1 == 1 {
+            for (bit, &j) in in_range.iter().take(k).enumerate() {
+                sides[j.min(last)] = if combo >> bit & 1 == 1 {
                     Side::Left
                 } else {
                     Side::Right
@@ -109,10 +114,14 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
             None => {
                 // Second chance: follow everything ahead that is in range.
                 let mut sides = base;
-                for &j in &in_range[..k] {
+                for &j in in_range.iter().take(k) {
+                    let j = j.min(last);
+                    let Some(obstacle) = f.obstacles.get(j) else {
+                        continue;
+                    };
                     // Obstacles behind keep the side the host is on; braking_sides turns
                     // those ahead into Behind.
-                    sides[j] = if f.ego.d.p >= f.obstacles[j].d.p {
+                    sides[j] = if f.ego.d.p >= obstacle.d.p {
                         Side::Left
                     } else {
                         Side::Right

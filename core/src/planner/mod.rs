@@ -431,7 +431,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         if let (Some(t), true) = (self.memory.time, self.memory.has_plan) {
             let shift = libm::round(((scene.time - t) / ts).to_f64());
             if (1.0..=N as f64).contains(&shift) {
-                let shift = shift as usize;
+                let shift = (shift as usize).clamp(1, N);
                 let (ps, pd) = (&self.memory.plan_s, &self.memory.plan_d);
                 // Usable only if it predicted the host's present position to within the box.
                 if (ps[shift - 1].p - s0).abs() < half_s
@@ -471,7 +471,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let mut tubes = [None; M];
         let mut braking = [false; M];
         let mut threat: Option<Threat<T>> = None;
-        for (j, o) in scene.obstacles.iter().enumerate() {
+        for (j, o) in scene.obstacles.iter().enumerate().take(M) {
             let mut rel = *o;
             rel.s.p -= s0;
             tubes[j] = Some(Tube::new(&rel, &set.host, &set.output_box, &scene.road, ts));
@@ -534,9 +534,9 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let mut hi = [T::zero(); N];
         for k in 0..N {
             let (mut cut_lo, mut cut_hi) = (-inf, inf);
-            for (j, tube) in f.tubes.iter().enumerate() {
+            for (tube, side) in f.tubes.iter().zip(sides) {
                 let Some(tube) = tube else { continue };
-                match sides[j] {
+                match side {
                     Side::Behind => cut_hi = cut_hi.min(tube.s_lo[k]),
                     Side::Ahead => cut_lo = cut_lo.max(tube.s_hi[k]),
                     _ => {}
@@ -656,7 +656,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     /// that meets the box is followed, every other keeps its side.
     pub fn braking_sides(&self, f: &Frame<'_, T, N, M>, sides: &[Side; M]) -> [Side; M] {
         let mut out = *sides;
-        for (j, o) in f.obstacles.iter().enumerate() {
+        for (j, o) in f.obstacles.iter().enumerate().take(M) {
             if o.s.p > f.s0 && matches!(sides[j], Side::Left | Side::Right) {
                 out[j] = Side::Behind;
             }
@@ -711,7 +711,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         }
         let mut side_list = heapless::Vec::new();
         let mut decision = Decision::Cruise;
-        for (j, o) in scene.obstacles.iter().enumerate() {
+        for (j, o) in scene.obstacles.iter().enumerate().take(M) {
             // Capacity M was checked by validation, so the push cannot fail.
             let _ = side_list.push((o.id, sides[j]));
             decision = match (decision, sides[j]) {

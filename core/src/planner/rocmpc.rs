@@ -87,7 +87,11 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
 
     fn choose_sides(&self, f: &Frame<'_, T, N, M>) -> [Side; M] {
         let mut sides = [Side::Clear; M];
-        let n_obs = f.obstacles.len();
+        // `.min(M)`, `get` and the clamps below restate what validation guarantees (at most M
+        // obstacles, indices below M) so that the compiler needs no bounds check: no panic
+        // path (tests/firmware's panic-check links with panic-never).
+        let n_obs = f.obstacles.len().min(M);
+        let last = M.saturating_sub(1);
         for j in 0..n_obs {
             if f.braking[j] {
                 sides[j] = Side::Behind;
@@ -98,7 +102,11 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         for j in 0..n_obs {
             order[j] = j;
         }
-        let dist = |j: usize| (f.obstacles[j].s.p - f.s0).abs();
+        let dist = |j: usize| {
+            f.obstacles
+                .get(j)
+                .map_or(T::zero(), |o| (o.s.p - f.s0).abs())
+        };
         for i in 1..n_obs {
             let mut k = i;
             while k > 0 && dist(order[k - 1]) > dist(order[k]) {
@@ -111,7 +119,11 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         'pass: for _ in 0..=M {
             let (s_lo, s_hi) = self.engine.longitudinal_box(f, &sides);
             let mut cuts = Cuts::road(f);
-            for &j in &order[..n_obs] {
+            for &j in order.iter().take(n_obs) {
+                let j = j.min(last);
+                let Some(obstacle) = f.obstacles.get(j) else {
+                    continue;
+                };
                 if matches!(sides[j], Side::Behind | Side::Ahead) {
                     continue;
                 }
@@ -137,7 +149,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                         Side::Right
                     }
                 };
-                let first_choice = match self.engine.previous_side(f.obstacles[j].id) {
+                let first_choice = match self.engine.previous_side(obstacle.id) {
                     Some(s @ (Side::Left | Side::Right)) => s,
                     _ => geometric,
                 };
@@ -160,7 +172,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 match chosen {
                     Some(side) => sides[j] = side,
                     None => {
-                        sides[j] = if f.obstacles[j].s.p > f.s0 {
+                        sides[j] = if obstacle.s.p > f.s0 {
                             Side::Behind
                         } else {
                             Side::Ahead
