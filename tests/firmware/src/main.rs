@@ -2,13 +2,14 @@
 //! planner's own model through a canned scenario (scenario 1, a stationary van 150 m ahead of
 //! a host at 80 km/h) and prints every plan's control and status over semihosting, as the bits
 //! of the f32 values so the host can compare them exactly. Then it reports the deepest stack
-//! use of one planning call, measured by painting the stack.
+//! use of one planning call, measured by painting the stack. Its panic handler is
+//! `panic-never`: the image links only because no panic is reachable.
 #![no_std]
 #![no_main]
 
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
-use panic_semihosting as _;
+use panic_never as _;
 use rocmpc_core::{
     AxisState, EgoState, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene, Settings, Target,
     VehicleClass,
