@@ -1,0 +1,243 @@
+//! Sensor and plan frames.
+
+use iceoryx2::prelude::ZeroCopySend;
+use rocmpc_core::{AxisState, Dimensions, EgoState, Obstacle, Road, Scene, Target};
+
+/// Frame layout version; a frame of another version is refused.
+pub const FRAME_VERSION: u32 = 1;
+/// Obstacles a sensor frame carries at most.
+pub const FRAME_OBSTACLES: usize = 8;
+/// Horizon of a plan frame.
+pub const FRAME_HORIZON: usize = 20;
+
+/// One axis' position and velocity.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct AxisFrame {
+    /// Position, m.
+    pub p: f64,
+    /// Velocity, m/s.
+    pub v: f64,
+}
+
+/// An obstacle as perception reports it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct ObstacleFrame {
+    /// Track id.
+    pub id: u32,
+    /// Vehicle class as perception labels it (0 unknown, 1 car, 2 sedan, 3 van); informative.
+    pub class: u32,
+    /// Footprint, m.
+    pub length: f64,
+    /// Footprint, m.
+    pub width: f64,
+    /// Along the road.
+    pub s: AxisFrame,
+    /// Across the road.
+    pub d: AxisFrame,
+}
+
+/// What perception publishes every cycle.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct SensorFrame {
+    /// Must be [`FRAME_VERSION`].
+    pub version: u32,
+    /// Obstacles used in `obstacles`.
+    pub obstacle_count: u32,
+    /// Increases by one per frame.
+    pub sequence: u64,
+    /// Monotonic time of the measurement, ns.
+    pub timestamp_ns: u64,
+    /// Host state along and across the road.
+    pub ego_s: AxisFrame,
+    /// Host state across the road.
+    pub ego_d: AxisFrame,
+    /// Road: lanes, target lane.
+    pub lanes: u32,
+    /// Lane to keep.
+    pub target_lane: u32,
+    /// Lane width, m.
+    pub lane_width: f64,
+    /// Curvature, 1/m.
+    pub curvature: f64,
+    /// Cruise speed, m/s.
+    pub target_speed: f64,
+    /// Obstacles.
+    pub obstacles: [ObstacleFrame; FRAME_OBSTACLES],
+}
+
+/// Why a sensor frame was refused before planning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrameError {
+    /// `version` is not [`FRAME_VERSION`].
+    Version(u32),
+    /// `obstacle_count` is beyond [`FRAME_OBSTACLES`].
+    ObstacleCount(u32),
+    /// `lanes` or `target_lane` does not fit a `u8` lane index.
+    Lanes(u32),
+}
+
+/// The planner's view of a valid frame: the scene (time in seconds) over the frame's
+/// obstacles, converted into `buf`. Field-level checks (NaN, ranges, overlap) are the core's
+/// `InputError`s, reported when the scene is planned.
+///
+/// # Errors
+/// [`FrameError`] for a frame the core cannot even be shown.
+pub fn scene<'a>(
+    f: &SensorFrame,
+    buf: &'a mut [Obstacle<f64>; FRAME_OBSTACLES],
+) -> Result<Scene<'a, f64>, FrameError> {
+    if f.version != FRAME_VERSION {
+        return Err(FrameError::Version(f.version));
+    }
+    let n = f.obstacle_count as usize;
+    if n > FRAME_OBSTACLES {
+        return Err(FrameError::ObstacleCount(f.obstacle_count));
+    }
+    let (Ok(lanes), Ok(target_lane)) = (u8::try_from(f.lanes), u8::try_from(f.target_lane)) else {
+        return Err(FrameError::Lanes(f.lanes.max(f.target_lane)));
+    };
+    for (o, src) in buf.iter_mut().zip(&f.obstacles).take(n) {
+        *o = Obstacle {
+            id: src.id,
+            size: Dimensions {
+                length: src.length,
+                width: src.width,
+            },
+            s: AxisState {
+                p: src.s.p,
+                v: src.s.v,
+            },
+            d: AxisState {
+                p: src.d.p,
+                v: src.d.v,
+            },
+        };
+    }
+    Ok(Scene {
+        time: f.timestamp_ns as f64 * 1e-9,
+        ego: EgoState {
+            s: AxisState {
+                p: f.ego_s.p,
+                v: f.ego_s.v,
+            },
+            d: AxisState {
+                p: f.ego_d.p,
+                v: f.ego_d.v,
+            },
+        },
+        road: Road {
+            lanes,
+            lane_width: f.lane_width,
+            curvature: f.curvature,
+        },
+        target: Target {
+            lane: target_lane,
+            speed: f.target_speed,
+        },
+        obstacles: &buf[..n.min(FRAME_OBSTACLES)],
+    })
+}
+
+/// What the planner node publishes for every sensor frame it receives.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct PlanFrame {
+    /// `sequence` of the sensor frame answered.
+    pub sequence: u64,
+    /// `timestamp_ns` of the sensor frame answered.
+    pub sensor_timestamp_ns: u64,
+    /// Monotonic time the plan was published, ns.
+    pub published_ns: u64,
+    /// Control to apply, m/s^2.
+    pub a_s: f64,
+    /// Control to apply, m/s^2.
+    pub a_d: f64,
+    /// 0 solved, 1 fallback (braking), 2 frame refused (braking), 3 deadline missed (braking).
+    pub status: u32,
+    /// 0 cruise, 1 steer, 2 brake.
+    pub decision: u32,
+    /// Active-set changes.
+    pub iterations: u32,
+    /// Planning time, ns.
+    pub planning_ns: u32,
+    /// Predicted host states (s, vs, d, vd) at steps 1..=N.
+    pub trajectory: [[f64; 4]; FRAME_HORIZON],
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame() -> SensorFrame {
+        let mut f = SensorFrame {
+            version: FRAME_VERSION,
+            obstacle_count: 1,
+            sequence: 7,
+            timestamp_ns: 2_500_000_000,
+            ego_s: AxisFrame { p: 0.0, v: 22.0 },
+            ego_d: AxisFrame { p: 1.5, v: 0.0 },
+            lanes: 2,
+            target_lane: 0,
+            lane_width: 3.0,
+            curvature: 0.0,
+            target_speed: 22.0,
+            ..SensorFrame::default()
+        };
+        f.obstacles[0] = ObstacleFrame {
+            id: 3,
+            class: 3,
+            length: 4.57,
+            width: 1.84,
+            s: AxisFrame { p: 80.0, v: 0.0 },
+            d: AxisFrame { p: 1.5, v: 0.0 },
+        };
+        f
+    }
+
+    #[test]
+    fn a_valid_frame_becomes_the_scene_it_describes() {
+        let mut buf = [Obstacle {
+            id: 0,
+            size: Dimensions {
+                length: 0.0,
+                width: 0.0,
+            },
+            s: AxisState::default(),
+            d: AxisState::default(),
+        }; FRAME_OBSTACLES];
+        let f = frame();
+        let sc = scene(&f, &mut buf).expect("valid");
+        assert_eq!(sc.time, 2.5);
+        assert_eq!(sc.obstacles.len(), 1);
+        assert_eq!(sc.obstacles[0].id, 3);
+        assert_eq!(sc.road.lanes, 2);
+    }
+
+    #[test]
+    fn corrupted_frames_are_refused_by_cause() {
+        let mut buf = [Obstacle {
+            id: 0,
+            size: Dimensions {
+                length: 0.0,
+                width: 0.0,
+            },
+            s: AxisState::default(),
+            d: AxisState::default(),
+        }; FRAME_OBSTACLES];
+        let mut f = frame();
+        f.version = 9;
+        assert_eq!(scene(&f, &mut buf).err(), Some(FrameError::Version(9)));
+        let mut f = frame();
+        f.obstacle_count = 9;
+        assert_eq!(
+            scene(&f, &mut buf).err(),
+            Some(FrameError::ObstacleCount(9))
+        );
+        let mut f = frame();
+        f.lanes = 300;
+        assert_eq!(scene(&f, &mut buf).err(), Some(FrameError::Lanes(300)));
+    }
+}
