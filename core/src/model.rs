@@ -9,7 +9,7 @@
 use crate::real::Real;
 
 /// Length and width of a vehicle's rectangular footprint, in metres.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Dimensions<T> {
     /// Bumper to bumper, along `s`.
     pub length: T,
@@ -95,7 +95,7 @@ pub struct Control<T> {
 
 /// An obstacle vehicle as perception reports it, in the road frame. The planner predicts it
 /// with the constant-velocity model of section 2.3.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Obstacle<T> {
     /// Track identity, stable across cycles; the planner keeps its pass side per id.
     pub id: u32,

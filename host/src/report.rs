@@ -396,18 +396,22 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         PlantKind::Linear,
     )?;
     if let Some(e) = entries.iter().find(|e| e.sc.name == "s1-stationary-car") {
-        let lines: Vec<(String, Vec<(f64, f64)>)> =
-            [(Controller::Rocmpc, "ROCMPC"), (Controller::Mpc, "MPC")]
-                .iter()
-                .filter_map(|(c, n)| {
-                    e.get(*c, PlantKind::Linear).map(|r| {
-                        (
-                            n.to_string(),
-                            r.samples.iter().map(|s| (s.t, s.vd)).collect(),
-                        )
+        // One line per controller of `value` over time, on `plant`.
+        let per_controller =
+            |plant: PlantKind, value: fn(&sim::Sample) -> f64| -> Vec<(String, Vec<(f64, f64)>)> {
+                [(Controller::Rocmpc, "ROCMPC"), (Controller::Mpc, "MPC")]
+                    .iter()
+                    .filter_map(|(c, n)| {
+                        e.get(*c, plant).map(|r| {
+                            (
+                                n.to_string(),
+                                r.samples.iter().map(|s| (s.t, value(s))).collect(),
+                            )
+                        })
                     })
-                })
-                .collect();
+                    .collect()
+            };
+        let lines = per_controller(PlantKind::Linear, |s| s.vd);
         plot::series(
             &figs.join("fig12-lateral-velocity.svg"),
             "Fig. 12: lateral velocity, scenario 1",
@@ -415,18 +419,7 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
             &lines,
         )?;
         writeln!(md, "![Fig. 12](figures/fig12-lateral-velocity.svg)\n")?;
-        let lines: Vec<(String, Vec<(f64, f64)>)> =
-            [(Controller::Rocmpc, "ROCMPC"), (Controller::Mpc, "MPC")]
-                .iter()
-                .filter_map(|(c, n)| {
-                    e.get(*c, PlantKind::Bicycle).map(|r| {
-                        (
-                            n.to_string(),
-                            r.samples.iter().map(|s| (s.t, s.a_w)).collect(),
-                        )
-                    })
-                })
-                .collect();
+        let lines = per_controller(PlantKind::Bicycle, |s| s.a_w);
         plot::series(
             &figs.join("comfort-scenario1-bicycle.svg"),
             "a_w (ISO 2631-1), scenario 1, bicycle plant",

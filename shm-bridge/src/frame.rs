@@ -199,15 +199,7 @@ mod tests {
 
     #[test]
     fn a_valid_frame_becomes_the_scene_it_describes() {
-        let mut buf = [Obstacle {
-            id: 0,
-            size: Dimensions {
-                length: 0.0,
-                width: 0.0,
-            },
-            s: AxisState::default(),
-            d: AxisState::default(),
-        }; FRAME_OBSTACLES];
+        let mut buf = [Obstacle::default(); FRAME_OBSTACLES];
         let f = frame();
         let sc = scene(&f, &mut buf).expect("valid");
         assert_eq!(sc.time, 2.5);
@@ -218,15 +210,7 @@ mod tests {
 
     #[test]
     fn corrupted_frames_are_refused_by_cause() {
-        let mut buf = [Obstacle {
-            id: 0,
-            size: Dimensions {
-                length: 0.0,
-                width: 0.0,
-            },
-            s: AxisState::default(),
-            d: AxisState::default(),
-        }; FRAME_OBSTACLES];
+        let mut buf = [Obstacle::default(); FRAME_OBSTACLES];
         let mut f = frame();
         f.version = 9;
         assert_eq!(scene(&f, &mut buf).err(), Some(FrameError::Version(9)));

@@ -243,15 +243,7 @@ pub extern "C" fn rocmpc_plan(
     if scene.obstacle_count as usize > ROCMPC_MAX_OBSTACLES {
         return RocmpcError::TooManyObstacles;
     }
-    let mut obstacles = [Obstacle {
-        id: 0,
-        size: Dimensions {
-            length: 0.0,
-            width: 0.0,
-        },
-        s: AxisState::default(),
-        d: AxisState::default(),
-    }; ROCMPC_MAX_OBSTACLES];
+    let mut obstacles = [Obstacle::default(); ROCMPC_MAX_OBSTACLES];
     let n = scene.obstacle_count as usize;
     for (o, c) in obstacles.iter_mut().zip(&scene.obstacles).take(n) {
         let st = state(&c.state);

@@ -65,15 +65,7 @@ fuzz_target!(|data: &[u8]| {
                 d: b.axis(),
             };
         }
-        let mut buf = [Obstacle {
-            id: 0,
-            size: Dimensions {
-                length: 0.0,
-                width: 0.0,
-            },
-            s: AxisState::default(),
-            d: AxisState::default(),
-        }; FRAME_OBSTACLES];
+        let mut buf = [Obstacle::default(); FRAME_OBSTACLES];
         let Ok(sc) = scene(&f, &mut buf) else {
             continue;
         };
