@@ -6,7 +6,7 @@
 //! drifting. Closed form, O(N), finite for every validated input.
 
 use super::{Frame, Settings};
-use crate::model::Control;
+use crate::model::{Control, EgoState};
 use crate::real::Real;
 
 /// The fallback inputs from the frame's state.
@@ -14,14 +14,56 @@ pub(crate) fn braking<T: Real, const N: usize, const M: usize>(
     set: &Settings<T>,
     f: &Frame<'_, T, N, M>,
 ) -> [Control<T>; N] {
+    stop(set, f.ego, f.a_prev, f.a_lat_lo, f.a_lat_hi)
+}
+
+/// The planner's fallback from a state alone, for a caller that has no scene it can plan
+/// this cycle (a missed deadline, a refused frame) but must still command something.
+/// `applied` is the control in force (the start of the jerk ramp); `curvature` the road's,
+/// for the lateral acceleration the passenger feels. O(N), no allocation.
+///
+/// Non-finite inputs give zero controls rather than NaN: a caller in that state knows nothing
+/// better than to hold.
+pub fn safe_stop<T: Real, const N: usize>(
+    settings: &Settings<T>,
+    ego: EgoState<T>,
+    applied: Control<T>,
+    curvature: T,
+) -> [Control<T>; N] {
+    let finite = ego.s.v.finite()
+        && ego.d.v.finite()
+        && applied.a_s.finite()
+        && applied.a_d.finite()
+        && curvature.finite();
+    if !finite {
+        return [Control::default(); N];
+    }
+    let centripetal = ego.s.v * ego.s.v * curvature;
+    let ll = &settings.lateral_limits;
+    stop(
+        settings,
+        ego,
+        applied,
+        ll.a_min - centripetal,
+        ll.a_max - centripetal,
+    )
+}
+
+fn stop<T: Real, const N: usize>(
+    set: &Settings<T>,
+    ego: EgoState<T>,
+    a_prev: Control<T>,
+    a_lat_lo: T,
+    a_lat_hi: T,
+) -> [Control<T>; N] {
     let ts = set.ts;
     let lon = &set.longitudinal_limits;
     let lat = &set.lateral_limits;
     let du_s = lon.jerk * ts;
     let du_d = lat.jerk * ts;
     let mut out = [Control::default(); N];
-    let mut z = f.ego;
-    let mut a = f.a_prev;
+    let mut z = ego;
+    let mut a = a_prev;
     for k in 0..N {
         let mut a_s = (a.a_s - du_s).max(lon.a_min);
         // Stop at standstill rather than reverse.
@@ -32,8 +74,8 @@ pub(crate) fn braking<T: Real, const N: usize, const M: usize>(
         let a_d = want_d
             .min(a.a_d + du_d)
             .max(a.a_d - du_d)
-            .min(f.a_lat_hi)
-            .max(f.a_lat_lo);
+            .min(a_lat_hi)
+            .max(a_lat_lo);
         a = Control { a_s, a_d };
         out[k] = a;
         z = z.step(a, ts);

@@ -17,6 +17,7 @@ mod rocmpc;
 mod tests;
 
 pub use enumerated::EnumeratedMpc;
+pub use fallback::safe_stop;
 pub use rocmpc::{Problems, Rocmpc};
 
 pub use crate::decision::{Decision, DecisionSettings};
@@ -228,6 +229,39 @@ struct Memory<T, const N: usize, const M: usize> {
     sides: heapless::Vec<(u32, Side), M>,
 }
 
+impl<T: Real, const N: usize, const M: usize> Memory<T, N, M> {
+    /// The previous plan's centre (s, d) `tau` steps after it was made (`tau >= 0`). At a
+    /// whole step it is the plan's point itself; between points it is the arc of eq. 1
+    /// under that step's input, found backwards from the step's end; past the horizon the
+    /// last velocity continues. O(1).
+    fn plan_at(&self, tau: T, ts: T) -> (T, T) {
+        let (ps, pd) = (&self.plan_s, &self.plan_d);
+        let t = tau.to_f64();
+        let last = N - 1;
+        if t >= N as f64 {
+            let extra = (tau - T::lit(N as f64)) * ts;
+            return (
+                ps[last].p + ps[last].v * extra,
+                pd[last].p + pd[last].v * extra,
+            );
+        }
+        let whole = libm::round(t);
+        // Snapped so that a planner called every `ts` reads exactly the plan's points.
+        if whole >= 1.0 && (t - whole).abs() < 1e-6 {
+            let i = (whole as usize - 1).min(last);
+            return (ps[i].p, pd[i].p);
+        }
+        let j = (libm::floor(t).max(0.0) as usize).min(last);
+        let (a_s, a_d) = match j.checked_sub(1) {
+            Some(i) => ((ps[j].v - ps[i].v) / ts, (pd[j].v - pd[i].v) / ts),
+            None => (self.last.a_s, self.last.a_d),
+        };
+        let back = (T::lit((j + 1) as f64) - tau) * ts;
+        let arc = |end: AxisState<T>, a: T| end.p - end.v * back + T::lit(0.5) * a * back * back;
+        (arc(ps[j], a_s), arc(pd[j], a_d))
+    }
+}
+
 /// One cycle's inputs, in the planning frame (`s` relative to the host), prepared once and
 /// shared by every QP the cycle solves.
 pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
@@ -424,29 +458,20 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let half_s = half * set.output_box.length_factor * set.host.length;
         let half_d = half * set.output_box.width_factor * set.host.width;
 
-        // Rule 1: the box centre is the previous plan, shifted by the time elapsed.
+        // Rule 1: the box centre is the previous plan, read at the times of this cycle's
+        // steps. A planner called faster than `ts` (a 40 Hz node with a 250 ms model) reads
+        // the plan between its points, on the constant-acceleration arcs of eq. 1.
         let mut centre_s = [T::zero(); N];
         let mut centre_d = [T::zero(); N];
         let mut from_plan = false;
         if let (Some(t), true) = (self.memory.time, self.memory.has_plan) {
-            let shift = libm::round(((scene.time - t) / ts).to_f64());
-            if (1.0..=N as f64).contains(&shift) {
-                let shift = (shift as usize).clamp(1, N);
-                let (ps, pd) = (&self.memory.plan_s, &self.memory.plan_d);
+            let elapsed = (scene.time - t) / ts;
+            if elapsed > T::zero() && elapsed.to_f64() <= N as f64 {
+                let (ps, pd) = self.memory.plan_at(elapsed, ts);
                 // Usable only if it predicted the host's present position to within the box.
-                if (ps[shift - 1].p - s0).abs() < half_s
-                    && (pd[shift - 1].p - scene.ego.d.p).abs() < half_d
-                {
-                    let (ls, ld) = (ps[N - 1], pd[N - 1]);
+                if (ps - s0).abs() < half_s && (pd - scene.ego.d.p).abs() < half_d {
                     for k in 0..N {
-                        let i = k + shift;
-                        let (s, d) = if i < N {
-                            (ps[i].p, pd[i].p)
-                        } else {
-                            // Past the old horizon: continue its last velocity.
-                            let extra = T::lit((i + 1 - N) as f64) * ts;
-                            (ls.p + ls.v * extra, ld.p + ld.v * extra)
-                        };
+                        let (s, d) = self.memory.plan_at(elapsed + T::lit((k + 1) as f64), ts);
                         centre_s[k] = s - s0;
                         centre_d[k] = d;
                     }

@@ -35,6 +35,18 @@ fn run<P: Planner<f64, N, M>>(
     obstacles: &[Obstacle<f64>],
     steps: usize,
 ) -> Outcome {
+    let ts = planner.settings().ts;
+    run_every(planner, ego0, obstacles, steps, ts)
+}
+
+/// Closed loop with the planner called every `period` (the model's step stays `ts`).
+fn run_every<P: Planner<f64, N, M>>(
+    planner: &mut P,
+    ego0: EgoState<f64>,
+    obstacles: &[Obstacle<f64>],
+    steps: usize,
+    period: f64,
+) -> Outcome {
     let road = Road {
         lanes: 2,
         lane_width: 3.0,
@@ -44,7 +56,7 @@ fn run<P: Planner<f64, N, M>>(
         lane: 0,
         speed: ego0.s.v,
     };
-    let ts = planner.settings().ts;
+    let ts = period;
     let host = planner.settings().host;
     let mut ego = ego0;
     let mut obs: heapless::Vec<Obstacle<f64>, M> = obstacles.iter().copied().collect();
@@ -152,6 +164,77 @@ fn rocmpc_passes_a_stationary_obstacle_and_returns_to_lane() {
         160,
     );
     assert_passed("rocmpc stationary", &o);
+}
+
+#[test]
+fn rocmpc_called_at_40_hz_passes_a_stationary_obstacle() {
+    let mut p = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let o = run_every(
+        &mut p,
+        ego(80.0 / 3.6),
+        &[obstacle(150.0, 0.0, VehicleClass::Van)],
+        1600,
+        0.025,
+    );
+    assert_passed("rocmpc stationary at 40 Hz", &o);
+}
+
+#[test]
+fn a_planner_called_faster_than_ts_reads_its_previous_plan_between_points() {
+    let set = Settings::<f64>::paper();
+    let ts = set.ts;
+    let mut p = Rocmpc::<f64, N, M>::new(set).unwrap();
+    let mut e0 = ego(22.0);
+    e0.d.v = 0.3;
+    let sc = |time: f64, ego: EgoState<f64>| Scene {
+        time,
+        ego,
+        road: Road {
+            lanes: 2,
+            lane_width: 3.0,
+            curvature: 0.0,
+        },
+        target: Target {
+            lane: 0,
+            speed: 27.0,
+        },
+        obstacles: &[],
+    };
+    let first = p.plan(&sc(0.0, e0)).unwrap();
+    let dt = 0.025;
+    // The previous plan's exact position at time `t`: its inputs held step by step.
+    let on_plan = |t: f64| {
+        let mut z = e0;
+        let mut left = t;
+        for u in &first.inputs {
+            if left <= ts {
+                return z.step(*u, left);
+            }
+            z = z.step(*u, ts);
+            left -= ts;
+        }
+        let last = first.states[N - 1];
+        EgoState {
+            s: AxisState {
+                p: last.s.p + last.s.v * left,
+                v: last.s.v,
+            },
+            d: AxisState {
+                p: last.d.p + last.d.v * left,
+                v: last.d.v,
+            },
+        }
+    };
+    let second = p.plan(&sc(dt, on_plan(dt))).unwrap();
+    let bx = &second.output_box;
+    for k in 0..N {
+        let want = on_plan(dt + (k + 1) as f64 * ts).s.p;
+        let centre = 0.5 * (bx.s_lo[k] + bx.s_hi[k]);
+        assert!(
+            (centre - want).abs() < 1e-9,
+            "step {k}: box centre {centre}, previous plan {want}"
+        );
+    }
 }
 
 #[test]
@@ -408,4 +491,40 @@ fn bad_settings_are_refused_by_name() {
             ..
         })
     ));
+}
+
+#[test]
+fn safe_stop_brakes_at_the_jerk_limit_and_stops_without_reversing() {
+    let set = Settings::<f64>::paper();
+    let mut e = ego(20.0);
+    e.d.v = 0.5;
+    let u: [Control<f64>; N] = safe_stop(&set, e, Control::default(), 0.0);
+    let lim = &set.longitudinal_limits;
+    let mut a = 0.0;
+    let mut z = e;
+    for c in &u {
+        assert!(c.a_s >= lim.a_min - 1e-12 && c.a_s <= 0.0);
+        assert!((c.a_s - a).abs() <= lim.jerk * set.ts + 1e-12);
+        assert!(c.a_d.abs() <= set.lateral_limits.a_max + 1e-12);
+        a = c.a_s;
+        z = z.step(*c, set.ts);
+        assert!(z.s.v >= -1e-12, "reversed: v = {}", z.s.v);
+    }
+    assert!(
+        z.s.v.abs() < 1e-9,
+        "not stopped within the horizon: v = {}",
+        z.s.v
+    );
+    assert!(z.d.v.abs() < 1e-9, "still drifting: vd = {}", z.d.v);
+    assert_eq!(u[1].a_s, lim.a_min.max(-2.0 * lim.jerk * set.ts));
+    let nan: [Control<f64>; N] = safe_stop(
+        &set,
+        e,
+        Control {
+            a_s: f64::NAN,
+            a_d: 0.0,
+        },
+        0.0,
+    );
+    assert!(nan.iter().all(|c| c.a_s == 0.0 && c.a_d == 0.0));
 }
