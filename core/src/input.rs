@@ -85,6 +85,8 @@ pub enum InputError {
     TimeNotIncreasing,
 }
 
+impl core::error::Error for InputError {}
+
 impl fmt::Display for InputError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

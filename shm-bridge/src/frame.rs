@@ -141,30 +141,171 @@ pub fn scene<'a>(
     })
 }
 
-/// What the planner node publishes for every sensor frame it receives.
+/// What a plan frame is: an optimal plan, or a safe plan and why.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Answer {
+    /// The core planner solved the frame.
+    Solved = 0,
+    /// The core planner answered with its marked fallback (no feasible QP).
+    Fallback = 1,
+    /// The frame was refused (see [`Refusal`]); the plan is the safe stop.
+    Refused = 2,
+    /// No frame arrived within the deadline; the plan is the safe stop. `sequence` is the
+    /// last frame received.
+    DeadlineMissed = 3,
+    /// The frame was older than the node's maximum age; the plan is the safe stop.
+    Stale = 4,
+}
+
+impl Answer {
+    /// From the wire code; `None` for a code no node writes.
+    pub fn from_code(code: u32) -> Option<Self> {
+        Some(match code {
+            0 => Answer::Solved,
+            1 => Answer::Fallback,
+            2 => Answer::Refused,
+            3 => Answer::DeadlineMissed,
+            4 => Answer::Stale,
+            _ => return None,
+        })
+    }
+
+    /// True when the plan is a safe stop rather than an optimal plan.
+    pub fn is_safe_stop(self) -> bool {
+        self != Answer::Solved
+    }
+}
+
+/// Why a frame was refused (the `reason` of a plan frame whose answer is
+/// [`Answer::Refused`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Refusal {
+    /// Not refused.
+    None = 0,
+    /// `version` is not [`FRAME_VERSION`].
+    Version = 1,
+    /// `obstacle_count` is beyond [`FRAME_OBSTACLES`].
+    ObstacleCount = 2,
+    /// `lanes` or `target_lane` out of range.
+    Lanes = 3,
+    /// `sequence` not above the last one from the same publisher (duplicate or reordered).
+    Sequence = 4,
+    /// `timestamp_ns` not above the last frame's: the sender's clock went backwards.
+    ClockBackwards = 5,
+    /// `timestamp_ns` later than the node's clock: a clock that runs ahead.
+    ClockAhead = 6,
+    /// The core refused the scene (a NaN, a value out of range, an overlap...).
+    Input = 7,
+}
+
+impl Refusal {
+    /// From the wire code.
+    pub fn from_code(code: u32) -> Option<Self> {
+        Some(match code {
+            0 => Refusal::None,
+            1 => Refusal::Version,
+            2 => Refusal::ObstacleCount,
+            3 => Refusal::Lanes,
+            4 => Refusal::Sequence,
+            5 => Refusal::ClockBackwards,
+            6 => Refusal::ClockAhead,
+            7 => Refusal::Input,
+            _ => return None,
+        })
+    }
+}
+
+impl From<FrameError> for Refusal {
+    fn from(e: FrameError) -> Self {
+        match e {
+            FrameError::Version(_) => Refusal::Version,
+            FrameError::ObstacleCount(_) => Refusal::ObstacleCount,
+            FrameError::Lanes(_) => Refusal::Lanes,
+        }
+    }
+}
+
+/// `flags` bit: the planner's memory was reset before this plan (first frame, or after a
+/// safe stop), so the plan does not continue the previous one.
+pub const FLAG_FRESH: u32 = 1;
+/// `flags` bit: planning took longer than the node's budget.
+pub const FLAG_LATE: u32 = 2;
+
+/// What the planner node publishes for every sensor frame it receives, and for every
+/// deadline it misses.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
 pub struct PlanFrame {
-    /// `sequence` of the sensor frame answered.
+    /// `sequence` of the sensor frame answered (for a missed deadline: the last one received).
     pub sequence: u64,
     /// `timestamp_ns` of the sensor frame answered.
     pub sensor_timestamp_ns: u64,
+    /// Monotonic time the node took the frame, ns.
+    pub received_ns: u64,
     /// Monotonic time the plan was published, ns.
     pub published_ns: u64,
     /// Control to apply, m/s^2.
     pub a_s: f64,
     /// Control to apply, m/s^2.
     pub a_d: f64,
-    /// 0 solved, 1 fallback (braking), 2 frame refused (braking), 3 deadline missed (braking).
-    pub status: u32,
+    /// An [`Answer`] code.
+    pub answer: u32,
+    /// A [`Refusal`] code.
+    pub reason: u32,
+    /// [`FLAG_FRESH`], [`FLAG_LATE`].
+    pub flags: u32,
     /// 0 cruise, 1 steer, 2 brake.
     pub decision: u32,
-    /// Active-set changes.
+    /// Axis QPs solved.
+    pub qps: u32,
+    /// Active-set changes, summed over the QPs.
     pub iterations: u32,
-    /// Planning time, ns.
+    /// Largest active-set changes of one QP.
+    pub max_iterations: u32,
+    /// Planning time, ns (saturating).
     pub planning_ns: u32,
     /// Predicted host states (s, vs, d, vd) at steps 1..=N.
     pub trajectory: [[f64; 4]; FRAME_HORIZON],
+}
+
+/// What the planner node publishes once a second: its counters since it started.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+pub struct HealthFrame {
+    /// Monotonic time, ns.
+    pub published_ns: u64,
+    /// Sensor frames taken from the subscriber.
+    pub received: u64,
+    /// Plan frames published (answers and deadline stops).
+    pub published: u64,
+    /// Sequence numbers skipped (frames lost before the node: dropped or overflowed).
+    pub gaps: u64,
+    /// Frames refused for their sequence (duplicate or reordered).
+    pub out_of_order: u64,
+    /// Frames that arrived less than a quarter period after the previous one.
+    pub flood: u64,
+    /// Plans over the planning budget.
+    pub late: u64,
+    /// Frames older than the maximum age.
+    pub stale: u64,
+    /// Frames refused by validation (layout or core input).
+    pub invalid: u64,
+    /// Frames refused for their clock (backwards or ahead).
+    pub clock_faults: u64,
+    /// Deadlines missed (one per deadline period without a frame).
+    pub deadline_missed: u64,
+    /// Publishers seen (a restarted perception is a new one).
+    pub sources: u64,
+    /// Safe stops published.
+    pub safe_stops: u64,
+    /// Dead iceoryx2 nodes whose resources this node removed.
+    pub cleaned_nodes: u64,
+    /// Median planning time over the last 1024 plans, ns.
+    pub planning_p50_ns: u64,
+    /// Largest planning time since start, ns.
+    pub planning_max_ns: u64,
 }
 
 #[cfg(test)]

@@ -132,6 +132,8 @@ impl fmt::Display for SettingsError {
     }
 }
 
+impl core::error::Error for SettingsError {}
+
 /// Why a plan is the fallback rather than an optimal plan.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FallbackReason {

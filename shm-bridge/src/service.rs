@@ -1,0 +1,374 @@
+//! The iceoryx2 services of the bridge and the settings every process opens them with.
+//!
+//! Every participant opens the services through these functions, so the first one creates
+//! them with exactly the settings the others verify. A `prefix` isolates one bridge from
+//! another: it prefixes the service names and iceoryx2's own files (in `/dev/shm` and its
+//! root directory), so parallel tests neither collide nor leave anything but their own
+//! files, which [`remove_files`] deletes.
+
+use crate::frame::{HealthFrame, PlanFrame, SensorFrame};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+use std::time::Duration;
+
+/// The transport: processes on one machine.
+pub type Ipc = ipc::Service;
+
+/// Frames a subscriber buffers: a second and a half of 40 Hz frames, so a node that stalls
+/// for a second loses nothing; beyond it the oldest are overwritten (counted as gaps).
+pub const BUFFER: usize = 64;
+
+/// Why the bridge could not set up or use iceoryx2.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    /// The prefix does not make a valid service or file name.
+    #[error("prefix {prefix:?}: expected letters, digits, '-' or '_' (at most 32)")]
+    Prefix {
+        /// The prefix given.
+        prefix: String,
+    },
+    /// An iceoryx2 call failed.
+    #[error("iceoryx2: {what}: {detail}")]
+    Iceoryx {
+        /// What was being done.
+        what: &'static str,
+        /// iceoryx2's error.
+        detail: String,
+    },
+}
+
+fn ice<E: core::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> BridgeError {
+    move |e| BridgeError::Iceoryx {
+        what,
+        detail: format!("{e:?}"),
+    }
+}
+
+/// A bridge instance: its prefix and iceoryx2 configuration.
+#[derive(Debug, Clone)]
+pub struct Bridge {
+    prefix: String,
+    config: Config,
+}
+
+impl Bridge {
+    /// The bridge named `prefix`.
+    ///
+    /// # Errors
+    /// [`BridgeError::Prefix`] unless `prefix` is 1 to 32 letters, digits, `-` or `_`.
+    pub fn new(prefix: &str) -> Result<Self, BridgeError> {
+        let ok = !prefix.is_empty()
+            && prefix.len() <= 32
+            && prefix
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
+        if !ok {
+            return Err(BridgeError::Prefix {
+                prefix: prefix.into(),
+            });
+        }
+        let mut config = Config::default();
+        config.global.prefix =
+            FileName::new(file_prefix(prefix).as_bytes()).map_err(|_| BridgeError::Prefix {
+                prefix: prefix.into(),
+            })?;
+        Ok(Bridge {
+            prefix: prefix.into(),
+            config,
+        })
+    }
+
+    /// The prefix.
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+
+    /// A node of this bridge. iceoryx2 catches SIGINT and SIGTERM for it: waits return a
+    /// termination request instead of the process dying with its resources in place.
+    ///
+    /// # Errors
+    /// [`BridgeError::Iceoryx`].
+    pub fn node(&self, name: &str) -> Result<Node<Ipc>, BridgeError> {
+        let name = NodeName::new(name).map_err(ice("node name"))?;
+        NodeBuilder::new()
+            .name(&name)
+            .config(&self.config)
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<Ipc>()
+            .map_err(ice("create node"))
+    }
+
+    fn name(&self, topic: &str) -> Result<ServiceName, BridgeError> {
+        ServiceName::new(&format!("{}/rocmpc/{topic}", self.prefix)).map_err(ice("service name"))
+    }
+
+    /// The sensor-frame service.
+    ///
+    /// # Errors
+    /// [`BridgeError::Iceoryx`], e.g. when it exists with other settings.
+    pub fn sensor(
+        &self,
+        node: &Node<Ipc>,
+    ) -> Result<publish_subscribe::PortFactory<Ipc, SensorFrame, ()>, BridgeError> {
+        node.service_builder(&self.name("sensor")?)
+            .publish_subscribe::<SensorFrame>()
+            .subscriber_max_buffer_size(BUFFER)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .max_publishers(4)
+            .max_subscribers(4)
+            .max_nodes(8)
+            .open_or_create()
+            .map_err(ice("open sensor service"))
+    }
+
+    /// The event service perception notifies after every frame; its deadline is the node's.
+    ///
+    /// # Errors
+    /// [`BridgeError::Iceoryx`], e.g. when it exists with another deadline.
+    pub fn sensor_event(
+        &self,
+        node: &Node<Ipc>,
+        deadline: Duration,
+    ) -> Result<event::PortFactory<Ipc>, BridgeError> {
+        node.service_builder(&self.name("sensor-event")?)
+            .event()
+            .deadline(deadline)
+            .max_notifiers(4)
+            .max_listeners(4)
+            .max_nodes(8)
+            .open_or_create()
+            .map_err(ice("open sensor event service"))
+    }
+
+    /// The event service the node notifies after every plan.
+    ///
+    /// # Errors
+    /// [`BridgeError::Iceoryx`].
+    pub fn plan_event(&self, node: &Node<Ipc>) -> Result<event::PortFactory<Ipc>, BridgeError> {
+        node.service_builder(&self.name("plan-event")?)
+            .event()
+            .max_notifiers(4)
+            .max_listeners(4)
+            .max_nodes(8)
+            .open_or_create()
+            .map_err(ice("open plan event service"))
+    }
+
+    /// The plan-frame service.
+    ///
+    /// # Errors
+    /// [`BridgeError::Iceoryx`].
+    pub fn plan(
+        &self,
+        node: &Node<Ipc>,
+    ) -> Result<publish_subscribe::PortFactory<Ipc, PlanFrame, ()>, BridgeError> {
+        node.service_builder(&self.name("plan")?)
+            .publish_subscribe::<PlanFrame>()
+            .subscriber_max_buffer_size(BUFFER)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .max_publishers(4)
+            .max_subscribers(4)
+            .max_nodes(8)
+            .open_or_create()
+            .map_err(ice("open plan service"))
+    }
+
+    /// The health service (once a second).
+    ///
+    /// # Errors
+    /// [`BridgeError::Iceoryx`].
+    pub fn health(
+        &self,
+        node: &Node<Ipc>,
+    ) -> Result<publish_subscribe::PortFactory<Ipc, HealthFrame, ()>, BridgeError> {
+        node.service_builder(&self.name("health")?)
+            .publish_subscribe::<HealthFrame>()
+            .subscriber_max_buffer_size(8)
+            .history_size(1)
+            .enable_safe_overflow(true)
+            .max_publishers(4)
+            .max_subscribers(4)
+            .max_nodes(8)
+            .open_or_create()
+            .map_err(ice("open health service"))
+    }
+}
+
+/// The ports a perception process uses.
+pub struct PerceptionPorts {
+    /// Sensor frames out.
+    pub sensor: Publisher<Ipc, SensorFrame, ()>,
+    /// One notification per frame sent.
+    pub notifier: Notifier<Ipc>,
+    /// Plans in (to close the loop in the simulated world).
+    pub plans: Subscriber<Ipc, PlanFrame, ()>,
+}
+
+/// The ports a planner node uses.
+pub struct NodePorts {
+    /// Sensor frames in.
+    pub sensor: Subscriber<Ipc, SensorFrame, ()>,
+    /// Perception's notifications, with the deadline.
+    pub listener: Listener<Ipc>,
+    /// Plans out.
+    pub plans: Publisher<Ipc, PlanFrame, ()>,
+    /// One notification per plan sent.
+    pub plan_notifier: Notifier<Ipc>,
+    /// Counters out.
+    pub health: Publisher<Ipc, HealthFrame, ()>,
+}
+
+impl Bridge {
+    /// Perception's ports.
+    ///
+    /// # Errors
+    /// [`BridgeError::Iceoryx`].
+    pub fn perception_ports(
+        &self,
+        node: &Node<Ipc>,
+        deadline: Duration,
+    ) -> Result<PerceptionPorts, BridgeError> {
+        Ok(PerceptionPorts {
+            sensor: self
+                .sensor(node)?
+                .publisher_builder()
+                .create()
+                .map_err(ice("create sensor publisher"))?,
+            notifier: self
+                .sensor_event(node, deadline)?
+                .notifier_builder()
+                .create()
+                .map_err(ice("create notifier"))?,
+            plans: self
+                .plan(node)?
+                .subscriber_builder()
+                .create()
+                .map_err(ice("create plan subscriber"))?,
+        })
+    }
+
+    /// The planner node's ports.
+    ///
+    /// # Errors
+    /// [`BridgeError::Iceoryx`].
+    pub fn node_ports(
+        &self,
+        node: &Node<Ipc>,
+        deadline: Duration,
+    ) -> Result<NodePorts, BridgeError> {
+        Ok(NodePorts {
+            sensor: self
+                .sensor(node)?
+                .subscriber_builder()
+                .create()
+                .map_err(ice("create sensor subscriber"))?,
+            listener: self
+                .sensor_event(node, deadline)?
+                .listener_builder()
+                .create()
+                .map_err(ice("create listener"))?,
+            plans: self
+                .plan(node)?
+                .publisher_builder()
+                .create()
+                .map_err(ice("create plan publisher"))?,
+            plan_notifier: self
+                .plan_event(node)?
+                .notifier_builder()
+                .create()
+                .map_err(ice("create plan notifier"))?,
+            health: self
+                .health(node)?
+                .publisher_builder()
+                .create()
+                .map_err(ice("create health publisher"))?,
+        })
+    }
+
+    /// The ports of a process that watches the bridge (a logger, a test): sensor frames,
+    /// plans with their notifications, health.
+    ///
+    /// # Errors
+    /// [`BridgeError::Iceoryx`].
+    pub fn observer_ports(&self, node: &Node<Ipc>) -> Result<ObserverPorts, BridgeError> {
+        Ok(ObserverPorts {
+            sensor: self
+                .sensor(node)?
+                .subscriber_builder()
+                .create()
+                .map_err(ice("create sensor subscriber"))?,
+            plans: self
+                .plan(node)?
+                .subscriber_builder()
+                .create()
+                .map_err(ice("create plan subscriber"))?,
+            plan_listener: self
+                .plan_event(node)?
+                .listener_builder()
+                .create()
+                .map_err(ice("create plan listener"))?,
+            health: self
+                .health(node)?
+                .subscriber_builder()
+                .create()
+                .map_err(ice("create health subscriber"))?,
+        })
+    }
+
+    /// Every file iceoryx2 holds for this bridge, in `/dev/shm` and its root directory.
+    pub fn files(&self) -> Vec<std::path::PathBuf> {
+        let ours = file_prefix(&self.prefix);
+        let root = std::path::PathBuf::from(self.config.global.root_path().to_string());
+        let mut out = Vec::new();
+        for dir in [std::path::PathBuf::from("/dev/shm"), root] {
+            collect(&dir, &ours, &mut out);
+        }
+        out
+    }
+
+    /// Remove every file iceoryx2 left for this bridge (a clean exit still leaves its
+    /// global management segment; a SIGKILL leaves everything). Returns how many.
+    pub fn remove_files(&self) -> usize {
+        self.files()
+            .iter()
+            .filter(|p| std::fs::remove_file(p).is_ok())
+            .count()
+    }
+}
+
+/// The ports of an observer.
+pub struct ObserverPorts {
+    /// Sensor frames.
+    pub sensor: Subscriber<Ipc, SensorFrame, ()>,
+    /// Plans.
+    pub plans: Subscriber<Ipc, PlanFrame, ()>,
+    /// One notification per plan.
+    pub plan_listener: Listener<Ipc>,
+    /// Health reports.
+    pub health: Subscriber<Ipc, HealthFrame, ()>,
+}
+
+/// iceoryx2's file prefix for a bridge prefix.
+fn file_prefix(prefix: &str) -> String {
+    format!("rocmpc_{prefix}_")
+}
+
+fn collect(dir: &std::path::Path, prefix: &str, out: &mut Vec<std::path::PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let path = e.path();
+        if path.is_dir() {
+            collect(&path, prefix, out);
+        } else if e.file_name().to_string_lossy().starts_with(prefix) {
+            out.push(path);
+        }
+    }
+}
