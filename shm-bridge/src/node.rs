@@ -402,7 +402,8 @@ mod tests {
     fn corrupted_frames_are_refused_by_cause_and_answered_with_the_safe_stop() {
         let mut n = node();
         answer(&mut n, &frame(0), on_time(0));
-        let cases: [(fn(&mut SensorFrame), Refusal); 4] = [
+        type Spoil = fn(&mut SensorFrame);
+        let cases: [(Spoil, Refusal); 4] = [
             (|f| f.version = 99, Refusal::Version),
             (|f| f.obstacle_count = 9, Refusal::ObstacleCount),
             (|f| f.lanes = 1000, Refusal::Lanes),

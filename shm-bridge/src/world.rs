@@ -25,7 +25,7 @@ pub enum FaultKind {
     Nan,
     /// A timestamp 100 ms before the previous frame's.
     ClockBack,
-    /// A timestamp a second old.
+    /// Sent 100 ms after it was measured (a lagging pipeline).
     Stale,
     /// The frame repeated (same sequence) right after it.
     Duplicate,

@@ -1,1 +1,571 @@
-//! placeholder
+//! The bridge as processes: `rocmpc-perception` and `rocmpc-planner-node` started as child
+//! processes over iceoryx2 `ipc` services, watched by this test through its own subscribers.
+//!
+//! Each test has its own bridge prefix (service names and iceoryx2 files), so parallel tests
+//! do not meet, and removes every file its bridge left in `/dev/shm` and iceoryx2's root.
+#![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)]
+
+use rocmpc_shm_bridge::clock::monotonic_ns;
+use rocmpc_shm_bridge::frame::{
+    Answer, HealthFrame, PlanFrame, Refusal, SensorFrame, FLAG_FRESH, FLAG_LATE,
+};
+use rocmpc_shm_bridge::node::{NodeSettings, PlannerNode};
+use rocmpc_shm_bridge::service::{Bridge, Ipc, ObserverPorts};
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+const PERIOD_NS: u64 = 25_000_000;
+const SCENARIO: &str = "s2-straight-van-80";
+
+/// A child process with its stderr collected line by line.
+struct Proc {
+    name: &'static str,
+    child: Child,
+    lines: Arc<Mutex<Vec<String>>>,
+}
+
+impl Proc {
+    fn start(name: &'static str, exe: &str, args: &[&str]) -> Proc {
+        let mut child = Command::new(exe)
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("start {name}: {e}"));
+        let lines = Arc::new(Mutex::new(Vec::new()));
+        let sink = lines.clone();
+        let err = child.stderr.take().unwrap();
+        std::thread::spawn(move || {
+            for line in BufReader::new(err).lines().map_while(Result::ok) {
+                sink.lock().unwrap().push(line);
+            }
+        });
+        Proc { name, child, lines }
+    }
+
+    fn node(prefix: &str, extra: &[&str]) -> Proc {
+        let mut args = vec![
+            "--prefix",
+            prefix,
+            "--scenario",
+            SCENARIO,
+            "--health-ms",
+            "200",
+        ];
+        args.extend_from_slice(extra);
+        let p = Proc::start(
+            "planner node",
+            env!("CARGO_BIN_EXE_rocmpc-planner-node"),
+            &args,
+        );
+        p.wait_line("ready", Duration::from_secs(10));
+        p
+    }
+
+    fn perception(prefix: &str, extra: &[&str]) -> Proc {
+        let mut args = vec!["--prefix", prefix, "--scenario", SCENARIO];
+        args.extend_from_slice(extra);
+        let p = Proc::start("perception", env!("CARGO_BIN_EXE_rocmpc-perception"), &args);
+        p.wait_line("publishing", Duration::from_secs(10));
+        p
+    }
+
+    fn text(&self) -> String {
+        self.lines.lock().unwrap().join("\n")
+    }
+
+    fn wait_line(&self, needle: &str, timeout: Duration) -> String {
+        let end = Instant::now() + timeout;
+        while Instant::now() < end {
+            if let Some(l) = self
+                .lines
+                .lock()
+                .unwrap()
+                .iter()
+                .find(|l| l.contains(needle))
+            {
+                return l.clone();
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        panic!(
+            "{}: no line with {needle:?} within {timeout:?}; stderr:\n{}",
+            self.name,
+            self.text()
+        );
+    }
+
+    fn alive(&mut self) -> bool {
+        self.child.try_wait().unwrap().is_none()
+    }
+
+    /// Watch the bridge until this process exits (a publisher's samples go with it).
+    fn watch_until_exit(&mut self, obs: &mut Observer, timeout: Duration) -> i32 {
+        let end = Instant::now() + timeout;
+        while self.alive() && Instant::now() < end {
+            obs.watch(Duration::from_millis(20));
+        }
+        self.exit(Duration::from_secs(1))
+    }
+
+    fn signal(&self, sig: rustix::process::Signal) {
+        rustix::process::kill_process(rustix::process::Pid::from_child(&self.child), sig).unwrap();
+    }
+
+    /// Wait for the exit; its status code.
+    fn exit(&mut self, timeout: Duration) -> i32 {
+        let end = Instant::now() + timeout;
+        while Instant::now() < end {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                // Let the reader thread take the last lines.
+                std::thread::sleep(Duration::from_millis(50));
+                return s.code().unwrap_or(-1);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        panic!(
+            "{} did not exit within {timeout:?}; stderr:\n{}",
+            self.name,
+            self.text()
+        );
+    }
+}
+
+impl Proc {
+    /// Stop with `sig`: a clean exit (status 0) within a second; the node says so last.
+    fn stop(&mut self, sig: rustix::process::Signal) {
+        self.signal(sig);
+        assert_eq!(self.exit(Duration::from_secs(5)), 0, "{}", self.text());
+        if self.name == "planner node" {
+            let text = self.text();
+            assert!(text.contains("stopped (SIGINT or SIGTERM)"), "{text}");
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// What this test sees on the bridge.
+struct Observer {
+    ports: ObserverPorts,
+    _node: iceoryx2::node::Node<Ipc>,
+    /// Sensor frames with their publisher, in arrival order.
+    sensors: Vec<(u128, SensorFrame)>,
+    /// Plans with the time this test received them.
+    plans: Vec<(PlanFrame, u64)>,
+    health: Option<HealthFrame>,
+}
+
+impl Observer {
+    fn new(bridge: &Bridge) -> Observer {
+        let node = bridge.node("observer").unwrap();
+        let ports = bridge.observer_ports(&node).unwrap();
+        Observer {
+            ports,
+            _node: node,
+            sensors: Vec::new(),
+            plans: Vec::new(),
+            health: None,
+        }
+    }
+
+    fn drain(&mut self) {
+        while let Some(s) = self.ports.plans.receive().unwrap() {
+            self.plans.push((*s.payload(), monotonic_ns()));
+        }
+        while let Some(s) = self.ports.sensor.receive().unwrap() {
+            self.sensors
+                .push((s.header().publisher_id().value(), *s.payload()));
+        }
+        while let Some(s) = self.ports.health.receive().unwrap() {
+            self.health = Some(*s.payload());
+        }
+    }
+
+    /// Watch until `done` holds or `timeout` passes; whether it held.
+    fn watch_until(&mut self, timeout: Duration, done: impl Fn(&Observer) -> bool) -> bool {
+        let end = Instant::now() + timeout;
+        loop {
+            let _ = self
+                .ports
+                .plan_listener
+                .timed_wait(|_| {}, Duration::from_millis(2));
+            self.drain();
+            if done(self) {
+                return true;
+            }
+            if Instant::now() > end {
+                return false;
+            }
+        }
+    }
+
+    fn watch(&mut self, d: Duration) {
+        self.watch_until(d, |_| false);
+    }
+
+    fn answers(&self) -> impl Iterator<Item = &PlanFrame> {
+        self.plans
+            .iter()
+            .map(|(p, _)| p)
+            .filter(|p| p.answer != Answer::DeadlineMissed as u32)
+    }
+}
+
+/// A bridge of its own for one test; removes its files when done.
+struct Scope {
+    bridge: Bridge,
+}
+
+impl Scope {
+    fn new(test: &str) -> Scope {
+        let prefix = format!("t{}-{test}", std::process::id());
+        let bridge = Bridge::new(&prefix).unwrap();
+        bridge.remove_files();
+        Scope { bridge }
+    }
+
+    fn prefix(&self) -> String {
+        self.bridge.prefix().to_string()
+    }
+}
+
+impl Drop for Scope {
+    fn drop(&mut self) {
+        self.bridge.remove_files();
+        if !std::thread::panicking() {
+            let left = self.bridge.files();
+            assert!(left.is_empty(), "files left behind: {left:?}");
+        }
+    }
+}
+
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
+}
+
+/// Replay what the node saw, in the order it answered, through the same logic in this
+/// process; every answer must be the node's, field by field (timing fields aside).
+fn assert_replays(obs: &Observer) {
+    let frames: BTreeMap<(u64, u64), (u128, SensorFrame)> = obs
+        .sensors
+        .iter()
+        .map(|(src, f)| ((f.sequence, f.timestamp_ns), (*src, *f)))
+        .collect();
+    let settings = rocmpc_host::sim::settings(&rocmpc_host::scenario::resolve(SCENARIO).unwrap());
+    let mut reference = PlannerNode::new(settings, NodeSettings::for_period(PERIOD_NS)).unwrap();
+    let mut compared = 0;
+    for (got, _) in &obs.plans {
+        let mut want = PlanFrame::default();
+        if got.answer == Answer::DeadlineMissed as u32 {
+            reference.deadline_missed(got.received_ns, &mut want);
+        } else {
+            let (src, f) = frames
+                .get(&(got.sequence, got.sensor_timestamp_ns))
+                .unwrap_or_else(|| {
+                    panic!("plan for frame {} that this test never saw", got.sequence)
+                });
+            reference.answer(f, *src, got.received_ns, &mut want);
+            compared += 1;
+        }
+        want.published_ns = got.published_ns;
+        want.planning_ns = got.planning_ns;
+        want.flags = (want.flags & !FLAG_LATE) | (got.flags & FLAG_LATE);
+        assert_eq!(
+            *got, want,
+            "plan {} differs from the in-process node",
+            got.sequence
+        );
+    }
+    eprintln!(
+        "replayed {} plans ({compared} answers) in process: identical",
+        obs.plans.len()
+    );
+}
+
+#[test]
+fn a_scenario_streams_for_ten_seconds_frame_for_frame() {
+    let scope = Scope::new("stream");
+    let prefix = scope.prefix();
+    let mut node = Proc::node(&prefix, &[]);
+    let mut obs = Observer::new(&scope.bridge);
+    let frames = 440; // 11 s at 40 Hz
+    let mut perception = Proc::perception(&prefix, &["--frames", "440"]);
+    let code = perception.watch_until_exit(&mut obs, Duration::from_secs(30));
+    assert_eq!(code, 0, "{}", perception.text());
+    assert!(
+        perception.text().contains("sent 440 frames, dropped 0"),
+        "{}",
+        perception.text()
+    );
+    obs.watch_until(Duration::from_secs(5), |o| o.answers().count() >= frames);
+    obs.watch(Duration::from_millis(300));
+
+    // Every frame this test saw is answered exactly once; none is missing.
+    let seqs: Vec<u64> = obs.sensors.iter().map(|(_, f)| f.sequence).collect();
+    assert_eq!(
+        seqs,
+        (0..frames as u64).collect::<Vec<_>>(),
+        "sensor frames seen"
+    );
+    let mut answered = BTreeMap::new();
+    for p in obs.answers() {
+        *answered.entry(p.sequence).or_insert(0) += 1;
+    }
+    assert_eq!(answered.len(), frames, "frames answered");
+    assert!(answered.values().all(|&n| n == 1), "a frame answered twice");
+    let solved = obs
+        .answers()
+        .filter(|p| p.answer == Answer::Solved as u32)
+        .count();
+    let steered = obs.answers().filter(|p| p.decision == 1).count();
+    assert_eq!(solved, frames, "every frame of the scenario is solved");
+    assert!(steered > 0, "the host never steered round the van");
+    assert_replays(&obs);
+
+    // End-to-end: measured and published by perception, to the plan received here.
+    let mut latency: Vec<f64> = obs
+        .plans
+        .iter()
+        .filter(|(p, _)| p.answer != Answer::DeadlineMissed as u32)
+        .map(|(p, got)| (got - p.sensor_timestamp_ns) as f64 * 1e-3)
+        .collect();
+    let (p50, p99, max) = (
+        percentile(&mut latency, 0.5),
+        percentile(&mut latency, 0.99),
+        percentile(&mut latency, 1.0),
+    );
+    eprintln!("end-to-end latency over {frames} frames: p50 {p50:.0} us, p99 {p99:.0} us, max {max:.0} us");
+    assert!(
+        p50 < PERIOD_NS as f64 * 1e-3,
+        "median latency {p50} us exceeds a period"
+    );
+
+    let h = obs.health.expect("health reports");
+    assert_eq!(
+        (h.received, h.gaps, h.invalid, h.stale),
+        (frames as u64, 0, 0, 0)
+    );
+    let during = obs
+        .plans
+        .iter()
+        .filter(|(p, _)| {
+            p.answer == Answer::DeadlineMissed as u32 && p.sequence + 1 < frames as u64
+        })
+        .count();
+    eprintln!(
+        "node: deadline misses while streaming {during}, late plans {}",
+        h.late
+    );
+    node.stop(rustix::process::Signal::TERM);
+}
+
+#[test]
+fn perception_killed_is_noticed_within_two_periods_and_a_new_one_is_picked_up() {
+    let scope = Scope::new("kill");
+    let prefix = scope.prefix();
+    let mut node = Proc::node(&prefix, &[]);
+    let mut obs = Observer::new(&scope.bridge);
+    let mut first = Proc::perception(&prefix, &[]);
+    assert!(obs.watch_until(Duration::from_secs(10), |o| o.answers().count() >= 40));
+    first.child.kill().unwrap();
+    let killed = monotonic_ns();
+    first.child.wait().unwrap();
+    assert!(
+        obs.watch_until(Duration::from_secs(2), |o| {
+            o.plans
+                .iter()
+                .filter(|(p, _)| p.answer == Answer::DeadlineMissed as u32)
+                .count()
+                >= 4
+        }),
+        "no safe stops after the kill"
+    );
+    let last_frame = obs.sensors.last().unwrap().1;
+    let stops: Vec<&PlanFrame> = obs
+        .plans
+        .iter()
+        .map(|(p, _)| p)
+        .filter(|p| p.answer == Answer::DeadlineMissed as u32)
+        .collect();
+    let detected = stops[0].published_ns;
+    let after_frame = (detected - last_frame.timestamp_ns) as f64 * 1e-6;
+    let after_kill = detected.saturating_sub(killed) as f64 * 1e-6;
+    eprintln!("perception killed: safe stop {after_frame:.1} ms after its last frame ({after_kill:.1} ms after SIGKILL)");
+    assert!(
+        after_frame <= 2.0 * PERIOD_NS as f64 * 1e-6,
+        "noticed after {after_frame} ms"
+    );
+    for s in &stops {
+        assert_eq!(s.sequence, last_frame.sequence);
+        assert_eq!(s.decision, 2);
+        assert!(s.a_s <= 0.0 && s.a_s.is_finite() && s.a_d.is_finite());
+        assert!(s.trajectory.iter().flatten().all(|x| x.is_finite()));
+    }
+    // The braking ramp keeps going, never silence.
+    assert!(
+        stops[3].a_s < stops[0].a_s,
+        "{} then {}",
+        stops[0].a_s,
+        stops[3].a_s
+    );
+    let health = |o: &Observer| o.health.unwrap_or_default();
+    assert!(
+        obs.watch_until(Duration::from_secs(2), |o| health(o).cleaned_nodes >= 1),
+        "the dead perception was not cleaned up"
+    );
+
+    let before = obs.answers().count();
+    let second = Proc::perception(&prefix, &["--frames", "80"]);
+    assert!(
+        obs.watch_until(Duration::from_secs(10), |o| o.answers().count()
+            >= before + 80),
+        "the new perception's frames were not answered"
+    );
+    let resumed: Vec<&PlanFrame> = obs.answers().skip(before).collect();
+    assert_eq!(resumed[0].sequence, 0, "the new perception counts from 0");
+    assert_eq!(resumed[0].answer, Answer::Solved as u32);
+    assert_ne!(
+        resumed[0].flags & FLAG_FRESH,
+        0,
+        "the first plan after the stop starts fresh"
+    );
+    assert!(resumed.iter().all(|p| p.answer == Answer::Solved as u32));
+    obs.watch(Duration::from_millis(500));
+    let h = health(&obs);
+    assert_eq!(h.sources, 2);
+    assert_eq!(h.gaps, 0);
+    assert!(node.alive());
+    assert_replays(&obs);
+    drop(second);
+    node.stop(rustix::process::Signal::INT);
+}
+
+#[test]
+fn a_restarted_planner_node_picks_up_while_perception_keeps_publishing() {
+    let scope = Scope::new("restart");
+    let prefix = scope.prefix();
+    let node = Proc::node(&prefix, &[]);
+    let mut obs = Observer::new(&scope.bridge);
+    let mut perception = Proc::perception(&prefix, &[]);
+    assert!(obs.watch_until(Duration::from_secs(10), |o| o.answers().count() >= 20));
+    drop(node); // SIGKILL
+    let sensors = obs.sensors.len();
+    obs.watch(Duration::from_millis(500));
+    assert!(
+        obs.sensors.len() >= sensors + 15,
+        "perception stopped publishing when the node died"
+    );
+    assert!(perception.alive());
+    let answered = obs.answers().count();
+    let mut node = Proc::node(&prefix, &[]);
+    assert!(
+        obs.watch_until(Duration::from_secs(10), |o| o.answers().count()
+            >= answered + 40),
+        "the restarted node answers nothing"
+    );
+    let resumed: Vec<&PlanFrame> = obs.answers().skip(answered).collect();
+    assert_ne!(resumed[0].flags & FLAG_FRESH, 0);
+    assert!(resumed.iter().all(|p| p.answer == Answer::Solved as u32));
+    perception.stop(rustix::process::Signal::TERM);
+    node.stop(rustix::process::Signal::TERM);
+}
+
+#[test]
+fn corrupted_stale_flooded_and_late_frames_are_counted_and_answered() {
+    let scope = Scope::new("faults");
+    let prefix = scope.prefix();
+    // A budget of 1 ns: every plan is over it (a slow planner).
+    let mut node = Proc::node(&prefix, &["--budget-us", "0.001"]);
+    let mut obs = Observer::new(&scope.bridge);
+    let faults = [
+        "20:version",
+        "30:count",
+        "40:nan",
+        "60:clock-back",
+        "70:stale",
+        "80:duplicate",
+        "100:burst",
+    ];
+    let mut args = vec!["--frames", "160", "--drop-every", "50"];
+    for f in &faults {
+        args.extend_from_slice(&["--fault", f]);
+    }
+    let mut perception = Proc::perception(&prefix, &args);
+    let code = perception.watch_until_exit(&mut obs, Duration::from_secs(30));
+    assert_eq!(code, 0, "{}", perception.text());
+    // 160 frames, 3 dropped (49, 99, 149), one duplicated, 50 more in the burst.
+    let sent = 160 - 3 + 1 + 50;
+    assert!(
+        perception
+            .text()
+            .contains(&format!("sent {sent} frames, dropped 3")),
+        "{}",
+        perception.text()
+    );
+    obs.watch_until(Duration::from_secs(5), |o| o.answers().count() >= sent);
+    obs.watch(Duration::from_millis(400));
+    assert!(node.alive(), "the node died: {}", node.text());
+
+    // Nothing received is lost: every frame seen here has its answer.
+    assert_eq!(obs.sensors.len(), sent);
+    assert_eq!(obs.answers().count(), sent);
+    let answer_of = |seq: u64| -> Vec<(u32, u32)> {
+        obs.answers()
+            .filter(|p| p.sequence == seq)
+            .map(|p| (p.answer, p.reason))
+            .collect()
+    };
+    let refused = |r: Refusal| (Answer::Refused as u32, r as u32);
+    assert_eq!(answer_of(20), [refused(Refusal::Version)]);
+    assert_eq!(answer_of(30), [refused(Refusal::ObstacleCount)]);
+    assert_eq!(answer_of(40), [refused(Refusal::Input)]);
+    assert_eq!(answer_of(60), [refused(Refusal::ClockBackwards)]);
+    assert_eq!(answer_of(70), [(Answer::Stale as u32, 0)]);
+    assert_eq!(
+        answer_of(80),
+        [(Answer::Solved as u32, 0), refused(Refusal::Sequence)]
+    );
+    let burst: Vec<_> = (101..=150).flat_map(answer_of).collect();
+    assert_eq!(burst.len(), 50);
+    assert!(
+        burst.iter().all(|a| a.0 == Answer::Solved as u32),
+        "{burst:?}"
+    );
+    let planned = obs
+        .answers()
+        .filter(|p| p.answer == Answer::Solved as u32)
+        .count();
+    assert!(obs
+        .answers()
+        .filter(|p| p.answer == Answer::Solved as u32)
+        .all(|p| p.flags & FLAG_LATE != 0));
+    assert_replays(&obs);
+
+    let h = obs.health.expect("health");
+    eprintln!("faults: {h:?}");
+    assert_eq!(h.received, sent as u64);
+    assert_eq!(h.gaps, 3, "dropped frames are gaps");
+    assert_eq!(h.invalid, 3);
+    assert_eq!(h.clock_faults, 1);
+    assert_eq!(h.stale, 1);
+    assert_eq!(h.out_of_order, 1);
+    assert!(h.flood >= 40, "burst not counted as a flood: {}", h.flood);
+    assert_eq!(h.late as usize, planned);
+    // Each dropped frame leaves two periods of silence; the lagging frame 100 ms.
+    assert!(
+        h.deadline_missed >= 4,
+        "deadline misses {}",
+        h.deadline_missed
+    );
+    node.stop(rustix::process::Signal::TERM);
+}

@@ -127,7 +127,12 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
                 Some(FaultKind::ClockBack) => {
                     timestamp = last_timestamp.saturating_sub(100_000_000)
                 }
-                Some(FaultKind::Stale) => timestamp = now.saturating_sub(1_000_000_000),
+                Some(FaultKind::Stale) => {
+                    // Measured now, sent 100 ms later: a perception pipeline that lagged.
+                    if let Err(e) = node.wait(Duration::from_millis(100)) {
+                        break Err(e);
+                    }
+                }
                 _ => {}
             }
             let copies = match fault {
@@ -138,7 +143,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
                 send(&ports, &world, sequence, timestamp, fault)?;
                 sent += 1;
             }
-            if !matches!(fault, Some(FaultKind::ClockBack | FaultKind::Stale)) {
+            if fault != Some(FaultKind::ClockBack) {
                 last_timestamp = timestamp;
             }
             if fault == Some(FaultKind::Burst) {

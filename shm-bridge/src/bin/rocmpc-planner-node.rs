@@ -135,9 +135,9 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     if let Some(e) = failure {
         return Err(e.into());
     }
+    // iceoryx2 reports a signal that interrupts the wait as `Interrupt`, whichever it was.
     let why = match result {
-        WaitSetRunResult::TerminationRequest => "SIGTERM",
-        WaitSetRunResult::Interrupt => "SIGINT",
+        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => "SIGINT or SIGTERM",
         _ => "stop",
     };
     report(&ports, &logic.health(monotonic_ns()), why)?;
