@@ -3,7 +3,8 @@
 //!
 //! The checks run in this order, each answered with the safe stop when it fails: the
 //! publisher (a new one restarts the sequence), the sequence (duplicates and reordering), the
-//! frame layout, the clock (backwards, ahead), the age, then the core's own validation. Only
+//! frame layout, the clock (backwards, ahead), the core's validation of every field, then the
+//! age. Only
 //! a frame that passes them all reaches the planner. After any safe stop the planner's memory
 //! is reset: the vehicle has done something the previous plan did not say, so the next plan
 //! starts fresh (and says so with [`FLAG_FRESH`]).
@@ -15,6 +16,7 @@ use crate::frame::{
     FRAME_HORIZON, FRAME_OBSTACLES,
 };
 use rocmpc_core::planner::{safe_stop, Decision, PlanStatus, Planner, Settings, SettingsError};
+use rocmpc_core::input::validate;
 use rocmpc_core::{Control, EgoState, Obstacle, Plan, Rocmpc};
 use std::time::Instant;
 
@@ -187,6 +189,13 @@ impl PlannerNode {
             return self.safe_stop(Answer::Refused, Refusal::ClockAhead, out);
         }
         self.last_timestamp = Some(frame.timestamp_ns);
+        // The core's checks before the age: a stale frame's host state is remembered for
+        // the safe stop, so it must be a valid one.
+        let set = self.planner.settings();
+        if validate(&sc, &set.host, FRAME_OBSTACLES).is_err() {
+            self.health.invalid += 1;
+            return self.safe_stop(Answer::Refused, Refusal::Input, out);
+        }
         if now_ns.saturating_sub(frame.timestamp_ns) > self.settings.max_age_ns {
             self.health.stale += 1;
             self.remember(&sc.ego, sc.road.curvature);

@@ -1,11 +1,15 @@
-//! The shm sensor-frame validation on arbitrary bytes laid over a `SensorFrame` (every field,
-//! counts and version included): a frame error or a scene, and a scene gets a plan or a typed
-//! error from the planner, never a panic or a non-finite control.
+//! The planner node on arbitrary bytes laid over a stream of `SensorFrame`s (every field,
+//! counts, version, sequence, clock and publisher included) and missed deadlines: every input
+//! gets one plan frame with defined codes and finite values, a solved plan within the
+//! acceleration limits, a safe stop that never accelerates; never a panic.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use rocmpc_core::{AxisState, Dimensions, Obstacle, Planner, Real, Rocmpc, Settings};
-use rocmpc_shm_bridge::frame::{scene, AxisFrame, ObstacleFrame, SensorFrame, FRAME_OBSTACLES};
+use rocmpc_core::{Obstacle, Real, Settings};
+use rocmpc_shm_bridge::frame::{
+    scene, Answer, AxisFrame, ObstacleFrame, PlanFrame, Refusal, SensorFrame, FRAME_OBSTACLES,
+};
+use rocmpc_shm_bridge::node::{NodeSettings, PlannerNode};
 
 struct Bytes<'a>(&'a [u8]);
 
@@ -39,42 +43,58 @@ impl Bytes<'_> {
 
 fuzz_target!(|data: &[u8]| {
     let mut b = Bytes(data);
-    let mut planner = Rocmpc::<f64, 20, FRAME_OBSTACLES>::new(Settings::paper()).unwrap();
-    for _ in 0..3 {
-        let mut f = SensorFrame {
-            version: b.u32() % 3,
-            obstacle_count: b.u32() % 12,
-            sequence: b.u64(),
-            timestamp_ns: b.u64(),
-            ego_s: b.axis(),
-            ego_d: b.axis(),
-            lanes: b.u32() % 300,
-            target_lane: b.u32() % 6,
-            lane_width: b.f64(),
-            curvature: b.f64(),
-            target_speed: b.f64(),
-            ..SensorFrame::default()
-        };
-        for o in f.obstacles.iter_mut() {
-            *o = ObstacleFrame {
-                id: b.u32(),
-                class: b.u32(),
-                length: b.f64(),
-                width: b.f64(),
-                s: b.axis(),
-                d: b.axis(),
+    let mut node = PlannerNode::new(Settings::paper(), NodeSettings::for_period(25_000_000)).unwrap();
+    let limits = Settings::<f64>::paper().longitudinal_limits;
+    for _ in 0..4 {
+        let source = u128::from(b.u32() % 3);
+        let now = b.u64();
+        let mut out = PlanFrame::default();
+        if b.u32() % 8 == 0 {
+            node.deadline_missed(now, &mut out);
+        } else {
+            let mut f = SensorFrame {
+                version: b.u32() % 3,
+                obstacle_count: b.u32() % 12,
+                sequence: b.u64() % 8,
+                timestamp_ns: b.u64(),
+                ego_s: b.axis(),
+                ego_d: b.axis(),
+                lanes: b.u32() % 300,
+                target_lane: b.u32() % 6,
+                lane_width: b.f64(),
+                curvature: b.f64(),
+                target_speed: b.f64(),
+                ..SensorFrame::default()
             };
-        }
-        let mut buf = [Obstacle::default(); FRAME_OBSTACLES];
-        let Ok(sc) = scene(&f, &mut buf) else {
-            continue;
-        };
-        if let Ok(plan) = planner.plan(&sc) {
-            for (z, u) in plan.states.iter().zip(&plan.inputs) {
-                for x in [z.s.p, z.s.v, z.d.p, z.d.v, u.a_s, u.a_d] {
-                    assert!(x.finite(), "non-finite plan from a frame");
-                }
+            for o in f.obstacles.iter_mut() {
+                *o = ObstacleFrame {
+                    id: b.u32(),
+                    class: b.u32(),
+                    length: b.f64(),
+                    width: b.f64(),
+                    s: b.axis(),
+                    d: b.axis(),
+                };
             }
+            // The validation alone must be total too.
+            let mut buf = [Obstacle::default(); FRAME_OBSTACLES];
+            let _ = scene(&f, &mut buf);
+            node.answer(&f, source, now, &mut out);
+        }
+        let answer = Answer::from_code(out.answer).expect("a defined answer code");
+        assert!(Refusal::from_code(out.reason).is_some(), "undefined refusal code");
+        for x in out.trajectory.iter().flatten().chain([&out.a_s, &out.a_d]) {
+            assert!(x.finite(), "non-finite plan frame: {out:?}");
+        }
+        if answer == Answer::Solved {
+            assert!(out.a_s >= limits.a_min - 1e-6 && out.a_s <= limits.a_max + 1e-6);
+        } else {
+            // Only a host creeping backwards (validation allows -1 m/s of jitter) is
+            // accelerated, and then exactly to a standstill.
+            let stops = out.trajectory[0][1].abs() < 1e-9;
+            assert!(out.a_s <= 0.0 || stops, "a safe stop that accelerates: {out:?}");
         }
     }
+    let h = node.health(0);
+    assert_eq!(h.received + h.deadline_missed, h.published, "an input without its answer");
 });
