@@ -244,8 +244,7 @@ fn stats(name: &str, s: &[Sample], allocations: Option<usize>, base: Option<&[Sa
     }
 }
 
-/// The ROCMPC in-house samples at the steps OSQP solved (it solves every `stride`-th step).
-#[cfg(feature = "osqp")]
+/// The samples of `base` at the steps `other` has (it may solve every `stride`-th step only).
 fn roc64_every(roc64: &[Sample], osqp: &[Sample]) -> Vec<Sample> {
     osqp.iter()
         .filter_map(|o| {
@@ -354,6 +353,193 @@ fn osqp_pass(rec: &[Recorded], quick: bool) -> (Vec<Sample>, (f64, usize)) {
     }
     eprintln!("  osqp: {} steps", out.len());
     (out, (worst, verdicts))
+}
+
+/// What tinympc-rs did on the ROCMPC QPs.
+#[derive(Debug, Default)]
+struct TinyOutcome {
+    /// Axis QPs it was given.
+    qps: usize,
+    /// QPs it stopped at the iteration cap instead of converging.
+    max_iters: usize,
+    /// QPs the in-house solver proved infeasible (TinyMPC has no infeasibility verdict).
+    infeasible_skipped: usize,
+    /// Worst cost excess over the in-house optimum, relative (our cost of its inputs).
+    worst_cost: f64,
+    /// Median of the same.
+    median_cost: f64,
+    /// Worst constraint violation of its inputs (rows scaled as the in-house check scales them).
+    worst_violation: f64,
+    /// Median of the same.
+    median_violation: f64,
+}
+
+/// tinympc-rs (ADMM on the Riccati recursion, TinyMPC's formulation) on the ROCMPC axis QPs.
+///
+/// Each axis is written in TinyMPC's form by taking the acceleration into the state and its
+/// change as the input: `x = [p, v, a]`, `u = Delta a`, so eq. 5's `r a^2` is a state cost,
+/// `s Delta a^2` the input cost, eq. 7's rate rows an input box, and eq. 6's acceleration
+/// bounds, the speed limits and the output box of eq. 8 a state box per knot. What it cannot
+/// express: its terminal cost is the infinite-horizon LQR cost-to-go of the rho-augmented
+/// cost, not eq. 5's last stage, so even converged it solves a neighbouring problem, the
+/// further from ours the larger rho; and it has no infeasibility verdict, so QPs the in-house solver proves infeasible
+/// are not given to it. The cost excess reported is our cost of its inputs against our
+/// optimum, so it holds both the neighbouring problem and the iterations it did not finish.
+fn tinympc_pass(rec: &[Recorded], quick: bool) -> (Vec<Sample>, TinyOutcome) {
+    use nalgebra034::{SMatrix, SVector};
+    use rocmpc_core::qp::AxisStep;
+    use tinympc_rs::policy::FixedPolicy;
+    use tinympc_rs::{Constraint, ProjectMulti, Solver, TerminationReason};
+    const HX: usize = N + 1;
+    type Tiny = Solver<f64, FixedPolicy<f64, 3, 1>, 3, 1, HX, N>;
+
+    /// Box per knot (knot 0 is the fixed initial state).
+    struct Knots {
+        lo: [[f64; 3]; HX],
+        hi: [[f64; 3]; HX],
+    }
+    impl ProjectMulti<f64, 3, HX> for Knots {
+        fn project_multi(&self, points: &mut SMatrix<f64, 3, HX>) {
+            for (k, mut c) in points.column_iter_mut().enumerate() {
+                for i in 0..3 {
+                    c[i] = c[i].max(self.lo[k][i]).min(self.hi[k][i]);
+                }
+            }
+        }
+    }
+    struct Rate(f64);
+    impl ProjectMulti<f64, 1, N> for Rate {
+        fn project_multi(&self, points: &mut SMatrix<f64, 1, N>) {
+            for x in points.iter_mut() {
+                *x = x.clamp(-self.0, self.0);
+            }
+        }
+    }
+    fn solver(axis: &rocmpc_core::qp::AxisQp<f64, N>) -> Tiny {
+        let ts = axis.ts;
+        let w = &axis.weights;
+        let a = SMatrix::<f64, 3, 3>::new(1.0, ts, 0.5 * ts * ts, 0.0, 1.0, ts, 0.0, 0.0, 1.0);
+        let b = SMatrix::<f64, 3, 1>::new(0.5 * ts * ts, ts, 1.0);
+        let q = SMatrix::<f64, 3, 3>::from_diagonal(&SVector::<f64, 3>::new(w.q, w.q_v, w.r));
+        let r = SMatrix::<f64, 1, 1>::new(w.s);
+        let policy =
+            FixedPolicy::new(1.0, 500, &a, &b, &q, &r, &SMatrix::zeros()).expect("tinympc policy");
+        let mut s = Solver::new(a, b, policy);
+        s.config.prim_tol = 1e-4;
+        s.config.dual_tol = 1e-4;
+        s.config.max_iter = 500;
+        s
+    }
+    struct Axis {
+        solver: Tiny,
+        x_con: Constraint<f64, Knots, 3, HX>,
+        u_con: Constraint<f64, Rate, 1, N>,
+    }
+    fn axis_of(qp: &rocmpc_core::qp::AxisQp<f64, N>) -> Axis {
+        Axis {
+            solver: solver(qp),
+            x_con: Constraint::new(Knots {
+                lo: [[f64::NEG_INFINITY; 3]; HX],
+                hi: [[f64::INFINITY; 3]; HX],
+            }),
+            u_con: Constraint::new(Rate(qp.limits.jerk * qp.ts)),
+        }
+    }
+    /// Solve one axis; its inputs (the accelerations of knots 1..=N) and whether it converged.
+    fn solve(
+        ax: &mut Axis,
+        qp: &rocmpc_core::qp::AxisQp<f64, N>,
+        st: &AxisStep<f64, N>,
+    ) -> ([f64; N], bool) {
+        let lim = &qp.limits;
+        let k = ax.x_con.projector_mut();
+        for i in 1..HX {
+            k.lo[i] = [st.p_lo[i - 1], lim.v_min, st.a_lo];
+            k.hi[i] = [st.p_hi[i - 1], lim.v_max, st.a_hi];
+        }
+        let mut x_ref = SMatrix::<f64, 3, HX>::zeros();
+        for i in 1..HX {
+            x_ref[(0, i)] = st.p_ref[i - 1];
+            x_ref[(1, i)] = st.v_ref[i - 1];
+        }
+        let x0 = SVector::<f64, 3>::new(st.z0.p, st.z0.v, st.a_prev);
+        let sol = ax
+            .solver
+            .initial_condition(x0)
+            .x_reference(&x_ref)
+            .x_constraints(core::slice::from_mut(&mut ax.x_con))
+            .u_constraints(core::slice::from_mut(&mut ax.u_con))
+            .solve();
+        let mut u = [0.0; N];
+        for (i, ui) in u.iter_mut().enumerate() {
+            *ui = sol.x_prediction(i + 1)[2];
+        }
+        (u, sol.reason == TerminationReason::Converged)
+    }
+
+    let mut out = Vec::new();
+    let mut o = TinyOutcome::default();
+    let (mut costs, mut violations) = (Vec::new(), Vec::new());
+    for (si, r) in rec.iter().enumerate() {
+        let mut planner = Rocmpc::<f64, N, CAPACITY>::new(sim::settings(&r.sc)).unwrap();
+        let (lon, lat) = planner.axes();
+        let mut axes = [axis_of(lon), axis_of(lat)];
+        let stride = if quick { 4 } else { 1 };
+        for step in 0..r.scenes.len() {
+            let (time, ego, obstacles, road, target) = conv64(r, step);
+            let scene = Scene {
+                time,
+                ego,
+                road,
+                target,
+                obstacles: &obstacles,
+            };
+            if step % stride == 0 {
+                let pr = planner.problems(&scene).unwrap();
+                let (lon, lat) = planner.axes();
+                let mut total = 0.0;
+                for (k, (qp, data, st)) in
+                    [(lon, &pr.lon, &pr.lon_step), (lat, &pr.lat, &pr.lat_step)]
+                        .into_iter()
+                        .enumerate()
+                {
+                    let ours = crosscheck::in_house(qp, data);
+                    if ours.status != crosscheck::Verdict::Solved {
+                        o.infeasible_skipped += 1;
+                        continue;
+                    }
+                    let t0 = Instant::now();
+                    let (u, converged) = solve(&mut axes[k], qp, st);
+                    total += t0.elapsed().as_secs_f64() * 1e6;
+                    o.qps += 1;
+                    o.max_iters += usize::from(!converged);
+                    let optimum = ours.objective + data.c;
+                    let excess = (qp.cost(data, &u) - optimum) / optimum.abs().max(1.0);
+                    costs.push(excess);
+                    violations.push(qp.violation(data, &u));
+                }
+                out.push(Sample {
+                    us: total,
+                    family: r.sc.family,
+                    scenario: si,
+                    step,
+                    obstacles: obstacles.len(),
+                    iterations: 0,
+                    qps: 2,
+                    in_range: 0,
+                });
+            }
+            planner.plan(&scene).unwrap();
+        }
+    }
+    let costs = sorted(costs.into_iter());
+    let violations = sorted(violations.into_iter());
+    o.worst_cost = costs.last().copied().unwrap_or(0.0);
+    o.median_cost = pct(&costs, 0.5);
+    o.worst_violation = violations.last().copied().unwrap_or(0.0);
+    o.median_violation = pct(&violations, 0.5);
+    eprintln!("  tinympc-rs: {} steps, {:?}", out.len(), o);
+    (out, o)
 }
 
 /// A synthetic scene for the scaling study: `k` obstacles 40 m ahead and beyond, every 30 m,
@@ -568,6 +754,7 @@ fn main() {
     }
     #[cfg(feature = "osqp")]
     let (osqp_samples, osqp_worst) = osqp_pass(&rec, quick);
+    let (tiny_samples, tiny) = tinympc_pass(&rec, quick);
 
     let mut all = vec![
         stats("rocmpc-f64 (in-house)", &roc64, Some(alloc64), Some(&roc64)),
@@ -612,6 +799,29 @@ fn main() {
             .insert("note: ratios against ROCMPC in-house steps".into(), 1.0);
         all.push(os);
         format!("OSQP (`osqp` 0.6, C library built with cmake) on the identical QPs, set up once per axis and updated per step: median {ratio:.1}x the whole ROCMPC in-house step on the same steps; worst objective deviation from the in-house solver {:.1e} relative, {} QPs with another verdict (OSQP is a first-order method; it is reported, not judged).", osqp_worst.0, osqp_worst.1)
+    };
+    let tiny_note = {
+        let qp_base = roc64_every(&inhouse_qp, &tiny_samples);
+        let step_base = roc64_every(&roc64, &tiny_samples);
+        let mut ts = stats(
+            "tinympc-rs on the ROCMPC QPs (ADMM, rho 1, warm-started, tol 1e-4, cap 500)",
+            &tiny_samples,
+            None,
+            Some(&qp_base),
+        );
+        let qp_ratio = ts.ratios.get("overall").copied().unwrap_or(f64::NAN);
+        let step_ratio = stats("", &tiny_samples, None, Some(&step_base))
+            .ratios
+            .get("overall")
+            .copied()
+            .unwrap_or(f64::NAN);
+        ts.ratios.insert(
+            "note: ratios against in-house cold solves of the same QPs".into(),
+            1.0,
+        );
+        ts.ratios.insert("whole ROCMPC step".into(), step_ratio);
+        all.push(ts);
+        format!("`tinympc-rs` 0.2 (TinyMPC's ADMM on a cached Riccati recursion) on the same axis QPs, written in its form with the acceleration as a state and its change as the input (so eq. 7's rate rows are an input box and eq. 6, the speed limits and the output box a state box per knot): median {qp_ratio:.1}x the in-house cold solve of the same QPs and {step_ratio:.1}x the whole ROCMPC step. Where it cannot express the problem: its terminal cost is the infinite-horizon LQR cost-to-go (of the rho-augmented cost) rather than eq. 5's last stage, so even converged its optimum is another problem's, and it has no infeasibility verdict ({} QPs the in-house solver proved infeasible were not given to it). On {} QPs it stopped at its cap on {}; our cost of its inputs exceeds the optimum by {:.1e} relative (median; worst {:.1e}), and its inputs violate the rows by {:.1e} (median; worst {:.1e}, in the in-house check's scaled units). Reported, not judged: it is a first-order method on a neighbouring problem.", tiny.infeasible_skipped, tiny.qps, tiny.max_iters, tiny.median_cost, tiny.worst_cost, tiny.median_violation, tiny.worst_violation)
     };
     #[cfg(not(feature = "osqp"))]
     let osqp_note = "OSQP was not in this run: `cargo bench --bench latency --features osqp` adds it (needs cmake: `apt-get install cmake`).".to_string();
@@ -712,7 +922,7 @@ fn main() {
         .unwrap();
     }
     let cr = all[3].ratios.get("overall").copied().unwrap_or(f64::NAN);
-    writeln!(md, "\nClarabel on the identical QPs (setup and solve of both axes) against the in-house solver's cold solve of the same QPs: median ratio {cr:.1}x.\n\n{osqp_note}\n\n`tinympc-rs` is not in this run: its ADMM takes box constraints on states and inputs per step, which covers eq. 6 and the output box, but not the rate rows of eq. 7 without augmenting the state with the previous input; that port is not written yet.\n").unwrap();
+    writeln!(md, "\nClarabel on the identical QPs (setup and solve of both axes) against the in-house solver's cold solve of the same QPs: median ratio {cr:.1}x.\n\n{osqp_note}\n\n{tiny_note}\n").unwrap();
     writeln!(md, "## Iterations per step (ROCMPC f64, largest of the step's QPs)\n\n| iterations | steps |\n|---|---|").unwrap();
     for (it, n) in &hist {
         writeln!(md, "| {it} | {n} |").unwrap();

@@ -15,8 +15,8 @@ use crate::frame::{
     scene, Answer, HealthFrame, PlanFrame, Refusal, SensorFrame, FLAG_FRESH, FLAG_LATE,
     FRAME_HORIZON, FRAME_OBSTACLES,
 };
-use rocmpc_core::planner::{safe_stop, Decision, PlanStatus, Planner, Settings, SettingsError};
 use rocmpc_core::input::validate;
+use rocmpc_core::planner::{safe_stop, Decision, PlanStatus, Planner, Settings, SettingsError};
 use rocmpc_core::{Control, EgoState, Obstacle, Plan, Rocmpc};
 use std::time::Instant;
 

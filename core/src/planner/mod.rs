@@ -648,13 +648,13 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         })
     }
 
-    /// The data of both axis QPs for box `bx`. O(N).
-    pub fn qp_data(
+    /// The per-axis problems (state, references, box, limits) for box `bx`. O(N).
+    pub fn axis_steps(
         &self,
         f: &Frame<'_, T, N, M>,
         bx: &OutputBox<T, N>,
         d_ref: &[T; N],
-    ) -> (QpData<T, N>, QpData<T, N>) {
+    ) -> (AxisStep<T, N>, AxisStep<T, N>) {
         let lim = &self.settings.longitudinal_limits;
         let lon = AxisStep {
             z0: f.ego.s,
@@ -676,6 +676,17 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             a_lo: f.a_lat_lo,
             a_hi: f.a_lat_hi,
         };
+        (lon, lat)
+    }
+
+    /// The data of both axis QPs for box `bx`. O(N).
+    pub fn qp_data(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        bx: &OutputBox<T, N>,
+        d_ref: &[T; N],
+    ) -> (QpData<T, N>, QpData<T, N>) {
+        let (lon, lat) = self.axis_steps(f, bx, d_ref);
         (self.lon.data(&lon), self.lat.data(&lat))
     }
 

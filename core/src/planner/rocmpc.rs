@@ -6,7 +6,7 @@ use super::{
 use crate::input::InputError;
 use crate::model::Scene;
 use crate::output_box::reachable;
-use crate::qp::{AxisQp, QpData};
+use crate::qp::{AxisQp, AxisStep, QpData};
 use crate::real::Real;
 
 /// One cycle's QPs, as [`Rocmpc::problems`] returns them.
@@ -16,6 +16,10 @@ pub struct Problems<T, const N: usize, const M: usize> {
     pub lon: QpData<T, N>,
     /// Lateral QP data.
     pub lat: QpData<T, N>,
+    /// The longitudinal problem before condensing (for solvers that keep the states).
+    pub lon_step: AxisStep<T, N>,
+    /// The lateral problem before condensing.
+    pub lat_step: AxisStep<T, N>,
     /// The box, in the planning frame (`s` relative to the host).
     pub output_box: super::OutputBox<T, N>,
     /// Side per obstacle, in slice order.
@@ -71,10 +75,12 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         let f = self.engine.frame(scene)?;
         let sides = self.choose_sides(&f);
         let output_box = self.engine.output_box(&f, &sides, true);
-        let (lon, lat) = self.engine.qp_data(&f, &output_box, &[f.lane_d; N]);
+        let (lon_step, lat_step) = self.engine.axis_steps(&f, &output_box, &[f.lane_d; N]);
         Ok(Problems {
-            lon,
-            lat,
+            lon: self.engine.lon.data(&lon_step),
+            lat: self.engine.lat.data(&lat_step),
+            lon_step,
+            lat_step,
             output_box,
             sides,
         })
