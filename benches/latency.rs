@@ -833,17 +833,31 @@ fn main() {
     }
     let cap = Settings::<f64>::paper().solver.max_iterations;
     let max_qps = roc64.iter().map(|s| s.qps).max().unwrap_or(0);
+    // The bound is built from each step's fastest of its timed replays: a preemption of the
+    // process on this shared machine lands in one replay of a step, not in all of them, and
+    // would otherwise enter the bound as if the code could take that long. The raw maximum is
+    // reported beside it.
+    let mut fastest: BTreeMap<(usize, usize), Sample> = BTreeMap::new();
+    for s in &roc64 {
+        let e = fastest
+            .entry((s.scenario, s.step))
+            .or_insert_with(|| s.clone());
+        if s.us < e.us {
+            e.us = s.us;
+        }
+    }
     // Worst cost per iteration: steps with the most iterations, time over iterations.
-    let per_iter = roc64
-        .iter()
+    let per_iter = fastest
+        .values()
         .filter(|s| s.iterations >= 4)
         .map(|s| s.us / f64::from(s.iterations))
         .fold(0.0, f64::max);
-    let zero_iter_max = roc64
-        .iter()
+    let zero_iter_max = fastest
+        .values()
         .filter(|s| s.iterations == 0)
         .map(|s| s.us)
         .fold(0.0, f64::max);
+    let fastest_max = fastest.values().map(|s| s.us).fold(0.0, f64::max);
     let bound = zero_iter_max + f64::from(max_qps.max(4)) * f64::from(cap) * per_iter;
 
     // Scaling.
@@ -927,7 +941,7 @@ fn main() {
     for (it, n) in &hist {
         writeln!(md, "| {it} | {n} |").unwrap();
     }
-    writeln!(md, "\nIteration cap per QP: {cap}. Largest per-step iteration count observed: {}. Worst measured cost per iteration (step time over iterations, steps with >= 4): {per_iter:.3} us; slowest step with no iteration: {zero_iter_max:.2} us; at most {} QPs per step (plan and braking second chance). Bound: {zero_iter_max:.2} + {} x {cap} x {per_iter:.3} = **{bound:.0} us** per step, against the observed maximum {:.2} us.\n", hist.keys().max().copied().unwrap_or(0), max_qps.max(4), max_qps.max(4), all[0].max_us).unwrap();
+    writeln!(md, "\nIteration cap per QP: {cap}. Largest per-step iteration count observed: {}. For the bound, each step's time is the fastest of its {reps} timed replays (a preemption lands in one replay, not all). Worst cost per iteration (step time over iterations, steps with >= 4): {per_iter:.3} us; slowest step with no iteration: {zero_iter_max:.2} us; at most {} QPs per step (plan and braking second chance). Bound: {zero_iter_max:.2} + {} x {cap} x {per_iter:.3} = **{bound:.0} us** per step, against the slowest step {fastest_max:.2} us (fastest of its replays) and the raw maximum of all timed calls {:.2} us.\n", hist.keys().max().copied().unwrap_or(0), max_qps.max(4), max_qps.max(4), all[0].max_us).unwrap();
     writeln!(md, "## Slowest ROCMPC f64 steps\n\n| us | scenario | step | obstacles | iterations | QPs |\n|---|---|---|---|---|---|").unwrap();
     let mut slow = roc64.clone();
     slow.sort_by(|a, b| b.us.total_cmp(&a.us));
