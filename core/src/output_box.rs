@@ -183,7 +183,7 @@ pub fn push<T: Real>(lo: T, hi: T, cut_lo: T, cut_hi: T, width: T) -> (T, T) {
 }
 
 /// The positions one axis can reach at each step from `z0`, given its input bounds and rate
-/// bound: the greedy extreme input sequences, which maximise (minimise) every position at
+/// bounds (`du0` for the first step, `du` after): the greedy extreme input sequences, which maximise (minimise) every position at
 /// once because positions grow with every input. A box step outside this envelope makes the
 /// QP infeasible, so the side choice tests it first. O(N).
 pub fn reach<T: Real, const N: usize>(
@@ -191,6 +191,7 @@ pub fn reach<T: Real, const N: usize>(
     a_prev: T,
     a_lo: T,
     a_hi: T,
+    du0: T,
     du: T,
     ts: T,
 ) -> ([T; N], [T; N]) {
@@ -199,6 +200,8 @@ pub fn reach<T: Real, const N: usize>(
     let (mut zl, mut zh) = (z0, z0);
     let (mut al, mut ah) = (a_prev, a_prev);
     for k in 0..N {
+        // The first step's change is the QP's first rate row (`AxisStep::first_rate`).
+        let du = if k == 0 { du0 } else { du };
         al = (al - du).max(a_lo).min(a_hi);
         ah = (ah + du).min(a_hi).max(a_lo);
         zl = zl.step(al, ts);
@@ -268,7 +271,7 @@ mod tests {
     #[test]
     fn reach_envelope_brackets_every_rollout() {
         let z0 = AxisState { p: 1.5, v: 0.3 };
-        let (lo, hi) = reach::<f64, 20>(z0, 0.2, -1.98, 1.98, 1.0, 0.25);
+        let (lo, hi) = reach::<f64, 20>(z0, 0.2, -1.98, 1.98, 1.0, 1.0, 0.25);
         let mut z = z0;
         let mut a: f64 = 0.2;
         for k in 0..20 {

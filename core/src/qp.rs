@@ -64,6 +64,11 @@ pub struct AxisStep<T, const N: usize> {
     pub a_lo: T,
     /// Acceleration bounds of this step.
     pub a_hi: T,
+    /// Largest change of the first input from `a_prev`: `jerk * ts` when `a_prev` was
+    /// commanded a whole step ago, `jerk * elapsed` when the planner is called faster (the
+    /// actuator has had only `elapsed` to change it). The other steps' rate rows stay
+    /// `jerk * ts`.
+    pub first_rate: T,
 }
 
 /// One axis' QP in the form a solver takes: `min 1/2 a'Ha + f'a, lo <= A a <= hi`.
@@ -226,8 +231,8 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
             lo[VELOCITY][k] = lim.v_min - fv[k];
             hi[VELOCITY][k] = lim.v_max - fv[k];
         }
-        lo[RATE][0] += st.a_prev;
-        hi[RATE][0] += st.a_prev;
+        lo[RATE][0] = st.a_prev - st.first_rate;
+        hi[RATE][0] = st.a_prev + st.first_rate;
         QpData { f, lo, hi, c }
     }
 
@@ -404,6 +409,7 @@ mod tests {
             p_hi: [5.1; N],
             a_lo: -1.98,
             a_hi: 1.98,
+            first_rate: 1.0,
         };
         for k in start..stop {
             st.p_lo[k] = edge;
@@ -425,6 +431,7 @@ mod tests {
             p_hi: c(&st.p_hi),
             a_lo: st.a_lo as f32,
             a_hi: st.a_hi as f32,
+            first_rate: st.first_rate as f32,
         }
     }
 
@@ -526,6 +533,7 @@ mod tests {
             p_hi: [5.1; N],
             a_lo: -1.98,
             a_hi: 1.98,
+            first_rate: 1.0,
         };
         // 3 m across in 0.5 s needs far more than 1.98 m/s^2.
         st.p_lo[1] = 4.5;

@@ -110,6 +110,8 @@ pub struct PlannerNode {
     known: Option<(EgoState<f64>, f64)>,
     /// The control of the last plan published: what the vehicle applies now.
     applied: Control<f64>,
+    /// When it was published (the node's clock, ns).
+    applied_at: Option<u64>,
     fresh: bool,
 }
 
@@ -133,6 +135,7 @@ impl PlannerNode {
             last_arrival: None,
             known: None,
             applied: Control::default(),
+            applied_at: None,
             fresh: true,
         })
     }
@@ -218,6 +221,7 @@ impl PlannerNode {
                 }
                 out.planning_ns = took;
                 self.applied = plan.control;
+                self.applied_at = Some(now_ns);
                 self.fresh = false;
                 self.health.published += 1;
                 if plan.status != PlanStatus::Solved {
@@ -273,7 +277,12 @@ impl PlannerNode {
     fn safe_stop(&mut self, answer: Answer, reason: Refusal, out: &mut PlanFrame) {
         let set = *self.planner.settings();
         let (ego, curvature) = self.known.unwrap_or_default();
-        let inputs: [Control<f64>; FRAME_HORIZON] = safe_stop(&set, ego, self.applied, curvature);
+        let now = out.received_ns;
+        let elapsed = self
+            .applied_at
+            .map_or(set.ts, |t| now.saturating_sub(t) as f64 * 1e-9);
+        let inputs: [Control<f64>; FRAME_HORIZON] =
+            safe_stop(&set, ego, self.applied, elapsed, curvature);
         let mut z = ego;
         for (row, u) in out.trajectory.iter_mut().zip(&inputs) {
             z = z.step(*u, set.ts);
@@ -290,6 +299,7 @@ impl PlannerNode {
         out.max_iterations = 0;
         out.planning_ns = 0;
         self.applied = inputs[0];
+        self.applied_at = Some(now);
         // The host follows the stop from here on, not the plan.
         if let Some((e, _)) = self.known.as_mut() {
             *e = ego.step(inputs[0], set.ts.min(self.settings.period_ns as f64 * 1e-9));

@@ -282,6 +282,9 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub lane_d: T,
     pub speed: T,
     pub a_prev: Control<T>,
+    /// Share of a whole step's jerk budget the first input may use: the time since `a_prev`
+    /// was commanded over `ts`, at most 1.
+    pub rate_fraction: T,
     pub a_lat_lo: T,
     pub a_lat_hi: T,
     pub reach_d: ([T; N], [T; N]),
@@ -526,7 +529,30 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let a_lat_hi = ll.a_max - centripetal;
         let lim = &set.longitudinal_limits;
         let a_prev = self.memory.last;
-        let reach_d = reach(ego.d, a_prev.a_d, a_lat_lo, a_lat_hi, ll.jerk * ts, ts);
+        // Called faster than `ts`, the actuator has had less than a step to move away from
+        // `a_prev`; the first rate row shrinks with it (snapped to 1 near a whole step so a
+        // planner called every `ts` is unchanged).
+        let rate_fraction = match self.memory.time {
+            Some(t) => {
+                let r = ((scene.time - t) / ts).min(T::one());
+                if r > T::one() - T::lit(1e-6) {
+                    T::one()
+                } else {
+                    r
+                }
+            }
+            None => T::one(),
+        };
+        let du_d = ll.jerk * ts;
+        let reach_d = reach(
+            ego.d,
+            a_prev.a_d,
+            a_lat_lo,
+            a_lat_hi,
+            du_d * rate_fraction,
+            du_d,
+            ts,
+        );
         Ok(Frame {
             obstacles: scene.obstacles,
             s0,
@@ -541,6 +567,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             lane_d: scene.road.lane_centre(scene.target.lane),
             speed: scene.target.speed.min(lim.v_max),
             a_prev,
+            rate_fraction,
             a_lat_lo,
             a_lat_hi,
             reach_d,
@@ -665,6 +692,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             p_hi: bx.s_hi,
             a_lo: lim.a_min,
             a_hi: lim.a_max,
+            first_rate: lim.jerk * self.settings.ts * f.rate_fraction,
         };
         let lat = AxisStep {
             z0: f.ego.d,
@@ -675,6 +703,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             p_hi: bx.d_hi,
             a_lo: f.a_lat_lo,
             a_hi: f.a_lat_hi,
+            first_rate: self.settings.lateral_limits.jerk * self.settings.ts * f.rate_fraction,
         };
         (lon, lat)
     }

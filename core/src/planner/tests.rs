@@ -16,6 +16,8 @@ struct Outcome {
     braked: usize,
     max_abs_lat_accel: f64,
     min_speed: f64,
+    /// Largest change of the control between calls over the call period (s, d), m/s^3.
+    max_jerk: (f64, f64),
 }
 
 /// Signed clearance of two rectangles: > 0 apart, <= 0 touching or overlapping.
@@ -69,7 +71,9 @@ fn run_every<P: Planner<f64, N, M>>(
         braked: 0,
         max_abs_lat_accel: 0.0,
         min_speed: f64::INFINITY,
+        max_jerk: (0.0, 0.0),
     };
+    let mut last = Control::<f64>::default();
     for step in 0..steps {
         let scene = Scene {
             time: step as f64 * ts,
@@ -88,6 +92,11 @@ fn run_every<P: Planner<f64, N, M>>(
             Decision::Cruise => {}
         }
         out.max_abs_lat_accel = out.max_abs_lat_accel.max(plan.control.a_d.abs());
+        if step > 0 {
+            out.max_jerk.0 = out.max_jerk.0.max((plan.control.a_s - last.a_s).abs() / ts);
+            out.max_jerk.1 = out.max_jerk.1.max((plan.control.a_d - last.a_d).abs() / ts);
+        }
+        last = plan.control;
         // Check clearance at ten instants per step: the motion within a step is exact.
         for sub in 1..=10 {
             let dt = ts * sub as f64 / 10.0;
@@ -177,6 +186,18 @@ fn rocmpc_called_at_40_hz_passes_a_stationary_obstacle() {
         0.025,
     );
     assert_passed("rocmpc stationary at 40 Hz", &o);
+    // Replanning every 25 ms must not multiply the jerk the 250 ms model allows.
+    let set = Settings::<f64>::paper();
+    assert!(
+        o.max_jerk.0 <= set.longitudinal_limits.jerk + 1e-6,
+        "{:?}",
+        o.max_jerk
+    );
+    assert!(
+        o.max_jerk.1 <= set.lateral_limits.jerk + 1e-6,
+        "{:?}",
+        o.max_jerk
+    );
 }
 
 #[test]
@@ -498,7 +519,7 @@ fn safe_stop_brakes_at_the_jerk_limit_and_stops_without_reversing() {
     let set = Settings::<f64>::paper();
     let mut e = ego(20.0);
     e.d.v = 0.5;
-    let u: [Control<f64>; N] = safe_stop(&set, e, Control::default(), 0.0);
+    let u: [Control<f64>; N] = safe_stop(&set, e, Control::default(), set.ts, 0.0);
     let lim = &set.longitudinal_limits;
     let mut a = 0.0;
     let mut z = e;
@@ -517,6 +538,13 @@ fn safe_stop_brakes_at_the_jerk_limit_and_stops_without_reversing() {
     );
     assert!(z.d.v.abs() < 1e-9, "still drifting: vd = {}", z.d.v);
     assert_eq!(u[1].a_s, lim.a_min.max(-2.0 * lim.jerk * set.ts));
+    // Commanded 25 ms ago, the first step moves by a tenth of a step's jerk budget.
+    let quick: [Control<f64>; N] = safe_stop(&set, e, Control::default(), 0.025, 0.0);
+    assert!(
+        (quick[0].a_s + lim.jerk * 0.025).abs() < 1e-12,
+        "{}",
+        quick[0].a_s
+    );
     let nan: [Control<f64>; N] = safe_stop(
         &set,
         e,
@@ -524,6 +552,7 @@ fn safe_stop_brakes_at_the_jerk_limit_and_stops_without_reversing() {
             a_s: f64::NAN,
             a_d: 0.0,
         },
+        set.ts,
         0.0,
     );
     assert!(nan.iter().all(|c| c.a_s == 0.0 && c.a_d == 0.0));
