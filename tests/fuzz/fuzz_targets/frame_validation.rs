@@ -43,7 +43,8 @@ impl Bytes<'_> {
 
 fuzz_target!(|data: &[u8]| {
     let mut b = Bytes(data);
-    let mut node = PlannerNode::new(Settings::paper(), NodeSettings::for_period(25_000_000)).unwrap();
+    let mut node =
+        PlannerNode::new(Settings::paper(), NodeSettings::for_period(25_000_000)).unwrap();
     let limits = Settings::<f64>::paper().longitudinal_limits;
     for _ in 0..4 {
         let source = u128::from(b.u32() % 3);
@@ -82,7 +83,10 @@ fuzz_target!(|data: &[u8]| {
             node.answer(&f, source, now, &mut out);
         }
         let answer = Answer::from_code(out.answer).expect("a defined answer code");
-        assert!(Refusal::from_code(out.reason).is_some(), "undefined refusal code");
+        assert!(
+            Refusal::from_code(out.reason).is_some(),
+            "undefined refusal code"
+        );
         for x in out.trajectory.iter().flatten().chain([&out.a_s, &out.a_d]) {
             assert!(x.finite(), "non-finite plan frame: {out:?}");
         }
@@ -92,9 +96,16 @@ fuzz_target!(|data: &[u8]| {
             // Only a host creeping backwards (validation allows -1 m/s of jitter) is
             // accelerated, and then exactly to a standstill.
             let stops = out.trajectory[0][1].abs() < 1e-9;
-            assert!(out.a_s <= 0.0 || stops, "a safe stop that accelerates: {out:?}");
+            assert!(
+                out.a_s <= 0.0 || stops,
+                "a safe stop that accelerates: {out:?}"
+            );
         }
     }
     let h = node.health(0);
-    assert_eq!(h.received + h.deadline_missed, h.published, "an input without its answer");
+    assert_eq!(
+        h.received + h.deadline_missed,
+        h.published,
+        "an input without its answer"
+    );
 });
