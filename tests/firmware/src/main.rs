@@ -58,7 +58,9 @@ fn main() -> ! {
             None => {
                 hprintln!("settings refused");
                 debug::exit(debug::EXIT_FAILURE);
-                loop {}
+                loop {
+                    cortex_m::asm::wfi();
+                }
             }
         }
     };
@@ -154,5 +156,7 @@ fn main() -> ! {
     hprintln!("stack {} bytes", deepest);
     hprintln!("done");
     debug::exit(debug::EXIT_SUCCESS);
-    loop {}
+    loop {
+        cortex_m::asm::wfi();
+    }
 }

@@ -19,6 +19,13 @@ static mut DOUBLE: Option<Rocmpc<f64, 20, 4>> = None;
 static mut INPUT: [f32; 8] = [0.0, 22.0, 1.5, 0.0, 150.0, 0.0, 1.5, 0.0];
 static mut OUTPUT: [f32; 2] = [0.0; 2];
 
+/// Settings refused: nothing to run; wait for a debugger without spinning the core.
+fn halt() -> ! {
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
 #[entry]
 fn main() -> ! {
     // SAFETY: single-threaded, no interrupts; statics accessed only here.
@@ -27,21 +34,21 @@ fn main() -> ! {
         *slot = Rocmpc::new(Settings::paper()).ok();
         slot.as_mut()
     };
-    let Some(planner) = planner else { loop {} };
+    let Some(planner) = planner else { halt() };
     // SAFETY: as above.
     let baseline = unsafe {
         let slot = &mut *core::ptr::addr_of_mut!(BASELINE);
         *slot = EnumeratedMpc::new(Settings::paper()).ok();
         slot.as_mut()
     };
-    let Some(baseline) = baseline else { loop {} };
+    let Some(baseline) = baseline else { halt() };
     // SAFETY: as above.
     let double = unsafe {
         let slot = &mut *core::ptr::addr_of_mut!(DOUBLE);
         *slot = Rocmpc::new(Settings::paper()).ok();
         slot.as_mut()
     };
-    let Some(double) = double else { loop {} };
+    let Some(double) = double else { halt() };
     let mut t = 0.0f32;
     loop {
         // SAFETY: volatile reads of a static array, in bounds.
