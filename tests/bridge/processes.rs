@@ -298,8 +298,8 @@ fn a_scenario_streams_for_ten_seconds_frame_for_frame() {
     let prefix = scope.prefix();
     let mut node = Proc::node(&prefix, &[]);
     let mut obs = Observer::new(&scope.bridge);
-    let frames = 440; // 11 s at 40 Hz
-    let mut perception = Proc::perception(&prefix, &["--frames", "440"]);
+    let frames = 440; // 11 s at 40 Hz, each send up to 4 ms late
+    let mut perception = Proc::perception(&prefix, &["--frames", "440", "--jitter-ms", "4"]);
     let code = perception.watch_until_exit(&mut obs, Duration::from_secs(30));
     assert_eq!(code, 0, "{}", perception.text());
     assert!(
@@ -330,6 +330,26 @@ fn a_scenario_streams_for_ten_seconds_frame_for_frame() {
     let steered = obs.answers().filter(|p| p.decision == 1).count();
     assert_eq!(solved, frames, "every frame of the scenario is solved");
     assert!(steered > 0, "the host never steered round the van");
+    // The loop closed across the processes kept the host clear of the van in every frame.
+    let host = rocmpc_host::scenario::resolve(SCENARIO)
+        .unwrap()
+        .host
+        .size();
+    let clearance = obs
+        .sensors
+        .iter()
+        .flat_map(|(_, f)| {
+            f.obstacles[..f.obstacle_count as usize]
+                .iter()
+                .map(move |o| {
+                    let gs = (o.s.p - f.ego_s.p).abs() - 0.5 * (o.length + host.length);
+                    let gd = (o.d.p - f.ego_d.p).abs() - 0.5 * (o.width + host.width);
+                    gs.max(gd)
+                })
+        })
+        .fold(f64::INFINITY, f64::min);
+    eprintln!("smallest clearance over the stream: {clearance:.2} m");
+    assert!(clearance > 0.0, "the host touched the van: {clearance} m");
     assert_replays(&obs);
 
     // End-to-end: measured and published by perception, to the plan received here.
@@ -448,6 +468,44 @@ fn perception_killed_is_noticed_within_two_periods_and_a_new_one_is_picked_up() 
     assert_replays(&obs);
     drop(second);
     node.stop(rustix::process::Signal::INT);
+}
+
+#[test]
+fn a_hung_perception_gets_safe_stops_for_as_long_as_it_is_silent() {
+    let scope = Scope::new("hung");
+    let prefix = scope.prefix();
+    let mut node = Proc::node(&prefix, &[]);
+    let mut obs = Observer::new(&scope.bridge);
+    let mut perception = Proc::perception(&prefix, &["--stop-after", "40"]);
+    perception.wait_line("silent", Duration::from_secs(10));
+    obs.watch(Duration::from_millis(600));
+    let stops: Vec<&PlanFrame> = obs
+        .plans
+        .iter()
+        .map(|(p, _)| p)
+        .filter(|p| p.answer == Answer::DeadlineMissed as u32)
+        .collect();
+    // 600 ms of silence with a 37.5 ms deadline: a stop every deadline, none skipped.
+    assert!(stops.len() >= 12, "{} safe stops in 600 ms", stops.len());
+    for pair in stops.windows(2) {
+        let gap = (pair[1].published_ns - pair[0].published_ns) as f64 * 1e-6;
+        assert!(
+            gap < 2.0 * PERIOD_NS as f64 * 1e-6,
+            "{gap} ms between safe stops"
+        );
+        assert!(
+            pair[1].a_s <= pair[0].a_s.max(-8.0) + 1e-9,
+            "the stop let go"
+        );
+    }
+    assert!(perception.alive(), "the hung perception is still there");
+    assert_eq!(
+        obs.health.unwrap_or_default().cleaned_nodes,
+        0,
+        "a live node was cleaned"
+    );
+    perception.stop(rustix::process::Signal::TERM);
+    node.stop(rustix::process::Signal::TERM);
 }
 
 #[test]
