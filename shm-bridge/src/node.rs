@@ -6,8 +6,9 @@
 //! frame layout, the clock (backwards, ahead), the core's validation of every field, then the
 //! age. Only
 //! a frame that passes them all reaches the planner. After any safe stop the planner's memory
-//! is reset: the vehicle has done something the previous plan did not say, so the next plan
-//! starts fresh (and says so with [`FLAG_FRESH`]).
+//! is reset, keeping the stop's command as the control in force: the vehicle has done
+//! something the previous plan did not say, so the next plan starts fresh from what is
+//! applied (and says so with [`FLAG_FRESH`]).
 //!
 //! Nothing here allocates; the whole answer is written into the caller's (loaned) frame.
 
@@ -227,7 +228,7 @@ impl PlannerNode {
                 if plan.status != PlanStatus::Solved {
                     // The core's own marked fallback: already a safe stop, from this frame.
                     self.health.safe_stops += 1;
-                    self.planner.reset();
+                    self.planner.reset_from(plan.control);
                     self.fresh = true;
                 }
             }
@@ -304,7 +305,7 @@ impl PlannerNode {
         if let Some((e, _)) = self.known.as_mut() {
             *e = ego.step(inputs[0], set.ts.min(self.settings.period_ns as f64 * 1e-9));
         }
-        self.planner.reset();
+        self.planner.reset_from(inputs[0]);
         self.fresh = true;
         self.health.safe_stops += 1;
         self.health.published += 1;
@@ -546,6 +547,20 @@ mod tests {
             second.a_s
         );
         assert!(second.trajectory[0][1] < first.trajectory[0][1]);
+        // Stop for a while, then frames again: the fresh plan ramps from the stop's command.
+        let mut stop = second;
+        for k in 0..8 {
+            n.deadline_missed(on_time(9 + 2 * k), &mut stop);
+        }
+        let p = answer(&mut n, &frame(30), on_time(30));
+        assert_eq!(p.answer, Answer::Solved as u32);
+        assert_ne!(p.flags & FLAG_FRESH, 0);
+        assert!(
+            (p.a_s - stop.a_s).abs() <= jerk + 1e-9,
+            "a jump from the stop's {} to {}",
+            stop.a_s,
+            p.a_s
+        );
         // Late plans are marked (a budget of 1 ns cannot be met).
         let mut tight = NodeSettings::for_period(PERIOD);
         tight.budget_ns = 1;

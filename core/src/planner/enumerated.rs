@@ -3,6 +3,7 @@
 
 use super::{Engine, Plan, PlanStats, Planner, Settings, SettingsError, Side, WarmStart};
 use crate::input::InputError;
+use crate::model::Control;
 use crate::model::Scene;
 use crate::real::Real;
 
@@ -142,6 +143,11 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
 
     fn reset(&mut self) {
         self.engine.reset();
+        self.warm.clear();
+    }
+
+    fn reset_from(&mut self, applied: Control<T>) {
+        self.engine.reset_from(applied);
         self.warm.clear();
     }
 

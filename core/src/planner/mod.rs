@@ -215,6 +215,11 @@ pub trait Planner<T: Real, const N: usize, const M: usize> {
     /// Forget the previous plan, the sides chosen and the warm start.
     fn reset(&mut self);
 
+    /// As [`reset`](Planner::reset), but with `applied` as the control in force: the first
+    /// plan afterwards ramps from it (within one step's jerk budget) instead of from zero.
+    /// For a caller that commanded something else meanwhile, e.g. a safe stop.
+    fn reset_from(&mut self, applied: Control<T>);
+
     /// The settings the planner was built with.
     fn settings(&self) -> &Settings<T>;
 }
@@ -426,9 +431,13 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 
     pub fn reset(&mut self) {
+        self.reset_from(Control::default());
+    }
+
+    pub fn reset_from(&mut self, applied: Control<T>) {
         self.memory.time = None;
         self.memory.has_plan = false;
-        self.memory.last = Control::default();
+        self.memory.last = applied;
         self.memory.sides.clear();
     }
 

@@ -4,6 +4,7 @@ use super::{
     Cuts, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side, WarmStart,
 };
 use crate::input::InputError;
+use crate::model::Control;
 use crate::model::Scene;
 use crate::output_box::reachable;
 use crate::qp::{AxisQp, AxisStep, QpData};
@@ -221,6 +222,11 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
 
     fn reset(&mut self) {
         self.engine.reset();
+        self.warm.clear();
+    }
+
+    fn reset_from(&mut self, applied: Control<T>) {
+        self.engine.reset_from(applied);
         self.warm.clear();
     }
 

@@ -46,6 +46,8 @@ fuzz_target!(|data: &[u8]| {
     let mut node =
         PlannerNode::new(Settings::paper(), NodeSettings::for_period(25_000_000)).unwrap();
     let limits = Settings::<f64>::paper().longitudinal_limits;
+    // The control in force before each answer: a stop ramps down from it at the jerk limit.
+    let mut applied = 0.0f64;
     for _ in 0..4 {
         let source = u128::from(b.u32() % 3);
         let now = b.u64();
@@ -93,14 +95,17 @@ fuzz_target!(|data: &[u8]| {
         if answer == Answer::Solved {
             assert!(out.a_s >= limits.a_min - 1e-6 && out.a_s <= limits.a_max + 1e-6);
         } else {
-            // Only a host creeping backwards (validation allows -1 m/s of jitter) is
-            // accelerated, and then exactly to a standstill.
+            // A stop never raises the command: it ramps down from the control in force (at
+            // the jerk limit, so briefly still positive after an accelerating plan). Only a
+            // host creeping backwards (validation allows -1 m/s) is pushed forward, exactly
+            // to a standstill.
             let stops = out.trajectory[0][1].abs() < 1e-9;
             assert!(
-                out.a_s <= 0.0 || stops,
-                "a safe stop that accelerates: {out:?}"
+                out.a_s <= applied.max(0.0) + 1e-9 || stops,
+                "a safe stop that accelerates beyond {applied}: {out:?}"
             );
         }
+        applied = out.a_s;
     }
     let h = node.health(0);
     assert_eq!(
