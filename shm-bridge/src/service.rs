@@ -4,7 +4,7 @@
 //! them with exactly the settings the others verify. A `prefix` isolates one bridge from
 //! another: it prefixes the service names and iceoryx2's own files (in `/dev/shm` and its
 //! root directory), so parallel tests neither collide nor leave anything but their own
-//! files, which [`remove_files`] deletes.
+//! files, which [`Bridge::remove_files`] deletes.
 
 use crate::frame::{HealthFrame, PlanFrame, SensorFrame};
 use iceoryx2::port::listener::Listener;
