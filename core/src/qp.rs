@@ -71,6 +71,10 @@ pub struct AxisStep<T, const N: usize> {
     pub first_rate: T,
 }
 
+/// Magnitude of a linear-term entry below which it is treated as zero (see [`AxisQp::data`]):
+/// 1e-20, against solver tolerances of 1e-9 (f64) and 5e-5 (f32).
+pub const NEGLIGIBLE: f64 = 1e-20;
+
 /// One axis' QP in the form a solver takes: `min 1/2 a'Ha + f'a, lo <= A a <= hi`.
 #[derive(Clone, Copy, Debug)]
 pub struct QpData<T, const N: usize> {
@@ -216,6 +220,16 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
             f[j] = ts * ts * (s1p + T::lit(0.5) * s0p) + ts * s0v;
         }
         f[0] -= w.s * st.a_prev;
+        // A closed loop that has settled leaves speeds and accelerations decaying towards zero
+        // (1e-36 and less), and products of those fall into the subnormal range of f32, where
+        // every operation of the solve takes a microcode assist (measured on x86: the f32
+        // step's p99 tripled). An entry this small moves the optimum by far less than any
+        // solver tolerance, so it is zero; downstream of `f` nothing else gets that small.
+        for fj in f.iter_mut() {
+            if fj.abs() < T::lit(NEGLIGIBLE) {
+                *fj = T::zero();
+            }
+        }
 
         let inf = T::one() / T::zero();
         let du = lim.jerk * ts;
@@ -555,6 +569,41 @@ mod tests {
         let mut ws = WorkingSet::default();
         let sol = qp.solve(&qp.data(&st), &mut ws, &SolverSettings::default());
         assert_eq!(sol.status, SolveStatus::InvalidInput);
+    }
+
+    /// A settled axis: on the reference, speed and last input decayed to just above f32's
+    /// smallest normal number. Products of those are subnormal, which costs a microcode
+    /// assist per operation on x86 (the f32 step's p99 tripled before `data` flushed them).
+    #[test]
+    fn a_settled_axis_gives_the_solver_no_subnormal_operand() {
+        let qp = lateral_qp::<f32>();
+        let mut ws = WorkingSet::default();
+        for tiny in [2e-38_f32, -5e-37, 3e-30, 1e-21] {
+            let st = AxisStep {
+                z0: AxisState { p: 1.5, v: tiny },
+                a_prev: -tiny,
+                p_ref: [1.5; N],
+                v_ref: [0.0; N],
+                p_lo: [0.9; N],
+                p_hi: [5.1; N],
+                a_lo: -1.98,
+                a_hi: 1.98,
+                first_rate: 1.0,
+            };
+            let data = qp.data(&st);
+            assert!(
+                data.f.iter().all(|x| !x.is_subnormal()),
+                "{tiny}: f = {:?}",
+                data.f
+            );
+            let sol = qp.solve(&data, &mut ws, &SolverSettings::default());
+            assert_eq!(sol.status, SolveStatus::Solved);
+            assert!(
+                sol.x.iter().all(|x| !x.is_subnormal() && x.abs() < 1e-15),
+                "{tiny}: x = {:?}",
+                sol.x
+            );
+        }
     }
 
     #[test]

@@ -137,12 +137,14 @@ pub struct Solution<T, const N: usize> {
 /// The constant part of one axis QP in least-distance form.
 #[derive(Clone, Debug)]
 pub struct Ldp<T: Real, const N: usize> {
-    /// Upper-triangular Cholesky factor, `H = R'R`.
-    r: SMatrix<T, N, N>,
-    /// `mt[b][j][i] = M[(b, i), j]`, `M = A R^-1`, column-major: `u` is built from columns
-    /// of the active rows, and row dot products are needed only for the Gram column of a row
-    /// entering the working set.
-    mt: [[[T; N]; N]; BLOCKS],
+    /// Upper-triangular Cholesky factor, `H = R'R`, row by row: `r[j][c] = R(j, c)`. The back
+    /// substitution of every iteration walks along rows; the forward one, once per solve,
+    /// down columns.
+    r: [[T; N]; N],
+    /// `m[b][i] = M[(b, i), ..]`, `M = A R^-1`, row by row: the two inner loops of an
+    /// iteration, building `u` from the active rows and the Gram column of an entering row,
+    /// both walk along rows, so they read contiguous memory.
+    m: [[[T; N]; N]; BLOCKS],
     /// `1 / |m[b][i]|`, for scale-free violation tests.
     inv_norm: [[T; N]; BLOCKS],
     /// `|m[b][i]|^2`.
@@ -156,8 +158,13 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         let a = rows.dense();
         let chol = nalgebra::Cholesky::new(*h)?;
         let l = chol.l();
-        let r = l.transpose();
-        let mut mt = [[[T::zero(); N]; N]; BLOCKS];
+        let mut r = [[T::zero(); N]; N];
+        for (j, row) in r.iter_mut().enumerate() {
+            for (c, rjc) in row.iter_mut().enumerate() {
+                *rjc = l[(c, j)];
+            }
+        }
+        let mut m = [[[T::zero(); N]; N]; BLOCKS];
         let mut inv_norm = [[T::zero(); N]; BLOCKS];
         let mut norm2 = [[T::zero(); N]; BLOCKS];
         for b in 0..BLOCKS {
@@ -175,16 +182,14 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 if n2 <= T::zero() || !n2.finite() {
                     return None;
                 }
-                for j in 0..N {
-                    mt[b][j][i] = mi[j];
-                }
+                m[b][i] = mi;
                 norm2[b][i] = n2;
                 inv_norm[b][i] = T::one() / n2.sqrt();
             }
         }
         Some(Ldp {
             r,
-            mt,
+            m,
             inv_norm,
             norm2,
         })
@@ -197,9 +202,9 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         for j in (0..N).rev() {
             let mut acc = y[j];
             for c in j + 1..N {
-                acc -= self.r[(j, c)] * x[c];
+                acc -= self.r[j][c] * x[c];
             }
-            x[j] = acc / self.r[(j, j)];
+            x[j] = acc / self.r[j][j];
         }
         x
     }
@@ -208,11 +213,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
     #[inline]
     fn row_dot(&self, p: RowId, q: RowId) -> T {
         let ((bp, ip), (bq, iq)) = (p.at::<N>(), q.at::<N>());
-        let mut acc = T::zero();
-        for j in 0..N {
-            acc += self.mt[bp][j][ip] * self.mt[bq][j][iq];
-        }
-        acc
+        dot(&self.m[bp][ip], &self.m[bq][iq])
     }
 
     /// Solve with the bounds `lo`, `hi` (block-wise, `-inf` / `+inf` allowed for absent bounds)
@@ -258,9 +259,9 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         for j in 0..N {
             let mut acc = f[j];
             for c in 0..j {
-                acc -= self.r[(c, j)] * v[c];
+                acc -= self.r[c][j] * v[c];
             }
-            v[j] = acc / self.r[(j, j)];
+            v[j] = acc / self.r[j][j];
         }
         // Shifted bounds of the least-distance problem: M v = A (R^-1 v).
         let mv = rows.apply(&self.back_substitute(&v));
@@ -337,8 +338,8 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 } else {
                     ws.lambda[k]
                 };
-                for j in 0..N {
-                    u[j] += w * self.mt[b][j][i];
+                for (uj, mj) in u.iter_mut().zip(&self.m[b][i]) {
+                    *uj += w * *mj;
                 }
             }
             let mut uv = [T::zero(); N];
