@@ -47,6 +47,12 @@ pub enum Field {
     TargetLane,
     /// `Scene::target.speed`.
     TargetSpeed,
+    /// `applied.a_s` of [`Planner::reset_from`](crate::planner::Planner::reset_from).
+    AppliedAs,
+    /// `applied.a_d` of [`Planner::reset_from`](crate::planner::Planner::reset_from).
+    AppliedAd,
+    /// `since` of [`Planner::reset_from`](crate::planner::Planner::reset_from).
+    AppliedSince,
     /// A field of `Scene::obstacles[index]`.
     Obstacle {
         /// Position in the slice.
@@ -112,7 +118,7 @@ const MAX_SIZE: f64 = 30.0;
 /// Largest |position| accepted, m: keeps f32 resolution under a centimetre.
 const MAX_POSITION: f64 = 1.0e5;
 
-fn check<T: Real>(x: T, lo: f64, hi: f64, field: Field) -> Result<(), InputError> {
+pub(crate) fn check_range<T: Real>(x: T, lo: f64, hi: f64, field: Field) -> Result<(), InputError> {
     if !x.finite() {
         return Err(InputError::NonFinite(field));
     }
@@ -133,22 +139,22 @@ pub fn validate<T: Real>(
     host: &Dimensions<T>,
     capacity: usize,
 ) -> Result<(), InputError> {
-    check(scene.time, -1e9, 1e9, Field::Time)?;
-    check(scene.ego.s.p, -MAX_POSITION, MAX_POSITION, Field::EgoS)?;
+    check_range(scene.time, -1e9, 1e9, Field::Time)?;
+    check_range(scene.ego.s.p, -MAX_POSITION, MAX_POSITION, Field::EgoS)?;
     // A stopped car's measured speed jitters about zero; only clear reversing is refused.
-    check(scene.ego.s.v, -1.0, MAX_SPEED, Field::EgoVs)?;
-    check(scene.ego.d.p, -100.0, 100.0, Field::EgoD)?;
-    check(scene.ego.d.v, -20.0, 20.0, Field::EgoVd)?;
+    check_range(scene.ego.s.v, -1.0, MAX_SPEED, Field::EgoVs)?;
+    check_range(scene.ego.d.p, -100.0, 100.0, Field::EgoD)?;
+    check_range(scene.ego.d.v, -20.0, 20.0, Field::EgoVd)?;
     let road = &scene.road;
     if road.lanes == 0 || road.lanes > 8 {
         return Err(InputError::OutOfRange(Field::RoadLanes));
     }
-    check(road.lane_width, 0.5, 10.0, Field::RoadLaneWidth)?;
-    check(road.curvature, -0.1, 0.1, Field::RoadCurvature)?;
+    check_range(road.lane_width, 0.5, 10.0, Field::RoadLaneWidth)?;
+    check_range(road.curvature, -0.1, 0.1, Field::RoadCurvature)?;
     if scene.target.lane >= road.lanes {
         return Err(InputError::OutOfRange(Field::TargetLane));
     }
-    check(scene.target.speed, 0.0, MAX_SPEED, Field::TargetSpeed)?;
+    check_range(scene.target.speed, 0.0, MAX_SPEED, Field::TargetSpeed)?;
     if road.width() <= host.width {
         return Err(InputError::RoadTooNarrow);
     }
@@ -173,12 +179,12 @@ pub fn validate<T: Real>(
 fn validate_obstacle<T: Real>(o: &Obstacle<T>, index: u8) -> Result<(), InputError> {
     let f = |field| Field::Obstacle { index, field };
     // Sizes must be positive: a zero-size obstacle would vanish from the box.
-    check(o.size.length, 0.1, MAX_SIZE, f(ObstacleField::Length))?;
-    check(o.size.width, 0.1, MAX_SIZE, f(ObstacleField::Width))?;
-    check(o.s.p, -MAX_POSITION, MAX_POSITION, f(ObstacleField::S))?;
-    check(o.s.v, -MAX_SPEED, MAX_SPEED, f(ObstacleField::Vs))?;
-    check(o.d.p, -100.0, 100.0, f(ObstacleField::D))?;
-    check(o.d.v, -20.0, 20.0, f(ObstacleField::Vd))
+    check_range(o.size.length, 0.1, MAX_SIZE, f(ObstacleField::Length))?;
+    check_range(o.size.width, 0.1, MAX_SIZE, f(ObstacleField::Width))?;
+    check_range(o.s.p, -MAX_POSITION, MAX_POSITION, f(ObstacleField::S))?;
+    check_range(o.s.v, -MAX_SPEED, MAX_SPEED, f(ObstacleField::Vs))?;
+    check_range(o.d.p, -100.0, 100.0, f(ObstacleField::D))?;
+    check_range(o.d.v, -20.0, 20.0, f(ObstacleField::Vd))
 }
 
 fn overlaps<T: Real>(scene: &Scene<'_, T>, host: &Dimensions<T>, o: &Obstacle<T>) -> bool {

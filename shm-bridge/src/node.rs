@@ -228,7 +228,9 @@ impl PlannerNode {
                 if plan.status != PlanStatus::Solved {
                     // The core's own marked fallback: already a safe stop, from this frame.
                     self.health.safe_stops += 1;
-                    self.planner.reset_from(plan.control);
+                    // In force from this frame's time. The core made it, so it is in range;
+                    // were it not, the planner would start from zero, which is safe too.
+                    let _ = self.planner.reset_from(plan.control, sc.time);
                     self.fresh = true;
                 }
             }
@@ -305,7 +307,11 @@ impl PlannerNode {
         if let Some((e, _)) = self.known.as_mut() {
             *e = ego.step(inputs[0], set.ts.min(self.settings.period_ns as f64 * 1e-9));
         }
-        self.planner.reset_from(inputs[0]);
+        // In force from `now` (the frames' clock): the next plan ramps from the stop within
+        // the jerk of the time since, not of a whole step. The stop is the core's and `now`
+        // is the node's monotonic clock, both in range; were they not, the planner would
+        // start from zero, which is safe too.
+        let _ = self.planner.reset_from(inputs[0], now as f64 * 1e-9);
         self.fresh = true;
         self.health.safe_stops += 1;
         self.health.published += 1;
@@ -429,11 +435,13 @@ mod tests {
             (|f| f.lanes = 1000, Refusal::Lanes),
             (|f| f.ego_s.v = f64::NAN, Refusal::Input),
         ];
+        let mut stop = PlanFrame::default();
         for (i, (spoil, why)) in cases.iter().enumerate() {
             let k = 1 + i as u64;
             let mut f = frame(k);
             spoil(&mut f);
             let p = answer(&mut n, &f, on_time(k));
+            stop = p;
             assert_eq!(
                 Answer::from_code(p.answer),
                 Some(Answer::Refused),
@@ -444,10 +452,22 @@ mod tests {
             assert!(p.a_s <= 0.0 && p.a_s.is_finite() && p.a_d.is_finite());
             assert!(p.trajectory.iter().flatten().all(|x| x.is_finite()));
         }
-        // The stream goes on: the next good frame is planned, fresh.
+        // The stream goes on: the next good frame is planned, fresh, ramping from the last
+        // stop within the jerk of the time between that stop and this frame.
         let p = answer(&mut n, &frame(5), on_time(5));
         assert_eq!(Answer::from_code(p.answer), Some(Answer::Solved));
         assert_ne!(p.flags & FLAG_FRESH, 0);
+        let set = Settings::<f64>::paper();
+        let since = (frame(5).timestamp_ns - on_time(4)) as f64 * 1e-9;
+        let (ds, dd) = ((p.a_s - stop.a_s).abs(), (p.a_d - stop.a_d).abs());
+        assert!(
+            ds <= set.longitudinal_limits.jerk * since + 1e-9,
+            "a_s jumped {ds}"
+        );
+        assert!(
+            dd <= set.lateral_limits.jerk * since + 1e-9,
+            "a_d jumped {dd}"
+        );
         let h = n.health(0);
         assert_eq!(
             (h.received, h.published, h.invalid, h.safe_stops),

@@ -30,11 +30,11 @@ type Inner = Rocmpc<f32, ROCMPC_HORIZON, ROCMPC_MAX_OBSTACLES>;
 /// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 /// width).
 #[cfg(target_pointer_width = "64")]
-pub const ROCMPC_PLANNER_BYTES: usize = 24776;
+pub const ROCMPC_PLANNER_BYTES: usize = 24784;
 /// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 /// width).
 #[cfg(target_pointer_width = "32")]
-pub const ROCMPC_PLANNER_BYTES: usize = 24752;
+pub const ROCMPC_PLANNER_BYTES: usize = 24760;
 
 const _: () = assert!(
     size_of::<Inner>() <= ROCMPC_PLANNER_BYTES,
@@ -206,6 +206,9 @@ fn field_code(e: &InputError) -> u32 {
         Field::RoadCurvature => 8,
         Field::TargetLane => 9,
         Field::TargetSpeed => 10,
+        Field::AppliedAs => 11,
+        Field::AppliedAd => 12,
+        Field::AppliedSince => 13,
         Field::Obstacle { index, field } => {
             100 + 10 * u32::from(index)
                 + match field {

@@ -146,9 +146,9 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
         self.warm.clear();
     }
 
-    fn reset_from(&mut self, applied: Control<T>) {
-        self.engine.reset_from(applied);
+    fn reset_from(&mut self, applied: Control<T>, since: T) -> Result<(), InputError> {
         self.warm.clear();
+        self.engine.reset_from(applied, since)
     }
 
     fn settings(&self) -> &Settings<T> {

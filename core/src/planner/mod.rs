@@ -27,7 +27,7 @@ pub use crate::qp::{AxisLimits, AxisWeights};
 pub use crate::solver::{SolveStatus, SolverSettings};
 
 use crate::decision::{must_brake, overlap, time_to_collision};
-use crate::input::validate;
+use crate::input::{check_range, validate, Field};
 use crate::model::{AxisState, Control, Dimensions, EgoState, Obstacle, Scene, VehicleClass};
 use crate::output_box::{push, reach, relax, Tube};
 use crate::qp::{AxisQp, AxisStep, QpData};
@@ -215,19 +215,34 @@ pub trait Planner<T: Real, const N: usize, const M: usize> {
     /// Forget the previous plan, the sides chosen and the warm start.
     fn reset(&mut self);
 
-    /// As [`reset`](Planner::reset), but with `applied` as the control in force: the first
-    /// plan afterwards ramps from it (within one step's jerk budget) instead of from zero.
-    /// For a caller that commanded something else meanwhile, e.g. a safe stop.
-    fn reset_from(&mut self, applied: Control<T>);
+    /// As [`reset`](Planner::reset), but with `applied` as the control in force since time
+    /// `since` (the clock of [`Scene::time`]): the first plan afterwards ramps from it,
+    /// within the jerk budget of the time elapsed since then (at most one step), instead of
+    /// jumping from zero. For a caller that commanded something else meanwhile, e.g. a safe
+    /// stop. A first plan timed at or before `since` keeps `applied` for its first input.
+    ///
+    /// # Errors
+    /// [`InputError::NonFinite`] or [`InputError::OutOfRange`] naming
+    /// [`Field::AppliedAs`](crate::input::Field::AppliedAs), `AppliedAd` (beyond 20 m/s^2)
+    /// or `AppliedSince` (beyond 1e9 s, the range of `Scene::time`). The planner is then
+    /// reset as by [`reset`](Planner::reset).
+    fn reset_from(&mut self, applied: Control<T>, since: T) -> Result<(), InputError>;
 
     /// The settings the planner was built with.
     fn settings(&self) -> &Settings<T>;
 }
 
+/// Largest |acceleration| `reset_from` accepts as the control in force, m/s^2 (2 g).
+const MAX_APPLIED: f64 = 20.0;
+
 /// What a planner remembers between cycles.
 #[derive(Clone, Debug)]
 struct Memory<T, const N: usize, const M: usize> {
     time: Option<T>,
+    /// Since when `last` has been in force: the time of the plan that commanded it, or the
+    /// `since` of `reset_from`. The first rate row of eq. 7 allows the jerk of the time
+    /// elapsed from it.
+    applied_at: Option<T>,
     /// Previous plan's predicted centres (absolute), for the box of rule 1.
     plan_s: [AxisState<T>; N],
     plan_d: [AxisState<T>; N],
@@ -421,6 +436,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             lat,
             memory: Memory {
                 time: None,
+                applied_at: None,
                 plan_s: [AxisState::default(); N],
                 plan_d: [AxisState::default(); N],
                 has_plan: false,
@@ -431,14 +447,21 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 
     pub fn reset(&mut self) {
-        self.reset_from(Control::default());
+        self.memory.time = None;
+        self.memory.applied_at = None;
+        self.memory.has_plan = false;
+        self.memory.last = Control::default();
+        self.memory.sides.clear();
     }
 
-    pub fn reset_from(&mut self, applied: Control<T>) {
-        self.memory.time = None;
-        self.memory.has_plan = false;
+    pub fn reset_from(&mut self, applied: Control<T>, since: T) -> Result<(), InputError> {
+        self.reset();
+        check_range(applied.a_s, -MAX_APPLIED, MAX_APPLIED, Field::AppliedAs)?;
+        check_range(applied.a_d, -MAX_APPLIED, MAX_APPLIED, Field::AppliedAd)?;
+        check_range(since, -1e9, 1e9, Field::AppliedSince)?;
         self.memory.last = applied;
-        self.memory.sides.clear();
+        self.memory.applied_at = Some(since);
+        Ok(())
     }
 
     /// The side this obstacle id had last cycle.
@@ -541,9 +564,9 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         // Called faster than `ts`, the actuator has had less than a step to move away from
         // `a_prev`; the first rate row shrinks with it (snapped to 1 near a whole step so a
         // planner called every `ts` is unchanged).
-        let rate_fraction = match self.memory.time {
+        let rate_fraction = match self.memory.applied_at {
             Some(t) => {
-                let r = ((scene.time - t) / ts).min(T::one());
+                let r = ((scene.time - t) / ts).min(T::one()).max(T::zero());
                 if r > T::one() - T::lit(1e-6) {
                     T::one()
                 } else {
@@ -798,6 +821,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         }
         let m = &mut self.memory;
         m.time = Some(scene.time);
+        m.applied_at = Some(scene.time);
         for k in 0..N {
             m.plan_s[k] = states[k].s;
             m.plan_d[k] = states[k].d;

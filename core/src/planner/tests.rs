@@ -557,3 +557,78 @@ fn safe_stop_brakes_at_the_jerk_limit_and_stops_without_reversing() {
     );
     assert!(nan.iter().all(|c| c.a_s == 0.0 && c.a_d == 0.0));
 }
+
+/// After a safe stop commanded by someone else, the first plan ramps from it within the jerk
+/// of the time that has passed since, not within a whole step's budget.
+#[test]
+fn reset_from_ramps_within_the_jerk_of_the_time_since() {
+    let set = Settings::<f64>::paper();
+    let (jerk_s, jerk_d) = (set.longitudinal_limits.jerk, set.lateral_limits.jerk);
+    let stop = Control {
+        a_s: -3.0,
+        a_d: 0.5,
+    };
+    let mut p = Rocmpc::<f64, N, M>::new(set).unwrap();
+    for dt in [0.025, 0.1, 0.25, 1.0] {
+        p.reset_from(stop, 10.0).unwrap();
+        let plan = p.plan(&scene_with(10.0 + dt, ego(22.0), &[])).unwrap();
+        assert_eq!(plan.status, PlanStatus::Solved);
+        let budget = dt.min(set.ts);
+        let (ds, dd) = (plan.control.a_s - stop.a_s, plan.control.a_d - stop.a_d);
+        std::println!(
+            "dt {dt}: change a_s {ds:.4} (budget {:.4}), a_d {dd:.4} (budget {:.4})",
+            jerk_s * budget,
+            jerk_d * budget
+        );
+        assert!(
+            ds.abs() <= jerk_s * budget + 1e-9,
+            "a_s moved {ds} in {dt} s"
+        );
+        assert!(
+            dd.abs() <= jerk_d * budget + 1e-9,
+            "a_d moved {dd} in {dt} s"
+        );
+        if dt < set.ts {
+            // Cruising on the lane centre, the plan leaves the stop as fast as it may: the
+            // rate row binds, and only the time since limits it.
+            assert!(ds > 0.99 * jerk_s * budget, "a_s moved only {ds}");
+        }
+        if dt == 0.025 {
+            assert!(dd < -0.99 * jerk_d * budget, "a_d moved only {dd}");
+        }
+    }
+    // Timed at or before `since`, the stop stays in force for the first input.
+    p.reset_from(stop, 10.0).unwrap();
+    let plan = p.plan(&scene_with(9.99, ego(22.0), &[])).unwrap();
+    assert!(
+        (plan.control.a_s - stop.a_s).abs() < 1e-9 && (plan.control.a_d - stop.a_d).abs() < 1e-9
+    );
+
+    use crate::input::Field;
+    let bad = |a_s, a_d, since| {
+        let mut q = Rocmpc::<f64, N, M>::new(set).unwrap();
+        q.reset_from(Control { a_s, a_d }, since).unwrap_err()
+    };
+    assert_eq!(
+        bad(f64::NAN, 0.0, 0.0),
+        InputError::NonFinite(Field::AppliedAs)
+    );
+    assert_eq!(
+        bad(0.0, 25.0, 0.0),
+        InputError::OutOfRange(Field::AppliedAd)
+    );
+    assert_eq!(
+        bad(0.0, 0.0, f64::INFINITY),
+        InputError::NonFinite(Field::AppliedSince)
+    );
+    // Refused, the planner starts from zero as after `reset`.
+    let _ = p.reset_from(
+        Control {
+            a_s: f64::NAN,
+            a_d: 0.0,
+        },
+        0.0,
+    );
+    let plan = p.plan(&scene_with(1.0, ego(22.0), &[])).unwrap();
+    assert!(plan.control.a_s.is_finite() && plan.control.a_s.abs() <= jerk_s * set.ts + 1e-9);
+}
