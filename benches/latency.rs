@@ -942,18 +942,29 @@ fn main() {
         writeln!(md, "| {it} | {n} |").unwrap();
     }
     writeln!(md, "\nIteration cap per QP: {cap}. Largest per-step iteration count observed: {}. For the bound, each step's time is the fastest of its {reps} timed replays (a preemption lands in one replay, not all). Worst cost per iteration (step time over iterations, steps with >= 4): {per_iter:.3} us; slowest step with no iteration: {zero_iter_max:.2} us; at most {} QPs per step (plan and braking second chance). Bound: {zero_iter_max:.2} + {} x {cap} x {per_iter:.3} = **{bound:.0} us** per step, against the slowest step {fastest_max:.2} us (fastest of its replays) and the raw maximum of all timed calls {:.2} us.\n", hist.keys().max().copied().unwrap_or(0), max_qps.max(4), max_qps.max(4), all[0].max_us).unwrap();
-    writeln!(md, "## Slowest ROCMPC f64 steps\n\n| us | scenario | step | obstacles | iterations | QPs |\n|---|---|---|---|---|---|").unwrap();
-    let mut slow = roc64.clone();
-    slow.sort_by(|a, b| b.us.total_cmp(&a.us));
-    for s in slow.iter().take(8) {
-        writeln!(
-            md,
-            "| {:.2} | {} | {} | {} | {} | {} |",
-            s.us, rec[s.scenario].sc.name, s.step, s.obstacles, s.iterations, s.qps
-        )
-        .unwrap();
+    for (title, samples) in [
+        ("ROCMPC f64", &roc64),
+        ("ROCMPC f32", &roc32),
+        ("enumerated MPC f64", &mpc64),
+    ] {
+        // Distinct steps, each at the slowest of its replays: which inputs are slow, not
+        // how often one slow input was timed.
+        let mut slow = samples.clone();
+        slow.sort_by(|a, b| b.us.total_cmp(&a.us));
+        let mut seen = std::collections::HashSet::new();
+        slow.retain(|s| seen.insert((s.scenario, s.step)));
+        writeln!(md, "## Slowest {title} steps (distinct steps, slowest replay)\n\n| us | scenario | step | obstacles | iterations | QPs |\n|---|---|---|---|---|---|").unwrap();
+        for s in slow.iter().take(6) {
+            writeln!(
+                md,
+                "| {:.2} | {} | {} | {} | {} | {} |",
+                s.us, rec[s.scenario].sc.name, s.step, s.obstacles, s.iterations, s.qps
+            )
+            .unwrap();
+        }
+        writeln!(md).unwrap();
     }
-    writeln!(md, "\n## Scaling (synthetic: obstacles every 30 m from 40 m ahead, alternating lanes, 15 m/s; host 25 m/s)\n\n| N | obstacles | ROCMPC p50 [us] | ROCMPC p99 [us] | MPC p50 [us] | MPC p99 [us] | MPC / ROCMPC (p50) |\n|---|---|---|---|---|---|---|").unwrap();
+    writeln!(md, "## Scaling (synthetic: obstacles every 30 m from 40 m ahead, alternating lanes, 15 m/s; host 25 m/s)\n\n| N | obstacles | ROCMPC p50 [us] | ROCMPC p99 [us] | MPC p50 [us] | MPC p99 [us] | MPC / ROCMPC (p50) |\n|---|---|---|---|---|---|---|").unwrap();
     for (n, k, (rp50, rp99, mp50, mp99)) in &scaling {
         writeln!(
             md,
