@@ -232,13 +232,19 @@ fn stats(name: &str, s: &[Sample], allocations: Option<usize>, base: Option<&[Sa
             }
         }
     }
+    // Timings are whole nanoseconds and ratios are not meaningful past three digits: the JSON
+    // carries what was measured, not binary-fraction noise (8.719999999999999).
+    let ns = |us: f64| (us * 1e3).round() / 1e3;
+    for r in ratios.values_mut() {
+        *r = (*r * 1e3).round() / 1e3;
+    }
     Stats {
         name: name.to_string(),
         steps: s.len(),
-        p50_us: pct(&all, 0.5),
-        p99_us: pct(&all, 0.99),
-        p999_us: pct(&all, 0.999),
-        max_us: all.last().copied().unwrap_or(f64::NAN),
+        p50_us: ns(pct(&all, 0.5)),
+        p99_us: ns(pct(&all, 0.99)),
+        p999_us: ns(pct(&all, 0.999)),
+        max_us: ns(all.last().copied().unwrap_or(f64::NAN)),
         allocations,
         ratios,
     }
