@@ -223,7 +223,7 @@ pub trait Planner<T: Real, const N: usize, const M: usize> {
     ///
     /// # Errors
     /// [`InputError::NonFinite`] or [`InputError::OutOfRange`] naming
-    /// [`Field::AppliedAs`](crate::input::Field::AppliedAs), `AppliedAd` (beyond 20 m/s^2)
+    /// [`Field::AppliedAs`], `AppliedAd` (beyond 20 m/s^2)
     /// or `AppliedSince` (beyond 1e9 s, the range of `Scene::time`). The planner is then
     /// reset as by [`reset`](Planner::reset).
     fn reset_from(&mut self, applied: Control<T>, since: T) -> Result<(), InputError>;
