@@ -13,6 +13,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
+use std::fmt::Debug;
 use std::time::Duration;
 
 /// The transport: processes on one machine.
@@ -102,8 +103,60 @@ impl Bridge {
             .map_err(ice("create node"))
     }
 
+    fn path(&self, topic: &str) -> String {
+        format!("{}/rocmpc/{topic}", self.prefix)
+    }
+
     fn name(&self, topic: &str) -> Result<ServiceName, BridgeError> {
-        ServiceName::new(&format!("{}/rocmpc/{topic}", self.prefix)).map_err(ice("service name"))
+        ServiceName::new(&self.path(topic)).map_err(ice("service name"))
+    }
+
+    /// The error of a service that would not open, naming it in full.
+    fn open_failed(&self, topic: &str, e: impl Debug) -> BridgeError {
+        BridgeError::Iceoryx {
+            what: "open service",
+            detail: format!("{}: {e:?}", self.path(topic)),
+        }
+    }
+
+    /// A publish-subscribe service of this bridge; every one is opened with the same
+    /// capacities, so any process may be the first to create it.
+    fn topic<P: Debug + IceoryxSend + ZeroCopySend>(
+        &self,
+        node: &Node<Ipc>,
+        topic: &'static str,
+        buffer: usize,
+        history: usize,
+    ) -> Result<publish_subscribe::PortFactory<Ipc, P, ()>, BridgeError> {
+        node.service_builder(&self.name(topic)?)
+            .publish_subscribe::<P>()
+            .subscriber_max_buffer_size(buffer)
+            .history_size(history)
+            .enable_safe_overflow(true)
+            .max_publishers(4)
+            .max_subscribers(4)
+            .max_nodes(8)
+            .open_or_create()
+            .map_err(|e| self.open_failed(topic, e))
+    }
+
+    /// An event service of this bridge, with `deadline` when its listener monitors one.
+    fn events(
+        &self,
+        node: &Node<Ipc>,
+        topic: &'static str,
+        deadline: Option<Duration>,
+    ) -> Result<event::PortFactory<Ipc>, BridgeError> {
+        let mut builder = node.service_builder(&self.name(topic)?).event();
+        if let Some(d) = deadline {
+            builder = builder.deadline(d);
+        }
+        builder
+            .max_notifiers(4)
+            .max_listeners(4)
+            .max_nodes(8)
+            .open_or_create()
+            .map_err(|e| self.open_failed(topic, e))
     }
 
     /// The sensor-frame service.
@@ -114,16 +167,7 @@ impl Bridge {
         &self,
         node: &Node<Ipc>,
     ) -> Result<publish_subscribe::PortFactory<Ipc, SensorFrame, ()>, BridgeError> {
-        node.service_builder(&self.name("sensor")?)
-            .publish_subscribe::<SensorFrame>()
-            .subscriber_max_buffer_size(BUFFER)
-            .history_size(0)
-            .enable_safe_overflow(true)
-            .max_publishers(4)
-            .max_subscribers(4)
-            .max_nodes(8)
-            .open_or_create()
-            .map_err(ice("open sensor service"))
+        self.topic(node, "sensor", BUFFER, 0)
     }
 
     /// The event service perception notifies after every frame; its deadline is the node's.
@@ -135,14 +179,7 @@ impl Bridge {
         node: &Node<Ipc>,
         deadline: Duration,
     ) -> Result<event::PortFactory<Ipc>, BridgeError> {
-        node.service_builder(&self.name("sensor-event")?)
-            .event()
-            .deadline(deadline)
-            .max_notifiers(4)
-            .max_listeners(4)
-            .max_nodes(8)
-            .open_or_create()
-            .map_err(ice("open sensor event service"))
+        self.events(node, "sensor-event", Some(deadline))
     }
 
     /// The event service the node notifies after every plan.
@@ -150,13 +187,7 @@ impl Bridge {
     /// # Errors
     /// [`BridgeError::Iceoryx`].
     pub fn plan_event(&self, node: &Node<Ipc>) -> Result<event::PortFactory<Ipc>, BridgeError> {
-        node.service_builder(&self.name("plan-event")?)
-            .event()
-            .max_notifiers(4)
-            .max_listeners(4)
-            .max_nodes(8)
-            .open_or_create()
-            .map_err(ice("open plan event service"))
+        self.events(node, "plan-event", None)
     }
 
     /// The plan-frame service.
@@ -167,19 +198,10 @@ impl Bridge {
         &self,
         node: &Node<Ipc>,
     ) -> Result<publish_subscribe::PortFactory<Ipc, PlanFrame, ()>, BridgeError> {
-        node.service_builder(&self.name("plan")?)
-            .publish_subscribe::<PlanFrame>()
-            .subscriber_max_buffer_size(BUFFER)
-            .history_size(0)
-            .enable_safe_overflow(true)
-            .max_publishers(4)
-            .max_subscribers(4)
-            .max_nodes(8)
-            .open_or_create()
-            .map_err(ice("open plan service"))
+        self.topic(node, "plan", BUFFER, 0)
     }
 
-    /// The health service (once a second).
+    /// The health service (once a second; the latest sample kept for late subscribers).
     ///
     /// # Errors
     /// [`BridgeError::Iceoryx`].
@@ -187,16 +209,7 @@ impl Bridge {
         &self,
         node: &Node<Ipc>,
     ) -> Result<publish_subscribe::PortFactory<Ipc, HealthFrame, ()>, BridgeError> {
-        node.service_builder(&self.name("health")?)
-            .publish_subscribe::<HealthFrame>()
-            .subscriber_max_buffer_size(8)
-            .history_size(1)
-            .enable_safe_overflow(true)
-            .max_publishers(4)
-            .max_subscribers(4)
-            .max_nodes(8)
-            .open_or_create()
-            .map_err(ice("open health service"))
+        self.topic(node, "health", 8, 1)
     }
 }
 
