@@ -12,6 +12,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // a harness that cannot run should stop
 
 use plotters::prelude::*;
+use rocmpc_core::planner::Problems;
 use rocmpc_core::{
     AxisState, Cast, Dimensions, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Road,
     Rocmpc, Scene, Settings, Target,
@@ -262,6 +263,65 @@ fn roc64_every(roc64: &[Sample], osqp: &[Sample]) -> Vec<Sample> {
         .collect()
 }
 
+/// One replayed step handed to a pass over the ROCMPC QPs: the planner, the QPs it is about
+/// to solve for this step, and where the step is.
+struct QpStep<'a> {
+    planner: &'a Rocmpc<f64, N, CAPACITY>,
+    problems: &'a Problems<f64, N, CAPACITY>,
+    recorded: &'a Recorded,
+    scenario: usize,
+    step: usize,
+    obstacles: usize,
+}
+
+impl QpStep<'_> {
+    /// A sample of `us` for this step's two axis QPs.
+    fn sample(&self, us: f64) -> Sample {
+        Sample {
+            us,
+            family: self.recorded.sc.family,
+            scenario: self.scenario,
+            step: self.step,
+            obstacles: self.obstacles,
+            iterations: 0,
+            qps: 2,
+            in_range: 0,
+        }
+    }
+}
+
+/// Replay every recorded step through ROCMPC f64, handing the QPs of every step (every
+/// fourth in quick mode), taken before the step is planned, to `visit`: the other solvers
+/// get exactly the problems ROCMPC solves in its own loop.
+fn replay_qps(rec: &[Recorded], quick: bool, mut visit: impl FnMut(&QpStep<'_>)) {
+    let stride = if quick { 4 } else { 1 };
+    for (si, r) in rec.iter().enumerate() {
+        let mut planner = Rocmpc::<f64, N, CAPACITY>::new(sim::settings(&r.sc)).unwrap();
+        for step in 0..r.scenes.len() {
+            let (time, ego, obstacles, road, target) = conv64(r, step);
+            let scene = Scene {
+                time,
+                ego,
+                road,
+                target,
+                obstacles: &obstacles,
+            };
+            if step % stride == 0 {
+                let problems = planner.problems(&scene).unwrap();
+                visit(&QpStep {
+                    planner: &planner,
+                    problems: &problems,
+                    recorded: r,
+                    scenario: si,
+                    step,
+                    obstacles: obstacles.len(),
+                });
+            }
+            planner.plan(&scene).unwrap();
+        }
+    }
+}
+
 /// OSQP the way a user would run it: one problem per axis, set up once with the constant
 /// Hessian and rows, then per step new linear term and bounds, warm-started.
 #[cfg(feature = "osqp")]
@@ -299,64 +359,44 @@ fn osqp_pass(rec: &[Recorded], quick: bool) -> (Vec<Sample>, (f64, usize)) {
     }
     let mut out = Vec::new();
     let (mut worst, mut verdicts) = (0.0f64, 0usize);
-    for (si, r) in rec.iter().enumerate() {
-        let mut planner = Rocmpc::<f64, N, CAPACITY>::new(sim::settings(&r.sc)).unwrap();
-        let mut problems: Option<[osqp::Problem; 2]> = None;
-        let stride = if quick { 4 } else { 1 };
-        for step in 0..r.scenes.len() {
-            let (time, ego, obstacles, road, target) = conv64(r, step);
-            let scene = Scene {
-                time,
-                ego,
-                road,
-                target,
-                obstacles: &obstacles,
-            };
-            let pr = planner.problems(&scene).unwrap();
-            let (lon, lat) = planner.axes();
-            let probs = problems.get_or_insert_with(|| [setup(lon, &pr.lon), setup(lat, &pr.lat)]);
-            if step % stride == 0 {
-                let mut total = 0.0;
-                for (k, (axis, data)) in [(lon, &pr.lon), (lat, &pr.lat)].into_iter().enumerate() {
-                    let (l, u) = bounds(data);
-                    let t0 = Instant::now();
-                    probs[k].update_lin_cost(&data.f);
-                    probs[k].update_bounds(&l, &u);
-                    let status = probs[k].solve();
-                    total += t0.elapsed().as_secs_f64() * 1e6;
-                    let ours = crosscheck::in_house(axis, data);
-                    match status {
-                        osqp::Status::Solved(sol) | osqp::Status::SolvedInaccurate(sol) => {
-                            if ours.status == crosscheck::Verdict::Solved {
-                                worst = worst.max(
-                                    (sol.obj_val() - ours.objective).abs()
-                                        / ours.objective.abs().max(1.0),
-                                );
-                            } else {
-                                verdicts += 1;
-                            }
-                        }
-                        osqp::Status::PrimalInfeasible(_)
-                        | osqp::Status::PrimalInfeasibleInaccurate(_) => {
-                            verdicts += usize::from(ours.status != crosscheck::Verdict::Infeasible);
-                        }
-                        _ => verdicts += 1,
+    // One OSQP problem per axis and scenario, set up at its first step, then updated.
+    let mut problems: Option<(usize, [osqp::Problem; 2])> = None;
+    replay_qps(rec, quick, |s| {
+        let pr = s.problems;
+        let (lon, lat) = s.planner.axes();
+        if problems.as_ref().is_none_or(|(si, _)| *si != s.scenario) {
+            problems = Some((s.scenario, [setup(lon, &pr.lon), setup(lat, &pr.lat)]));
+        }
+        let Some((_, probs)) = problems.as_mut() else {
+            return;
+        };
+        let mut total = 0.0;
+        for (k, (axis, data)) in [(lon, &pr.lon), (lat, &pr.lat)].into_iter().enumerate() {
+            let (l, u) = bounds(data);
+            let t0 = Instant::now();
+            probs[k].update_lin_cost(&data.f);
+            probs[k].update_bounds(&l, &u);
+            let status = probs[k].solve();
+            total += t0.elapsed().as_secs_f64() * 1e6;
+            let ours = crosscheck::in_house(axis, data);
+            match status {
+                osqp::Status::Solved(sol) | osqp::Status::SolvedInaccurate(sol) => {
+                    if ours.status == crosscheck::Verdict::Solved {
+                        worst = worst.max(
+                            (sol.obj_val() - ours.objective).abs() / ours.objective.abs().max(1.0),
+                        );
+                    } else {
+                        verdicts += 1;
                     }
                 }
-                out.push(Sample {
-                    us: total,
-                    family: r.sc.family,
-                    scenario: si,
-                    step,
-                    obstacles: obstacles.len(),
-                    iterations: 0,
-                    qps: 2,
-                    in_range: 0,
-                });
+                osqp::Status::PrimalInfeasible(_) | osqp::Status::PrimalInfeasibleInaccurate(_) => {
+                    verdicts += usize::from(ours.status != crosscheck::Verdict::Infeasible);
+                }
+                _ => verdicts += 1,
             }
-            planner.plan(&scene).unwrap();
         }
-    }
+        out.push(s.sample(total));
+    });
     eprintln!("  osqp: {} steps", out.len());
     (out, (worst, verdicts))
 }
@@ -486,58 +526,39 @@ fn tinympc_pass(rec: &[Recorded], quick: bool) -> (Vec<Sample>, TinyOutcome) {
     let mut out = Vec::new();
     let mut o = TinyOutcome::default();
     let (mut costs, mut violations) = (Vec::new(), Vec::new());
-    for (si, r) in rec.iter().enumerate() {
-        let mut planner = Rocmpc::<f64, N, CAPACITY>::new(sim::settings(&r.sc)).unwrap();
-        let (lon, lat) = planner.axes();
-        let mut axes = [axis_of(lon), axis_of(lat)];
-        let stride = if quick { 4 } else { 1 };
-        for step in 0..r.scenes.len() {
-            let (time, ego, obstacles, road, target) = conv64(r, step);
-            let scene = Scene {
-                time,
-                ego,
-                road,
-                target,
-                obstacles: &obstacles,
-            };
-            if step % stride == 0 {
-                let pr = planner.problems(&scene).unwrap();
-                let (lon, lat) = planner.axes();
-                let mut total = 0.0;
-                for (k, (qp, data, st)) in
-                    [(lon, &pr.lon, &pr.lon_step), (lat, &pr.lat, &pr.lat_step)]
-                        .into_iter()
-                        .enumerate()
-                {
-                    let ours = crosscheck::in_house(qp, data);
-                    if ours.status != crosscheck::Verdict::Solved {
-                        o.infeasible_skipped += 1;
-                        continue;
-                    }
-                    let t0 = Instant::now();
-                    let (u, converged) = solve(&mut axes[k], qp, st);
-                    total += t0.elapsed().as_secs_f64() * 1e6;
-                    o.qps += 1;
-                    o.max_iters += usize::from(!converged);
-                    let optimum = ours.objective + data.c;
-                    let excess = (qp.cost(data, &u) - optimum) / optimum.abs().max(1.0);
-                    costs.push(excess);
-                    violations.push(qp.violation(data, &u));
-                }
-                out.push(Sample {
-                    us: total,
-                    family: r.sc.family,
-                    scenario: si,
-                    step,
-                    obstacles: obstacles.len(),
-                    iterations: 0,
-                    qps: 2,
-                    in_range: 0,
-                });
-            }
-            planner.plan(&scene).unwrap();
+    // One solver per axis and scenario, warm across its steps.
+    let mut axes: Option<(usize, [Axis; 2])> = None;
+    replay_qps(rec, quick, |s| {
+        let pr = s.problems;
+        let (lon, lat) = s.planner.axes();
+        if axes.as_ref().is_none_or(|(si, _)| *si != s.scenario) {
+            axes = Some((s.scenario, [axis_of(lon), axis_of(lat)]));
         }
-    }
+        let Some((_, axes)) = axes.as_mut() else {
+            return;
+        };
+        let mut total = 0.0;
+        for (k, (qp, data, st)) in [(lon, &pr.lon, &pr.lon_step), (lat, &pr.lat, &pr.lat_step)]
+            .into_iter()
+            .enumerate()
+        {
+            let ours = crosscheck::in_house(qp, data);
+            if ours.status != crosscheck::Verdict::Solved {
+                o.infeasible_skipped += 1;
+                continue;
+            }
+            let t0 = Instant::now();
+            let (u, converged) = solve(&mut axes[k], qp, st);
+            total += t0.elapsed().as_secs_f64() * 1e6;
+            o.qps += 1;
+            o.max_iters += usize::from(!converged);
+            let optimum = ours.objective + data.c;
+            let excess = (qp.cost(data, &u) - optimum) / optimum.abs().max(1.0);
+            costs.push(excess);
+            violations.push(qp.violation(data, &u));
+        }
+        out.push(s.sample(total));
+    });
     let costs = sorted(costs.into_iter());
     let violations = sorted(violations.into_iter());
     o.worst_cost = costs.last().copied().unwrap_or(0.0);
@@ -708,51 +729,26 @@ fn main() {
     let mut clar = Vec::new();
     let mut disagreements = 0usize;
     let mut inhouse_qp = Vec::new();
-    for (si, r) in rec.iter().enumerate() {
-        let mut planner = Rocmpc::<f64, N, CAPACITY>::new(sim::settings(&r.sc)).unwrap();
-        let stride = if quick { 4 } else { 1 };
-        for step in 0..r.scenes.len() {
-            let (time, ego, obstacles, road, target) = conv64(r, step);
-            let scene = Scene {
-                time,
-                ego,
-                road,
-                target,
-                obstacles: &obstacles,
-            };
-            if step % stride == 0 {
-                let pr = planner.problems(&scene).unwrap();
-                let (lon, lat) = planner.axes();
-                let mut total = 0.0;
-                let mut ours_total = 0.0;
-                for (axis, data) in [(lon, &pr.lon), (lat, &pr.lat)] {
-                    let dense = DenseQp::from_axis(axis, data);
-                    let t0 = Instant::now();
-                    let theirs = crosscheck::clarabel(&dense);
-                    total += t0.elapsed().as_secs_f64() * 1e6;
-                    let t1 = Instant::now();
-                    let ours = crosscheck::in_house(axis, data);
-                    ours_total += t1.elapsed().as_secs_f64() * 1e6;
-                    if !Deviation::of(&ours, &theirs).ok() {
-                        disagreements += 1;
-                    }
-                }
-                let mk = |us| Sample {
-                    us,
-                    family: r.sc.family,
-                    scenario: si,
-                    step,
-                    obstacles: obstacles.len(),
-                    iterations: 0,
-                    qps: 2,
-                    in_range: 0,
-                };
-                clar.push(mk(total));
-                inhouse_qp.push(mk(ours_total));
+    replay_qps(&rec, quick, |s| {
+        let pr = s.problems;
+        let (lon, lat) = s.planner.axes();
+        let mut total = 0.0;
+        let mut ours_total = 0.0;
+        for (axis, data) in [(lon, &pr.lon), (lat, &pr.lat)] {
+            let dense = DenseQp::from_axis(axis, data);
+            let t0 = Instant::now();
+            let theirs = crosscheck::clarabel(&dense);
+            total += t0.elapsed().as_secs_f64() * 1e6;
+            let t1 = Instant::now();
+            let ours = crosscheck::in_house(axis, data);
+            ours_total += t1.elapsed().as_secs_f64() * 1e6;
+            if !Deviation::of(&ours, &theirs).ok() {
+                disagreements += 1;
             }
-            planner.plan(&scene).unwrap();
         }
-    }
+        clar.push(s.sample(total));
+        inhouse_qp.push(s.sample(ours_total));
+    });
     if disagreements > 0 {
         failures.push(format!(
             "clarabel disagrees with the in-house solver on {disagreements} QPs"
