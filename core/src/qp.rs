@@ -406,6 +406,22 @@ mod tests {
         .expect("positive definite")
     }
 
+    /// A lateral step on a two-lane road tracking the right lane's centre, from `z0` with
+    /// `a_prev` in force.
+    fn lane_step<T: Real>(z0: AxisState<T>, a_prev: T) -> AxisStep<T, N> {
+        AxisStep {
+            z0,
+            a_prev,
+            p_ref: [T::lit(1.5); N],
+            v_ref: [T::zero(); N],
+            p_lo: [T::lit(0.9); N],
+            p_hi: [T::lit(5.1); N],
+            a_lo: T::lit(-1.98),
+            a_hi: T::lit(1.98),
+            first_rate: T::one(),
+        }
+    }
+
     /// A lateral step of the planner's shape: a lane-centre reference, a box that forces a
     /// pass on the left from a random step on, random initial state.
     fn random_step(rng: &mut Rng) -> AxisStep<f64, N> {
@@ -414,17 +430,7 @@ mod tests {
         let start = (rng.next() * N as f64) as usize;
         let stop = (start + 1 + (rng.next() * 8.0) as usize).min(N);
         let edge = rng.range(2.5, 4.5);
-        let mut st = AxisStep {
-            z0: AxisState { p: d0, v: vd0 },
-            a_prev: rng.range(-1.0, 1.0),
-            p_ref: [1.5; N],
-            v_ref: [0.0; N],
-            p_lo: [0.9; N],
-            p_hi: [5.1; N],
-            a_lo: -1.98,
-            a_hi: 1.98,
-            first_rate: 1.0,
-        };
+        let mut st = lane_step(AxisState { p: d0, v: vd0 }, rng.range(-1.0, 1.0));
         for k in start..stop {
             st.p_lo[k] = edge;
         }
@@ -579,17 +585,7 @@ mod tests {
         let qp = lateral_qp::<f32>();
         let mut ws = WorkingSet::default();
         for tiny in [2e-38_f32, -5e-37, 3e-30, 1e-21] {
-            let st = AxisStep {
-                z0: AxisState { p: 1.5, v: tiny },
-                a_prev: -tiny,
-                p_ref: [1.5; N],
-                v_ref: [0.0; N],
-                p_lo: [0.9; N],
-                p_hi: [5.1; N],
-                a_lo: -1.98,
-                a_hi: 1.98,
-                first_rate: 1.0,
-            };
+            let st = lane_step(AxisState { p: 1.5, v: tiny }, -tiny);
             let data = qp.data(&st);
             assert!(
                 data.f.iter().all(|x| !x.is_subnormal()),

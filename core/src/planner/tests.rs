@@ -208,18 +208,11 @@ fn a_planner_called_faster_than_ts_reads_its_previous_plan_between_points() {
     let mut e0 = ego(22.0);
     e0.d.v = 0.3;
     let sc = |time: f64, ego: EgoState<f64>| Scene {
-        time,
-        ego,
-        road: Road {
-            lanes: 2,
-            lane_width: 3.0,
-            curvature: 0.0,
-        },
         target: Target {
             lane: 0,
             speed: 27.0,
         },
-        obstacles: &[],
+        ..scene_with(time, ego, &[])
     };
     let first = p.plan(&sc(0.0, e0)).unwrap();
     let dt = 0.025;
@@ -360,21 +353,15 @@ fn f32_planner_follows_the_f64_planner_closely() {
     let mut steered = 0;
     for step in 0..120 {
         let t = step as f64 * 0.25;
-        let plan64 = p64.plan(&scene_with(t, ego64, &obs64)).unwrap();
+        let scene64 = scene_with(t, ego64, &obs64);
+        let plan64 = p64.plan(&scene64).unwrap();
         // The f32 planner sees the same state, rounded.
         let obs32: [Obstacle<f32>; 1] = [obs64[0].cast()];
         let scene32 = Scene {
             time: t as f32,
             ego: ego64.cast(),
-            road: Road {
-                lanes: 2,
-                lane_width: 3.0f32,
-                curvature: 0.0,
-            },
-            target: Target {
-                lane: 0,
-                speed: 22.0f32,
-            },
+            road: scene64.road.cast(),
+            target: scene64.target.cast(),
             obstacles: &obs32,
         };
         let plan32 = p32.plan(&scene32).unwrap();
