@@ -8,12 +8,16 @@
 #![deny(missing_docs)]
 
 pub mod comfort;
+pub mod commonroad;
 pub mod crosscheck;
 pub mod geometry;
 pub mod output;
 pub mod plant;
 pub mod plot;
 pub mod report;
+pub mod road_frame;
 pub mod scenario;
 pub mod sim;
+pub mod traffic;
+pub mod traffic_report;
 pub mod xcheck;

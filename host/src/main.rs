@@ -4,7 +4,7 @@
 use clap::{Parser, Subcommand};
 use rocmpc_host::plant::PlantKind;
 use rocmpc_host::sim::{self, Controller, Options};
-use rocmpc_host::{output, report, scenario, xcheck};
+use rocmpc_host::{output, report, scenario, traffic_report, xcheck};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -24,6 +24,23 @@ enum Controllers {
     Rocmpc,
     Mpc,
     Both,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Plants {
+    Linear,
+    Bicycle,
+    Both,
+}
+
+impl Controllers {
+    fn list(self) -> Vec<Controller> {
+        match self {
+            Controllers::Rocmpc => vec![Controller::Rocmpc],
+            Controllers::Mpc => vec![Controller::Mpc],
+            Controllers::Both => vec![Controller::Rocmpc, Controller::Mpc],
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -52,6 +69,26 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out/report")]
         out: PathBuf,
+    },
+    /// Recorded traffic: insert the ego in place of each recorded car of each CommonRoad file
+    /// in turn and drive it with the planners; writes summary.json, traffic.md, traces of
+    /// at-fault collisions and a plot per scenario.
+    Traffic {
+        /// CommonRoad files (.xml or .xml.gz).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long, default_value = "out/traffic")]
+        out: PathBuf,
+        /// Controller(s).
+        #[arg(long, value_enum, default_value = "both")]
+        controller: Controllers,
+        /// Plant(s).
+        #[arg(long, value_enum, default_value = "both")]
+        plant: Plants,
+        /// Run only shard K of N (K/N, 1-based), for array jobs.
+        #[arg(long, default_value = "1/1", value_parser = rocmpc_host::traffic_report::parse_shard)]
+        shard: (usize, usize),
     },
     /// Solve QPs from the shipped scenarios and perturbations with both solvers; non-zero
     /// exit when any case is outside tolerance.
@@ -102,11 +139,7 @@ fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
             crosscheck,
         } => {
             let sc = scenario::resolve(&name)?;
-            let controllers = match controller {
-                Controllers::Rocmpc => vec![Controller::Rocmpc],
-                Controllers::Mpc => vec![Controller::Mpc],
-                Controllers::Both => vec![Controller::Rocmpc, Controller::Mpc],
-            };
+            let controllers = controller.list();
             let mut summaries = Vec::new();
             let mut failed = false;
             for c in controllers {
@@ -140,6 +173,35 @@ fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
             report::write(&out)?;
             println!("wrote {}", out.join("report.md").display());
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Traffic {
+            files,
+            out,
+            controller,
+            plant,
+            shard,
+        } => {
+            let opt = traffic_report::Options {
+                controllers: controller.list(),
+                plants: match plant {
+                    Plants::Linear => vec![PlantKind::Linear],
+                    Plants::Bicycle => vec![PlantKind::Bicycle],
+                    Plants::Both => vec![PlantKind::Linear, PlantKind::Bicycle],
+                },
+                shard,
+            };
+            let batch = traffic_report::run_batch(&files, &opt);
+            for u in &batch.unreadable {
+                eprintln!("rocmpc traffic: not run: {}: {}", u.file, u.error);
+            }
+            let totals = traffic_report::write(&out, &batch, &opt)?;
+            print!("{}", traffic_report::totals_table(&totals));
+            println!("wrote {}", out.join("traffic.md").display());
+            Ok(if batch.recordings.is_empty() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            })
         }
         Command::Crosscheck { cases, seed, dump } => {
             let ok = xcheck::run(cases, seed, dump.as_deref())?;
