@@ -47,6 +47,10 @@ pub enum Side {
     Behind,
     /// Stay ahead of it.
     Ahead,
+    /// It follows the host in the host's lane (its centre behind the host's, the footprints
+    /// overlapping across the road): as in RSS, the follower answers for the gap, so it
+    /// constrains nothing and the host brakes only as hard as what is ahead requires.
+    Followed,
 }
 
 /// The box of every step of the horizon.
@@ -84,6 +88,8 @@ pub struct Tube<T, const N: usize> {
     /// The lateral safety margin included in `d_lo` / `d_hi`: without it the tube is the
     /// hard set where footprints overlap.
     pub margin_d: T,
+    /// The longitudinal safety margin included in `s_lo` / `s_hi`.
+    pub margin_s: T,
 }
 
 /// Safety margins and the box's initial size (section 2.4, Fig. 5).
@@ -125,6 +131,7 @@ impl<T: Real, const N: usize> Tube<T, N> {
             d_lo: [T::zero(); N],
             d_hi: [T::zero(); N],
             margin_d: set.margin_width_factor * o.size.width,
+            margin_s: set.margin_length_factor * o.size.length,
         };
         let w = road.lane_width.to_f64();
         let top = f64::from(road.lanes.max(1) - 1);
@@ -153,6 +160,15 @@ impl<T: Real, const N: usize> Tube<T, N> {
             t.d_hi[k] = d + hd;
         }
         t
+    }
+
+    /// True when a host centre at `(s, d)` at step `k` makes the footprints overlap (the
+    /// tube without its margins).
+    pub fn hits(&self, k: usize, s: T, d: T) -> bool {
+        s > self.s_lo[k] + self.margin_s
+            && s < self.s_hi[k] - self.margin_s
+            && d > self.d_lo[k] + self.margin_d
+            && d < self.d_hi[k] - self.margin_d
     }
 
     /// Steps at which the longitudinal interval `[s_lo, s_hi]` of a box meets the tube.

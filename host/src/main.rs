@@ -90,6 +90,15 @@ enum Command {
         #[arg(long, default_value = "1/1", value_parser = rocmpc_host::traffic_report::parse_shard)]
         shard: (usize, usize),
     },
+    /// Replay a trace written by `traffic` through a fresh planner and print each step's
+    /// status, sides and control.
+    Replay {
+        /// The trace (JSON).
+        trace: PathBuf,
+        /// Controller (default: the trace's).
+        #[arg(long, value_enum)]
+        controller: Option<Controllers>,
+    },
     /// Solve QPs from the shipped scenarios and perturbations with both solvers; non-zero
     /// exit when any case is outside tolerance.
     Crosscheck {
@@ -202,6 +211,39 @@ fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
             } else {
                 ExitCode::SUCCESS
             })
+        }
+        Command::Replay { trace, controller } => {
+            let text = std::fs::read_to_string(&trace)?;
+            let tr: rocmpc_host::traffic::Trace = serde_json::from_str(&text)
+                .map_err(|e| format!("{}: {e}", trace.display()))?;
+            let c = match controller {
+                Some(Controllers::Mpc) => Controller::Mpc,
+                Some(_) => Controller::Rocmpc,
+                None => tr.controller,
+            };
+            for r in rocmpc_host::traffic::replay(&tr, c)? {
+                let e = r.record.ego;
+                print!(
+                    "step {:>3} t {:>6.2} ego s {:>7.2} v {:>5.2} d {:>5.2} vd {:>5.2} | recorded {:<24}",
+                    r.record.step, r.record.time, e[0], e[1], e[2], e[3], r.record.status
+                );
+                match r.plan {
+                    Ok(p) => {
+                        print!(
+                            " | now {:<24} u ({:>5.2}, {:>5.2}) sides",
+                            format!("{:?}", p.status).to_lowercase(),
+                            p.control.a_s,
+                            p.control.a_d
+                        );
+                        for (id, side) in &p.sides {
+                            print!(" {id}:{side:?}");
+                        }
+                        println!();
+                    }
+                    Err(err) => println!(" | refused: {err}"),
+                }
+            }
+            Ok(ExitCode::SUCCESS)
         }
         Command::Crosscheck { cases, seed, dump } => {
             let ok = xcheck::run(cases, seed, dump.as_deref())?;

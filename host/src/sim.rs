@@ -20,7 +20,7 @@ pub const DT: f64 = 0.0025;
 pub const RECORD_EVERY: usize = 10;
 
 /// Which planner drives the host.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Controller {
     /// ROCMPC (eq. 5).
@@ -328,6 +328,7 @@ pub fn run(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
 fn status_name(s: PlanStatus) -> &'static str {
     match s {
         PlanStatus::Solved => "solved",
+        PlanStatus::Continued(_) => "continued",
         PlanStatus::Fallback(_) => "fallback",
     }
 }

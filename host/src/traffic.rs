@@ -349,7 +349,7 @@ pub struct Collision {
 }
 
 /// What the planner saw at one step, for traces that reproduce a run.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct SceneRecord {
     /// Planning step.
     pub step: usize,
@@ -357,14 +357,96 @@ pub struct SceneRecord {
     pub time: f64,
     /// Ego `(s, v_s, d, v_d)`.
     pub ego: [f64; 4],
-    /// Road curvature given to the planner, 1/m.
-    pub curvature: f64,
+    /// Road `(lanes, lane width, curvature)` given to the planner.
+    pub road: (u8, f64, f64),
+    /// Target `(lane, speed)`.
+    pub target: (u8, f64),
     /// Obstacles `(id, length, width, s, v_s, d, v_d)`.
     pub obstacles: Vec<(u32, f64, f64, f64, f64, f64, f64)>,
     /// `solved` or `fallback`.
-    pub status: &'static str,
+    pub status: String,
     /// The control commanded `(a_s, a_d)`.
     pub control: [f64; 2],
+}
+
+/// A trace of a run, as `rocmpc traffic` writes it for an at-fault collision.
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
+pub struct Trace {
+    /// Scenario.
+    pub scenario: String,
+    /// The recorded car the ego replaced.
+    pub replaced: u32,
+    /// Controller.
+    pub controller: Controller,
+    /// Plant.
+    pub plant: PlantKind,
+    /// The ego's footprint `(length, width)`.
+    pub host: (f64, f64),
+    /// Every planning step's scene up to the collision.
+    pub scenes: Vec<SceneRecord>,
+}
+
+/// One step of a replayed trace.
+#[derive(Clone, Debug)]
+pub struct Replayed {
+    /// The recorded step.
+    pub record: SceneRecord,
+    /// What the planner answers now.
+    pub plan: Result<rocmpc_core::Plan<f64, HORIZON, CAPACITY>, rocmpc_core::planner::InputError>,
+}
+
+/// Feed a trace's scenes, in order, to a fresh planner of `controller` (the memory matters:
+/// the same sequence gives the same plans).
+///
+/// # Errors
+/// [`TrafficError::Settings`] when the planner refuses the trace's footprint.
+pub fn replay(trace: &Trace, controller: Controller) -> Result<Vec<Replayed>, TrafficError> {
+    let host = Dimensions {
+        length: trace.host.0,
+        width: trace.host.1,
+    };
+    let mut p = planner(controller, settings_for(host))?;
+    let mut out = Vec::with_capacity(trace.scenes.len());
+    for r in &trace.scenes {
+        let obstacles: Vec<Obstacle<f64>> = r
+            .obstacles
+            .iter()
+            .map(|&(id, length, width, s, vs, d, vd)| Obstacle {
+                id,
+                size: Dimensions { length, width },
+                s: AxisState { p: s, v: vs },
+                d: AxisState { p: d, v: vd },
+            })
+            .collect();
+        let scene = Scene {
+            time: r.time,
+            ego: EgoState {
+                s: AxisState {
+                    p: r.ego[0],
+                    v: r.ego[1],
+                },
+                d: AxisState {
+                    p: r.ego[2],
+                    v: r.ego[3],
+                },
+            },
+            road: Road {
+                lanes: r.road.0,
+                lane_width: r.road.1,
+                curvature: r.road.2,
+            },
+            target: Target {
+                lane: r.target.0,
+                speed: r.target.1,
+            },
+            obstacles: &obstacles,
+        };
+        out.push(Replayed {
+            record: r.clone(),
+            plan: p.plan(&scene),
+        });
+    }
+    Ok(out)
 }
 
 /// One ego insertion's outcome.
@@ -380,8 +462,10 @@ pub struct TrafficRun {
     pub plant: PlantKind,
     /// Planning steps taken.
     pub steps: usize,
-    /// Steps that returned the fallback.
+    /// Steps that returned the minimal-risk fallback.
     pub fallback_steps: usize,
+    /// Steps that continued the last solved plan (no QP solved either).
+    pub continued_steps: usize,
     /// The first contact, if any (the run ends there).
     pub collision: Option<Collision>,
     /// The run ended because the planner refused a scene (e.g. the ego left the road).
@@ -405,6 +489,8 @@ pub struct TrafficRun {
     pub max_abs_lateral_accel: f64,
     /// Largest |longitudinal acceleration| felt, m/s^2.
     pub max_abs_longitudinal_accel: f64,
+    /// The ego's footprint `(length, width)`.
+    pub host: (f64, f64),
     /// Planning time per step, us.
     pub step_us: Percentiles,
     /// Every step's planning time, us (not in `summary.json`).
@@ -501,6 +587,7 @@ pub fn run(
         plant,
         steps: 0,
         fallback_steps: 0,
+        continued_steps: 0,
         collision: None,
         refused: None,
         hard_braking_required_s: 0.0,
@@ -512,6 +599,7 @@ pub fn run(
         comfort_score: 0.0,
         max_abs_lateral_accel: 0.0,
         max_abs_longitudinal_accel: 0.0,
+        host: (host.length, host.width),
         step_us: Percentiles::default(),
         step_times: Vec::new(),
         samples: Vec::new(),
@@ -543,23 +631,22 @@ pub fn run(
             }
         };
         out.steps += 1;
-        if plan.status != PlanStatus::Solved {
-            out.fallback_steps += 1;
+        match plan.status {
+            PlanStatus::Solved => {}
+            PlanStatus::Continued(_) => out.continued_steps += 1,
+            PlanStatus::Fallback(_) => out.fallback_steps += 1,
         }
         out.scenes.push(SceneRecord {
             step,
             time: t,
             ego: [now.ego.s.p, now.ego.s.v, now.ego.d.p, now.ego.d.v],
-            curvature: road.curvature,
+            road: (road.lanes, road.lane_width, road.curvature),
+            target: (target.lane, target.speed),
             obstacles: obstacles
                 .iter()
                 .map(|o| (o.id, o.size.length, o.size.width, o.s.p, o.s.v, o.d.p, o.d.v))
                 .collect(),
-            status: if plan.status == PlanStatus::Solved {
-                "solved"
-            } else {
-                "fallback"
-            },
+            status: format!("{:?}", plan.status).to_lowercase(),
             control: [plan.control.a_s, plan.control.a_d],
         });
         let reference = Reference {

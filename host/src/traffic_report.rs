@@ -95,8 +95,10 @@ pub struct Totals {
     pub refused: usize,
     /// Planning steps.
     pub steps: usize,
-    /// Fallback steps.
+    /// Minimal-risk fallback steps.
     pub fallback_steps: usize,
+    /// Steps that continued the last solved plan.
+    pub continued_steps: usize,
     /// Braking harder than 3 m/s^2 without a vehicle ahead requiring it, s (all runs).
     pub hard_braking_unrequired_s: f64,
     /// Runs with any such braking.
@@ -151,6 +153,7 @@ pub fn totals(runs: &[&TrafficRun], controller: Controller, plant: PlantKind) ->
         refused: rs.iter().filter(|r| r.refused.is_some()).count(),
         steps: rs.iter().map(|r| r.steps).sum(),
         fallback_steps: rs.iter().map(|r| r.fallback_steps).sum(),
+        continued_steps: rs.iter().map(|r| r.continued_steps).sum(),
         hard_braking_unrequired_s: rs.iter().map(|r| r.hard_braking_unrequired_s).sum(),
         runs_braking_unrequired: rs
             .iter()
@@ -292,12 +295,12 @@ fn f2(x: f64) -> String {
 /// The totals table, one row per controller and plant, as Markdown.
 pub fn totals_table(rows: &[Totals]) -> String {
     let mut s = String::from(
-        "| planner | runs | at fault | not at fault | refused | fallback steps | hard braking w/o reason (runs, s) | hard braking required (s) | min clearance (m) | median min headway (s) | distance vs driver | comfort | max abs a_lat | max abs a_lon | step p50 / p99 / max (us) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| planner | runs | at fault | not at fault | refused | fallback steps | continued steps | hard braking w/o reason (runs, s) | hard braking required (s) | min clearance (m) | median min headway (s) | distance vs driver | comfort | max abs a_lat | max abs a_lon | step p50 / p99 / max (us) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for t in rows {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} of {} ({:.2} %) | {}, {:.2} | {:.2} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.1} / {:.1} / {:.1} |",
+            "| {} | {} | {} | {} | {} | {} of {} ({:.2} %) | {} | {}, {:.2} | {:.2} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.1} / {:.1} / {:.1} |",
             name(t.controller, t.plant),
             t.runs,
             t.at_fault,
@@ -306,6 +309,7 @@ pub fn totals_table(rows: &[Totals]) -> String {
             t.fallback_steps,
             t.steps,
             100.0 * t.fallback_steps as f64 / t.steps.max(1) as f64,
+            t.continued_steps,
             t.runs_braking_unrequired,
             t.hard_braking_unrequired_s,
             t.hard_braking_required_s,
@@ -419,6 +423,7 @@ pub fn write(dir: &Path, batch: &Batch, opt: &Options) -> Result<Vec<Totals>, Bo
                 "replaced": r.replaced,
                 "controller": r.controller,
                 "plant": r.plant,
+                "host": r.host,
                 "collision": c,
                 "collision_step": r.scenes.len().saturating_sub(1),
                 "scenes": r.scenes,

@@ -64,6 +64,9 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
         // check (and no panic path) is left.
         let last = M.saturating_sub(1);
         for j in 0..f.obstacles.len().min(M) {
+            if f.followed[j] {
+                base[j] = Side::Followed;
+            }
             if f.braking[j] {
                 base[j] = Side::Behind;
             }

@@ -1,35 +1,76 @@
-//! The safe fallback: what the host does when no QP gives a plan.
+//! The fallbacks: what the host does when no QP gives a plan.
 //!
-//! Longitudinally, brake as hard as the limits allow, reaching `a_min` at the jerk limit
-//! and releasing to zero at standstill (never reversing). Laterally, cancel the lateral speed
-//! within the lateral acceleration and jerk limits, so the host holds its line instead of
-//! drifting. Closed form, O(N), finite for every validated input.
+//! [`minimal_risk`] is the planner's: brake only as hard as the nearest vehicle ahead in the
+//! host's path requires (at least gently, [`GENTLE`]), reaching that deceleration at the
+//! jerk limit and releasing to zero at standstill (never reversing); laterally, settle on the
+//! nearest lane centre (the lane held, or the one a lane change has mostly reached) within the
+//! lateral limits. A follower is not braked into: it answers for the gap (RSS), and a
+//! self-inflicted emergency stop is what got the host rear-ended in recorded traffic.
+//!
+//! [`safe_stop`] is for callers with no scene to plan (a missed deadline, a refused frame): it
+//! knows no obstacles, so it brakes at the limit and damps the lateral speed.
+//!
+//! Closed form, O(M + N), finite for every validated input.
 
-use super::{Frame, Settings};
+use super::{lateral_bounds, Frame, Settings};
 use crate::model::{Control, EgoState};
 use crate::real::Real;
 
-/// The fallback inputs from the frame's state.
-pub(crate) fn braking<T: Real, const N: usize, const M: usize>(
+/// The smallest deceleration of the minimal-risk fallback, m/s^2: with nothing ahead that
+/// asks for more, the host slows gently rather than hold a speed no plan vouches for.
+pub const GENTLE: f64 = 1.0;
+/// Gap the minimal-risk fallback keeps to a vehicle ahead at standstill, m.
+const STANDSTILL_GAP: f64 = 2.0;
+/// Gains of the lane hold: `a_d = K_P (d_lane - d) - K_D v_d` (critically damped at
+/// 0.7 rad/s, slow enough to stay within the lateral jerk limit).
+const K_P: f64 = 0.5;
+const K_D: f64 = 1.4;
+
+/// The minimal-risk fallback from the frame's state and obstacles.
+pub(crate) fn minimal_risk<T: Real, const N: usize, const M: usize>(
     set: &Settings<T>,
     f: &Frame<'_, T, N, M>,
 ) -> [Control<T>; N] {
+    let half = T::lit(0.5);
+    let mut need = T::lit(GENTLE);
+    for o in f.obstacles.iter().take(M) {
+        let rel = o.s.p - f.s0;
+        let beside = (o.d.p - f.ego.d.p).abs() >= half * (o.size.width + set.host.width);
+        if rel <= T::zero() || beside {
+            continue;
+        }
+        let gap = rel - half * (o.size.length + set.host.length) - T::lit(STANDSTILL_GAP);
+        let closing = f.ego.s.v - o.s.v;
+        if closing > T::zero() {
+            need = need.max(closing * closing / (T::lit(2.0) * gap.max(T::lit(0.5))));
+        }
+    }
+    let lon = &set.longitudinal_limits;
+    let a_target = (-need).max(lon.a_min);
+    let w = f.road.lane_width;
+    let top = T::lit(f64::from(f.road.lanes.max(1) - 1));
+    // The lane the host is in, or mostly in after a second more of its lateral motion.
+    let ahead = (f.ego.d.p + f.ego.d.v) / w - half;
+    let lane = T::lit(libm::round(ahead.to_f64())).max(T::zero()).min(top);
+    let lane_d = (lane + half) * w;
     stop(
         set,
         f.ego,
         f.a_prev,
         f.rate_fraction,
-        f.a_lat_lo,
-        f.a_lat_hi,
+        (f.a_lat_lo, f.a_lat_hi),
+        a_target,
+        Some(lane_d),
     )
 }
 
 /// The planner's fallback from a state alone, for a caller that has no scene it can plan
-/// this cycle (a missed deadline, a refused frame) but must still command something.
-/// `applied` is the control in force (the start of the jerk ramp), commanded `elapsed`
-/// seconds ago (the first step moves from it by at most `jerk * min(elapsed, ts)`);
-/// `curvature` is the road's, for the lateral acceleration the passenger feels. O(N), no
-/// allocation.
+/// this cycle (a missed deadline, a refused frame) but must still command something: brake
+/// at the limit, damp the lateral speed. `applied` is the control in force (the start of the
+/// jerk ramp), commanded `elapsed` seconds ago (the first step moves from it by at most
+/// `jerk * min(elapsed, ts)`); `curvature` is the road's, for the lateral acceleration the
+/// passenger feels. The lateral command never leaves the physical limit
+/// ([`Settings::lateral_physical_limit`]), whatever the curvature. O(N), no allocation.
 ///
 /// Non-finite inputs give zero controls rather than NaN: a caller in that state knows nothing
 /// better than to hold.
@@ -49,32 +90,34 @@ pub fn safe_stop<T: Real, const N: usize>(
     if !finite {
         return [Control::default(); N];
     }
-    let centripetal = ego.s.v * ego.s.v * curvature;
-    let ll = &settings.lateral_limits;
     let fraction = (elapsed / settings.ts).min(T::one()).max(T::zero());
     stop(
         settings,
         ego,
         applied,
         fraction,
-        ll.a_min - centripetal,
-        ll.a_max - centripetal,
+        lateral_bounds(settings, ego.s.v, curvature),
+        settings.longitudinal_limits.a_min,
+        None,
     )
 }
 
+/// Ramp the longitudinal acceleration to `a_target` at the jerk limit (stopping at
+/// standstill), and the lateral one towards `lane_d` (or to cancel the lateral speed) within
+/// `lat` and the lateral jerk limit. O(N).
 fn stop<T: Real, const N: usize>(
     set: &Settings<T>,
     ego: EgoState<T>,
     a_prev: Control<T>,
     first_fraction: T,
-    a_lat_lo: T,
-    a_lat_hi: T,
+    lat: (T, T),
+    a_target: T,
+    lane_d: Option<T>,
 ) -> [Control<T>; N] {
     let ts = set.ts;
     let lon = &set.longitudinal_limits;
-    let lat = &set.lateral_limits;
     let du_s = lon.jerk * ts;
-    let du_d = lat.jerk * ts;
+    let du_d = set.lateral_limits.jerk * ts;
     let mut out = [Control::default(); N];
     let mut z = ego;
     let mut a = a_prev;
@@ -85,17 +128,26 @@ fn stop<T: Real, const N: usize>(
         } else {
             (du_s, du_d)
         };
-        let mut a_s = (a.a_s - du_s).max(lon.a_min);
+        let mut a_s = a_target
+            .min(a.a_s + du_s)
+            .max(a.a_s - du_s)
+            .max(lon.a_min)
+            .min(lon.a_max);
         // Stop at standstill rather than reverse.
         if z.s.v + ts * a_s < T::zero() {
             a_s = -z.s.v / ts;
         }
-        let want_d = -z.d.v / ts;
+        // No sideways motion without forward speed: a car cannot move across the road at a
+        // standstill, so below 2 m/s the lateral speed is only cancelled.
+        let want_d = match lane_d {
+            Some(c) if z.s.v > T::lit(2.0) => T::lit(K_P) * (c - z.d.p) - T::lit(K_D) * z.d.v,
+            _ => -z.d.v / ts,
+        };
         let a_d = want_d
             .min(a.a_d + du_d)
             .max(a.a_d - du_d)
-            .min(a_lat_hi)
-            .max(a_lat_lo);
+            .min(lat.1)
+            .max(lat.0);
         a = Control { a_s, a_d };
         out[k] = a;
         z = z.step(a, ts);

@@ -28,7 +28,7 @@ pub use crate::solver::{SolveStatus, SolverSettings};
 
 use crate::decision::{must_brake, overlap, time_to_collision};
 use crate::input::{check_range, validate, Field};
-use crate::model::{AxisState, Control, Dimensions, EgoState, Obstacle, Scene, VehicleClass};
+use crate::model::{AxisState, Control, Dimensions, EgoState, Obstacle, Road, Scene, VehicleClass};
 use crate::output_box::{push, reach, relax, Tube};
 use crate::qp::{AxisQp, AxisStep, QpData};
 use crate::real::Real;
@@ -48,9 +48,13 @@ pub struct Settings<T> {
     pub lateral: AxisWeights<T>,
     /// Acceleration, jerk and speed limits along the road.
     pub longitudinal_limits: AxisLimits<T>,
-    /// Limits across the road; `a_min`/`a_max` bound the lateral acceleration the passenger
-    /// feels, centripetal part included (paper: 1.98 m/s^2).
+    /// Limits across the road; `a_min`/`a_max` bound the manoeuvre part of the lateral
+    /// acceleration, the comfort limit (paper: 1.98 m/s^2); in a curve the cruise speed
+    /// adapts so that the curve alone takes no more than `a_max`.
     pub lateral_limits: AxisLimits<T>,
+    /// What the tyres can give across the road, m/s^2: bounds the total lateral
+    /// acceleration, centripetal part included, and the lateral command itself (0.6 g).
+    pub lateral_physical_limit: T,
     /// Box size and safety margins.
     pub output_box: BoxSettings<T>,
     /// Steer-or-brake thresholds (Table 3).
@@ -94,6 +98,7 @@ impl<T: Real> Settings<T> {
                 v_min: l(-3.0),
                 v_max: l(3.0),
             },
+            lateral_physical_limit: l(6.0),
             output_box: BoxSettings {
                 length_factor: l(3.5),
                 width_factor: l(2.5),
@@ -150,9 +155,19 @@ pub enum FallbackReason {
 pub enum PlanStatus {
     /// Both axis QPs solved; the plan satisfies every constraint.
     Solved,
-    /// The safe fallback: maximum braking with the jerk limit, lateral speed damped to zero.
+    /// No QP gave a plan, but the last solved plan, time-shifted, still keeps the host's
+    /// footprint clear of every obstacle ahead and beside it and on the road: it is followed
+    /// for up to [`CONTINUE_CYCLES`] cycles (the reason is this cycle's).
+    Continued(FallbackReason),
+    /// The minimal-risk fallback: braking as hard as the nearest vehicle ahead in the host's
+    /// path requires (at least gently, 1 m/s^2), within the jerk limit, while holding or
+    /// finishing the lane.
     Fallback(FallbackReason),
 }
+
+/// How many cycles in a row a failed plan may continue the last solved one (1 s at the
+/// paper's 250 ms) before the minimal-risk fallback takes over.
+pub const CONTINUE_CYCLES: u8 = 4;
 
 /// The obstacle closest in time this cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -232,6 +247,33 @@ pub trait Planner<T: Real, const N: usize, const M: usize> {
     fn settings(&self) -> &Settings<T>;
 }
 
+/// Bounds of the lateral input `a_d` (road frame) at speed `v` on a road of `curvature`. The
+/// passenger feels `a_d + v^2 curvature`. The comfort limits of `lateral_limits` bound the
+/// manoeuvre part `a_d`; the physical limit bounds the total and the command itself. Where
+/// the two disagree (the curve alone asks for more than comfort leaves) physics wins: the
+/// bound nearest the comfort interval. Where the curve asks for more than the car can do at
+/// all, the result is the physical limit itself, never beyond.
+pub(crate) fn lateral_bounds<T: Real>(set: &Settings<T>, v: T, curvature: T) -> (T, T) {
+    let phys = set.lateral_physical_limit;
+    let c = v * v * curvature;
+    let clip = |x: T, lo: T, hi: T| x.max(lo).min(hi);
+    // Physically possible: |a_d + c| <= phys and |a_d| <= phys.
+    let (mut p_lo, mut p_hi) = ((-phys - c).max(-phys), (phys - c).min(phys));
+    if p_lo > p_hi {
+        let x = clip(-c, -phys, phys);
+        (p_lo, p_hi) = (x, x);
+    }
+    let (ll, lh) = (set.lateral_limits.a_min, set.lateral_limits.a_max);
+    let (lo, hi) = (ll.max(p_lo), lh.min(p_hi));
+    if lo <= hi {
+        (lo, hi)
+    } else if p_hi < ll {
+        (p_hi, p_hi)
+    } else {
+        (p_lo, p_lo)
+    }
+}
+
 /// Largest |acceleration| `reset_from` accepts as the control in force, m/s^2 (2 g).
 const MAX_APPLIED: f64 = 20.0;
 
@@ -249,6 +291,11 @@ struct Memory<T, const N: usize, const M: usize> {
     has_plan: bool,
     last: Control<T>,
     sides: heapless::Vec<(u32, Side), M>,
+    /// The inputs of the last solved plan and its time, for [`PlanStatus::Continued`].
+    solved_inputs: [Control<T>; N],
+    solved_at: Option<T>,
+    /// Cycles in a row that continued it.
+    continued: u8,
 }
 
 impl<T: Real, const N: usize, const M: usize> Memory<T, N, M> {
@@ -300,6 +347,8 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub d_min_hard: T,
     pub d_max_hard: T,
     pub lane_d: T,
+    /// The road (for the fallback's lane centres).
+    pub road: Road<T>,
     pub speed: T,
     pub a_prev: Control<T>,
     /// Share of a whole step's jerk budget the first input may use: the time since `a_prev`
@@ -313,6 +362,8 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub threat: Option<Threat<T>>,
     /// Sides forced by the decision rule (Table 3) before any choice.
     pub braking: [bool; M],
+    /// Followers: behind the host and overlapping it across the road ([`Side::Followed`]).
+    pub followed: [bool; M],
 }
 
 /// Outcome of solving one box.
@@ -409,6 +460,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 });
             }
         }
+        positive(s.lateral_physical_limit, "lateral_physical_limit")?;
         let b = &s.output_box;
         positive(b.length_factor, "output_box.length_factor")?;
         positive(b.width_factor, "output_box.width_factor")?;
@@ -442,6 +494,9 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 has_plan: false,
                 last: Control::default(),
                 sides: heapless::Vec::new(),
+                solved_inputs: [Control::default(); N],
+                solved_at: None,
+                continued: 0,
             },
         })
     }
@@ -452,6 +507,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         self.memory.has_plan = false;
         self.memory.last = Control::default();
         self.memory.sides.clear();
+        self.memory.solved_at = None;
+        self.memory.continued = 0;
     }
 
     pub fn reset_from(&mut self, applied: Control<T>, since: T) -> Result<(), InputError> {
@@ -532,10 +589,13 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let d_max_hard = scene.road.width();
         let mut tubes = [None; M];
         let mut braking = [false; M];
+        let mut followed = [false; M];
         let mut threat: Option<Threat<T>> = None;
         for (j, o) in scene.obstacles.iter().enumerate().take(M) {
             let mut rel = *o;
             rel.s.p -= s0;
+            followed[j] = rel.s.p < T::zero()
+                && (o.d.p - ego.d.p).abs() < half * (o.size.width + set.host.width);
             tubes[j] = Some(Tube::new(&rel, &set.host, &set.output_box, &scene.road, ts));
             let ttc = time_to_collision(&ego, &set.host, &rel);
             let ov = overlap(&ego, &set.host, &rel);
@@ -554,12 +614,17 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 });
             }
         }
-        // The passenger feels a_d + v^2 curvature: the limit applies to the sum.
-        let centripetal = scene.ego.s.v * scene.ego.s.v * scene.road.curvature;
         let ll = &set.lateral_limits;
-        let a_lat_lo = ll.a_min - centripetal;
-        let a_lat_hi = ll.a_max - centripetal;
+        let (a_lat_lo, a_lat_hi) = lateral_bounds(set, scene.ego.s.v, scene.road.curvature);
         let lim = &set.longitudinal_limits;
+        // In a curve the cruise speed is the one at which the curve alone takes the comfort
+        // limit: sqrt(a_max / |curvature|).
+        let kappa = scene.road.curvature.abs();
+        let curve_speed = if kappa > T::lit(1e-9) {
+            (ll.a_max / kappa).sqrt()
+        } else {
+            lim.v_max
+        };
         let a_prev = self.memory.last;
         // Called faster than `ts`, the actuator has had less than a step to move away from
         // `a_prev`; the first rate row shrinks with it (snapped to 1 near a whole step so a
@@ -597,7 +662,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             d_min_hard,
             d_max_hard,
             lane_d: scene.road.lane_centre(scene.target.lane),
-            speed: scene.target.speed.min(lim.v_max),
+            road: scene.road,
+            speed: scene.target.speed.min(lim.v_max).min(curve_speed),
             a_prev,
             rate_fraction,
             a_lat_lo,
@@ -607,6 +673,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             half_d,
             threat,
             braking,
+            followed,
         })
     }
 }
@@ -752,15 +819,83 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 
     /// Sides that turn a failed plan into the braking second chance: every obstacle ahead
-    /// that meets the box is followed, every other keeps its side.
+    /// in the host's path is followed ([`Side::Behind`]); every other keeps its side. In
+    /// the path means: at the first step its tube meets the longitudinal box of `sides`, its
+    /// footprint would overlap the host's held at its present lateral position. A vehicle
+    /// in the next lane is passed, not braked for. O(M N).
     pub fn braking_sides(&self, f: &Frame<'_, T, N, M>, sides: &[Side; M]) -> [Side; M] {
         let mut out = *sides;
+        let (s_lo, s_hi) = self.longitudinal_box(f, sides);
         for (j, o) in f.obstacles.iter().enumerate().take(M) {
-            if o.s.p > f.s0 && matches!(sides[j], Side::Left | Side::Right) {
+            if o.s.p <= f.s0 || !matches!(sides[j], Side::Left | Side::Right) {
+                continue;
+            }
+            let Some(tube) = &f.tubes[j] else { continue };
+            let first = tube.meets(&s_lo, &s_hi).iter().position(|m| *m);
+            let in_path = first.is_some_and(|k| {
+                f.ego.d.p > tube.d_lo[k] + tube.margin_d && f.ego.d.p < tube.d_hi[k] - tube.margin_d
+            });
+            if in_path {
                 out[j] = Side::Behind;
             }
         }
         out
+    }
+
+    /// The last solved plan's inputs from now on (the steps elapsed since it was made
+    /// dropped, the end padded with zero), if fewer than [`CONTINUE_CYCLES`] cycles have
+    /// continued it and, rolled out from the present state, it keeps within this cycle's
+    /// input and first-rate bounds, on the road, at a non-negative speed, and clear of the
+    /// footprint of every obstacle but followers at every step. O(M N).
+    fn continuation(&self, f: &Frame<'_, T, N, M>, time: T) -> Option<[Control<T>; N]> {
+        let m = &self.memory;
+        let at = m.solved_at?;
+        if m.continued >= CONTINUE_CYCLES {
+            return None;
+        }
+        let set = &self.settings;
+        let ts = set.ts;
+        let shift = libm::floor(((time - at) / ts).to_f64() + 1e-6).max(0.0) as usize;
+        if shift >= N {
+            return None;
+        }
+        let mut u = [Control::default(); N];
+        for (k, slot) in u.iter_mut().enumerate() {
+            if let Some(x) = m.solved_inputs.get(k + shift) {
+                *slot = *x;
+            }
+        }
+        let lon = &set.longitudinal_limits;
+        let eps = T::lit(1e-6);
+        let rate_s = lon.jerk * ts * f.rate_fraction + eps;
+        let rate_d = set.lateral_limits.jerk * ts * f.rate_fraction + eps;
+        if (u[0].a_s - f.a_prev.a_s).abs() > rate_s || (u[0].a_d - f.a_prev.a_d).abs() > rate_d {
+            return None;
+        }
+        let mut z = f.ego;
+        for k in 0..N {
+            let a = u[k];
+            if a.a_s < lon.a_min - eps
+                || a.a_s > lon.a_max + eps
+                || a.a_d < f.a_lat_lo - eps
+                || a.a_d > f.a_lat_hi + eps
+            {
+                return None;
+            }
+            z = z.step(a, ts);
+            if z.s.v < -T::lit(0.05) || z.d.p < f.d_min_hard || z.d.p > f.d_max_hard {
+                return None;
+            }
+            for (j, tube) in f.tubes.iter().enumerate() {
+                let follower = f.followed.get(j).copied().unwrap_or(false);
+                if let (Some(tube), false) = (tube, follower) {
+                    if tube.hits(k, z.s.p, z.d.p) {
+                        return None;
+                    }
+                }
+            }
+        }
+        Some(u)
     }
 
     /// Assemble the plan from a solution or the fallback, and remember it. O(N + M).
@@ -775,6 +910,14 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     ) -> Plan<T, N, M> {
         let ts = self.settings.ts;
         let (inputs, status, cost) = match outcome {
+            Err(reason) => match self.continuation(f, scene.time) {
+                Some(u) => (u, PlanStatus::Continued(reason), T::zero()),
+                None => (
+                    fallback::minimal_risk(&self.settings, f),
+                    PlanStatus::Fallback(reason),
+                    T::zero(),
+                ),
+            },
             Ok(sol) => {
                 let mut u = [Control::default(); N];
                 for k in 0..N {
@@ -785,11 +928,6 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 }
                 (u, PlanStatus::Solved, sol.cost)
             }
-            Err(reason) => (
-                fallback::braking(&self.settings, f),
-                PlanStatus::Fallback(reason),
-                T::zero(),
-            ),
         };
         let mut states = [EgoState::default(); N];
         let mut z = f.ego;
@@ -816,7 +954,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             decision = match (decision, sides[j]) {
                 (_, Side::Behind) | (Decision::Brake, _) => Decision::Brake,
                 (_, Side::Left | Side::Right | Side::Ahead) => Decision::Steer,
-                (d, Side::Clear) => d,
+                (d, Side::Clear | Side::Followed) => d,
             };
         }
         let m = &mut self.memory;
@@ -829,6 +967,15 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         m.has_plan = true;
         m.last = inputs[0];
         m.sides = side_list.clone();
+        match status {
+            PlanStatus::Solved => {
+                m.solved_inputs = inputs;
+                m.solved_at = Some(scene.time);
+                m.continued = 0;
+            }
+            PlanStatus::Continued(_) => m.continued = m.continued.saturating_add(1),
+            PlanStatus::Fallback(_) => m.solved_at = None,
+        }
         Plan {
             time: scene.time,
             states,

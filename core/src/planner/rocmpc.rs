@@ -93,6 +93,13 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
     }
 
     fn choose_sides(&self, f: &Frame<'_, T, N, M>) -> [Side; M] {
+        self.choose_sides_from(f, [None; M])
+    }
+
+    /// The side choice with some sides fixed beforehand (the braking second chance fixes
+    /// the obstacles in the host's path to `Behind` and lets the others be chosen anew on
+    /// the box that leaves).
+    fn choose_sides_from(&self, f: &Frame<'_, T, N, M>, fixed: [Option<Side>; M]) -> [Side; M] {
         let mut sides = [Side::Clear; M];
         // `.min(M)`, `get` and the clamps below restate what validation guarantees (at most M
         // obstacles, indices below M) so that the compiler needs no bounds check: no panic
@@ -100,8 +107,14 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         let n_obs = f.obstacles.len().min(M);
         let last = M.saturating_sub(1);
         for j in 0..n_obs {
+            if f.followed[j] {
+                sides[j] = Side::Followed;
+            }
             if f.braking[j] {
                 sides[j] = Side::Behind;
+            }
+            if let Some(side) = fixed[j] {
+                sides[j] = side;
             }
         }
         // Nearest first: insertion sort of at most M indices.
@@ -122,7 +135,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
             }
         }
         let lane_tenth = T::lit(0.1) * (f.d_max - f.d_min).abs().min(T::lit(3.5));
-        // Bound: every restart turns one more obstacle into Behind/Ahead, at most M.
+        // Bound: every restart turns one more obstacle into Behind/Followed, at most M.
         'pass: for _ in 0..=M {
             let (s_lo, s_hi) = self.engine.longitudinal_box(f, &sides);
             let mut cuts = Cuts::road(f);
@@ -131,7 +144,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 let Some(obstacle) = f.obstacles.get(j) else {
                     continue;
                 };
-                if matches!(sides[j], Side::Behind | Side::Ahead) {
+                if matches!(sides[j], Side::Behind | Side::Ahead | Side::Followed) {
                     continue;
                 }
                 let Some(tube) = &f.tubes[j] else { continue };
@@ -178,11 +191,13 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 }
                 match chosen {
                     Some(side) => sides[j] = side,
+                    // Neither side fits: follow it if it is ahead; if it is behind, the host
+                    // will be in its lane, and it answers for the gap.
                     None => {
                         sides[j] = if obstacle.s.p > f.s0 {
                             Side::Behind
                         } else {
-                            Side::Ahead
+                            Side::Followed
                         };
                         continue 'pass;
                     }
@@ -207,7 +222,13 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
         if outcome.is_err() {
             let braking = self.engine.braking_sides(&f, &sides);
             if braking != sides {
-                sides = braking;
+                let mut fixed = [None; M];
+                for (slot, side) in fixed.iter_mut().zip(braking) {
+                    if side == Side::Behind {
+                        *slot = Some(side);
+                    }
+                }
+                sides = self.choose_sides_from(&f, fixed);
                 bx = self.engine.output_box(&f, &sides, true);
                 outcome = self
                     .engine
