@@ -92,6 +92,9 @@ pub struct Tube<T, const N: usize> {
     pub margin_s: T,
 }
 
+/// Lateral speed below which an obstacle is predicted to keep its lateral position, m/s.
+pub const LANE_KEEPING: f64 = 0.5;
+
 /// Safety margins and the box's initial size (section 2.4, Fig. 5).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BoxSettings<T> {
@@ -136,6 +139,12 @@ impl<T: Real, const N: usize> Tube<T, N> {
         let w = road.lane_width.to_f64();
         let top = f64::from(road.lanes.max(1) - 1);
         let rel = o.d.p.to_f64() / w - 0.5;
+        // Below LANE_KEEPING a lateral speed is a vehicle wandering in its lane (recorded
+        // tracks wander by a few tenths of a m/s), not a lane change: predicted in place.
+        let mut o = *o;
+        if o.d.v.abs() < T::lit(LANE_KEEPING) {
+            o.d.v = T::zero();
+        }
         let stop = if o.d.v > T::zero() {
             Some(T::lit(
                 (libm::floor(rel) + 1.0).clamp(0.0, top) * w + 0.5 * w,

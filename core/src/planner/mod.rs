@@ -247,6 +247,39 @@ pub trait Planner<T: Real, const N: usize, const M: usize> {
     fn settings(&self) -> &Settings<T>;
 }
 
+/// The positions the host can reach along the road at each step: the greedy extreme inputs
+/// of [`reach`], with the speed held within `[v_min, v_max]` (braking releases at
+/// standstill instead of reversing). O(N).
+fn reach_forward<T: Real, const N: usize>(
+    z0: AxisState<T>,
+    a_prev: T,
+    lim: &AxisLimits<T>,
+    du0: T,
+    du: T,
+    ts: T,
+) -> ([T; N], [T; N]) {
+    let mut lo = [T::zero(); N];
+    let mut hi = [T::zero(); N];
+    let (mut zl, mut zh) = (z0, z0);
+    let (mut al, mut ah) = (a_prev, a_prev);
+    for k in 0..N {
+        let du = if k == 0 { du0 } else { du };
+        al = (al - du).max(lim.a_min).min(lim.a_max);
+        ah = (ah + du).min(lim.a_max).max(lim.a_min);
+        if zl.v + ts * al < lim.v_min {
+            al = (lim.v_min - zl.v) / ts;
+        }
+        if zh.v + ts * ah > lim.v_max {
+            ah = (lim.v_max - zh.v) / ts;
+        }
+        zl = zl.step(al, ts);
+        zh = zh.step(ah, ts);
+        lo[k] = zl.p;
+        hi[k] = zh.p;
+    }
+    (lo, hi)
+}
+
 /// Bounds of the lateral input `a_d` (road frame) at speed `v` on a road of `curvature`. The
 /// passenger feels `a_d + v^2 curvature`. The comfort limits of `lateral_limits` bound the
 /// manoeuvre part `a_d`; the physical limit bounds the total and the command itself. Where
@@ -357,6 +390,9 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub a_lat_lo: T,
     pub a_lat_hi: T,
     pub reach_d: ([T; N], [T; N]),
+    /// What the host can reach along the road (planning frame), braking no further than
+    /// standstill.
+    pub reach_s: ([T; N], [T; N]),
     pub half_s: T,
     pub half_d: T,
     pub threat: Option<Threat<T>>,
@@ -650,6 +686,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             du_d,
             ts,
         );
+        let du_s = lim.jerk * ts;
+        let reach_s = reach_forward(ego.s, a_prev.a_s, lim, du_s * rate_fraction, du_s, ts);
         Ok(Frame {
             obstacles: scene.obstacles,
             s0,
@@ -669,6 +707,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             a_lat_lo,
             a_lat_hi,
             reach_d,
+            reach_s,
             half_s,
             half_d,
             threat,
@@ -685,13 +724,21 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let inf = T::one() / T::zero();
         let mut lo = [T::zero(); N];
         let mut hi = [T::zero(); N];
+        let mut hard_lo = [-inf; N];
+        let mut hard_hi = [inf; N];
         for k in 0..N {
             let (mut cut_lo, mut cut_hi) = (-inf, inf);
             for (tube, side) in f.tubes.iter().zip(sides) {
                 let Some(tube) = tube else { continue };
                 match side {
-                    Side::Behind => cut_hi = cut_hi.min(tube.s_lo[k]),
-                    Side::Ahead => cut_lo = cut_lo.max(tube.s_hi[k]),
+                    Side::Behind => {
+                        cut_hi = cut_hi.min(tube.s_lo[k]);
+                        hard_hi[k] = hard_hi[k].min(tube.s_lo[k] + tube.margin_s);
+                    }
+                    Side::Ahead => {
+                        cut_lo = cut_lo.max(tube.s_hi[k]);
+                        hard_lo[k] = hard_lo[k].max(tube.s_hi[k] - tube.margin_s);
+                    }
                     _ => {}
                 }
             }
@@ -704,6 +751,17 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 f.half_s + f.half_s,
             );
         }
+        // Rule 5 along the road too: a host already inside a margin (a lead that braked, a
+        // vehicle that cut in close) brakes as hard as it can rather than give up the plan,
+        // but never into the set where the footprints touch.
+        relax(
+            &mut lo,
+            &mut hi,
+            &hard_lo,
+            &hard_hi,
+            &f.reach_s.0,
+            &f.reach_s.1,
+        );
         (lo, hi)
     }
 
