@@ -500,8 +500,8 @@ fn tinympc_pass(rec: &[Recorded], quick: bool) -> (Vec<Sample>, TinyOutcome) {
         let lim = &qp.limits;
         let k = ax.x_con.projector_mut();
         for i in 1..HX {
-            k.lo[i] = [st.p_lo[i - 1], lim.v_min, st.a_lo];
-            k.hi[i] = [st.p_hi[i - 1], lim.v_max, st.a_hi];
+            k.lo[i] = [st.p_lo[i - 1], st.v_lo.max(lim.v_min), st.a_lo];
+            k.hi[i] = [st.p_hi[i - 1], st.v_hi.min(lim.v_max), st.a_hi];
         }
         let mut x_ref = SMatrix::<f64, 3, HX>::zeros();
         for i in 1..HX {

@@ -207,17 +207,18 @@ pub fn push<T: Real>(lo: T, hi: T, cut_lo: T, cut_hi: T, width: T) -> (T, T) {
     (l, h)
 }
 
-/// The positions one axis can reach at each step from `z0`, given its input bounds and rate
-/// bounds (`du0` for the first step, `du` after): the greedy extreme input sequences, which maximise (minimise) every position at
-/// once because positions grow with every input. A box step outside this envelope makes the
-/// QP infeasible, so the side choice tests it first. O(N).
+/// The positions one axis can reach at each step from `z0`, given its input bounds, rate
+/// bounds (`du0` for the first step, `du` after) and speed bounds `v`: the greedy extreme
+/// input sequences, which maximise (minimise) every position at once because positions grow
+/// with every input; at a speed bound the input holds the speed there. A box step outside
+/// this envelope makes the QP infeasible, so the side choice tests it first. O(N).
 pub fn reach<T: Real, const N: usize>(
     z0: AxisState<T>,
     a_prev: T,
-    a_lo: T,
-    a_hi: T,
+    a: (T, T),
     du0: T,
     du: T,
+    v: (T, T),
     ts: T,
 ) -> ([T; N], [T; N]) {
     let mut lo = [T::zero(); N];
@@ -227,8 +228,14 @@ pub fn reach<T: Real, const N: usize>(
     for k in 0..N {
         // The first step's change is the QP's first rate row (`AxisStep::first_rate`).
         let du = if k == 0 { du0 } else { du };
-        al = (al - du).max(a_lo).min(a_hi);
-        ah = (ah + du).min(a_hi).max(a_lo);
+        al = (al - du).max(a.0).min(a.1);
+        ah = (ah + du).min(a.1).max(a.0);
+        if zl.v + ts * al < v.0 {
+            al = ((v.0 - zl.v) / ts).min(ah);
+        }
+        if zh.v + ts * ah > v.1 {
+            ah = ((v.1 - zh.v) / ts).max(al);
+        }
         zl = zl.step(al, ts);
         zh = zh.step(ah, ts);
         lo[k] = zl.p;
@@ -296,7 +303,7 @@ mod tests {
     #[test]
     fn reach_envelope_brackets_every_rollout() {
         let z0 = AxisState { p: 1.5, v: 0.3 };
-        let (lo, hi) = reach::<f64, 20>(z0, 0.2, -1.98, 1.98, 1.0, 1.0, 0.25);
+        let (lo, hi) = reach::<f64, 20>(z0, 0.2, (-1.98, 1.98), 1.0, 1.0, (-3.0, 3.0), 0.25);
         let mut z = z0;
         let mut a: f64 = 0.2;
         for k in 0..20 {

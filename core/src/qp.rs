@@ -64,6 +64,11 @@ pub struct AxisStep<T, const N: usize> {
     pub a_lo: T,
     /// Acceleration bounds of this step.
     pub a_hi: T,
+    /// Speed bounds of this step (within the axis' `v_min`/`v_max`; across the road they
+    /// shrink with the forward speed).
+    pub v_lo: T,
+    /// Speed bounds of this step.
+    pub v_hi: T,
     /// Largest change of the first input from `a_prev`: `jerk * ts` when `a_prev` was
     /// commanded a whole step ago, `jerk * elapsed` when the planner is called faster (the
     /// actuator has had only `elapsed` to change it). The other steps' rate rows stay
@@ -242,8 +247,8 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
             hi[RATE][k] = du;
             lo[POSITION][k] = st.p_lo[k] - fp[k];
             hi[POSITION][k] = st.p_hi[k] - fp[k];
-            lo[VELOCITY][k] = lim.v_min - fv[k];
-            hi[VELOCITY][k] = lim.v_max - fv[k];
+            lo[VELOCITY][k] = st.v_lo.max(lim.v_min) - fv[k];
+            hi[VELOCITY][k] = st.v_hi.min(lim.v_max) - fv[k];
         }
         lo[RATE][0] = st.a_prev - st.first_rate;
         hi[RATE][0] = st.a_prev + st.first_rate;
@@ -418,6 +423,8 @@ mod tests {
             p_hi: [T::lit(5.1); N],
             a_lo: T::lit(-1.98),
             a_hi: T::lit(1.98),
+            v_lo: T::lit(-3.0),
+            v_hi: T::lit(3.0),
             first_rate: T::one(),
         }
     }
@@ -451,6 +458,8 @@ mod tests {
             p_hi: c(&st.p_hi),
             a_lo: st.a_lo as f32,
             a_hi: st.a_hi as f32,
+            v_lo: st.v_lo as f32,
+            v_hi: st.v_hi as f32,
             first_rate: st.first_rate as f32,
         }
     }
@@ -553,6 +562,8 @@ mod tests {
             p_hi: [5.1; N],
             a_lo: -1.98,
             a_hi: 1.98,
+            v_lo: -3.0,
+            v_hi: 3.0,
             first_rate: 1.0,
         };
         // 3 m across in 0.5 s needs far more than 1.98 m/s^2.

@@ -93,7 +93,10 @@ impl Linear {
     pub fn output(&self) -> PlantOutput {
         let e = self.ego;
         let (x, y) = self.frame.to_xy(e.s.p, e.d.p);
-        let rel = e.d.v.atan2(e.s.v.max(1e-6));
+        // The point mass has no heading of its own: that of its velocity, which at a crawl
+        // (below 1 m/s) is taken as if at 1 m/s, so a lateral creep does not spin the
+        // footprint across the lane.
+        let rel = e.d.v.atan2(e.s.v.max(1.0));
         PlantOutput {
             ego: e,
             x,

@@ -64,6 +64,8 @@ pub struct Track {
     pub dt: f64,
     /// `(s, d)` states in the road frame, one per recorded step.
     pub states: Vec<(AxisState<f64>, AxisState<f64>)>,
+    /// Recorded heading relative to the road, rad, per step.
+    pub headings: Vec<f64>,
 }
 
 impl Track {
@@ -97,6 +99,15 @@ impl Track {
             s,
             d,
         })
+    }
+
+    /// Recorded heading relative to the road at `t` (nearest earlier step), rad.
+    pub fn heading_at(&self, t: f64) -> f64 {
+        let i = ((t - self.t0) / self.dt).floor().max(0.0) as usize;
+        self.headings
+            .get(i.min(self.headings.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or(0.0)
     }
 
     /// Longitudinal acceleration at `t` from the recorded speeds, m/s^2.
@@ -174,6 +185,15 @@ impl Recording {
                         let (s, d) = frame.project(st.x, st.y);
                         let (vs, vd) = frame.velocity(st.x, st.y, st.orientation, st.velocity);
                         (AxisState { p: s, v: vs }, AxisState { p: d, v: vd })
+                    })
+                    .collect(),
+                headings: o
+                    .states
+                    .iter()
+                    .map(|st| {
+                        let (s, _) = frame.project(st.x, st.y);
+                        let rel = st.orientation - frame.heading_at(s);
+                        rel.sin().atan2(rel.cos())
                     })
                     .collect(),
             })
@@ -689,7 +709,7 @@ pub fn run(
                 let fp = Footprint {
                     x: ox,
                     y: oy,
-                    heading: frame.heading(ob.s.p) + ob.d.v.atan2(ob.s.v.max(1e-6)),
+                    heading: frame.heading(ob.s.p) + tr.heading_at(tk),
                     length: ob.size.length,
                     width: ob.size.width,
                 };

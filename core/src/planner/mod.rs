@@ -55,6 +55,9 @@ pub struct Settings<T> {
     /// What the tyres can give across the road, m/s^2: bounds the total lateral
     /// acceleration, centripetal part included, and the lateral command itself (0.6 g).
     pub lateral_physical_limit: T,
+    /// Largest heading of the host relative to the road, rad: the lateral speed is bounded
+    /// by `v_s tan(heading_limit)` (0.15 rad, 8.6 degrees).
+    pub heading_limit: T,
     /// Box size and safety margins.
     pub output_box: BoxSettings<T>,
     /// Steer-or-brake thresholds (Table 3).
@@ -99,6 +102,7 @@ impl<T: Real> Settings<T> {
                 v_max: l(3.0),
             },
             lateral_physical_limit: l(6.0),
+            heading_limit: l(0.15),
             output_box: BoxSettings {
                 length_factor: l(3.5),
                 width_factor: l(2.5),
@@ -247,38 +251,8 @@ pub trait Planner<T: Real, const N: usize, const M: usize> {
     fn settings(&self) -> &Settings<T>;
 }
 
-/// The positions the host can reach along the road at each step: the greedy extreme inputs
-/// of [`reach`], with the speed held within `[v_min, v_max]` (braking releases at
-/// standstill instead of reversing). O(N).
-fn reach_forward<T: Real, const N: usize>(
-    z0: AxisState<T>,
-    a_prev: T,
-    lim: &AxisLimits<T>,
-    du0: T,
-    du: T,
-    ts: T,
-) -> ([T; N], [T; N]) {
-    let mut lo = [T::zero(); N];
-    let mut hi = [T::zero(); N];
-    let (mut zl, mut zh) = (z0, z0);
-    let (mut al, mut ah) = (a_prev, a_prev);
-    for k in 0..N {
-        let du = if k == 0 { du0 } else { du };
-        al = (al - du).max(lim.a_min).min(lim.a_max);
-        ah = (ah + du).min(lim.a_max).max(lim.a_min);
-        if zl.v + ts * al < lim.v_min {
-            al = (lim.v_min - zl.v) / ts;
-        }
-        if zh.v + ts * ah > lim.v_max {
-            ah = (lim.v_max - zh.v) / ts;
-        }
-        zl = zl.step(al, ts);
-        zh = zh.step(ah, ts);
-        lo[k] = zl.p;
-        hi[k] = zh.p;
-    }
-    (lo, hi)
-}
+/// Lateral speed always allowed, m/s: what a plant's tracking error leaves at a standstill.
+const LATERAL_CREEP: f64 = 0.3;
 
 /// Bounds of the lateral input `a_d` (road frame) at speed `v` on a road of `curvature`. The
 /// passenger feels `a_d + v^2 curvature`. The comfort limits of `lateral_limits` bound the
@@ -393,6 +367,8 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     /// What the host can reach along the road (planning frame), braking no further than
     /// standstill.
     pub reach_s: ([T; N], [T; N]),
+    /// Lateral speed bounds of this cycle (coupled to the forward speed).
+    pub v_lat: (T, T),
     pub half_s: T,
     pub half_d: T,
     pub threat: Option<Threat<T>>,
@@ -497,6 +473,12 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             }
         }
         positive(s.lateral_physical_limit, "lateral_physical_limit")?;
+        if !(s.heading_limit.finite() && s.heading_limit > T::zero() && s.heading_limit < T::lit(1.0)) {
+            return Err(SettingsError::Invalid {
+                field: "heading_limit",
+                expected: "finite, 0 < heading_limit < 1 rad",
+            });
+        }
         let b = &s.output_box;
         positive(b.length_factor, "output_box.length_factor")?;
         positive(b.width_factor, "output_box.width_factor")?;
@@ -677,17 +659,31 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             None => T::one(),
         };
         let du_d = ll.jerk * ts;
+        // A car moves across the road only as it moves along it: |v_d| <= v_s tan(psi_max),
+        // with a floor for what a plant's tracking error leaves at a standstill.
+        let v_lat = (scene.ego.s.v.max(T::zero()) * set.heading_limit.tan())
+            .max(T::lit(LATERAL_CREEP))
+            .min(ll.v_max.min(-ll.v_min));
+        let v_lat = (-v_lat, v_lat);
         let reach_d = reach(
             ego.d,
             a_prev.a_d,
-            a_lat_lo,
-            a_lat_hi,
+            (a_lat_lo, a_lat_hi),
             du_d * rate_fraction,
             du_d,
+            v_lat,
             ts,
         );
         let du_s = lim.jerk * ts;
-        let reach_s = reach_forward(ego.s, a_prev.a_s, lim, du_s * rate_fraction, du_s, ts);
+        let reach_s = reach(
+            ego.s,
+            a_prev.a_s,
+            (lim.a_min, lim.a_max),
+            du_s * rate_fraction,
+            du_s,
+            (lim.v_min, lim.v_max),
+            ts,
+        );
         Ok(Frame {
             obstacles: scene.obstacles,
             s0,
@@ -708,6 +704,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             a_lat_hi,
             reach_d,
             reach_s,
+            v_lat,
             half_s,
             half_d,
             threat,
@@ -849,6 +846,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             p_hi: bx.s_hi,
             a_lo: lim.a_min,
             a_hi: lim.a_max,
+            v_lo: lim.v_min,
+            v_hi: lim.v_max,
             first_rate: lim.jerk * self.settings.ts * f.rate_fraction,
         };
         let lat = AxisStep {
@@ -860,6 +859,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             p_hi: bx.d_hi,
             a_lo: f.a_lat_lo,
             a_hi: f.a_lat_hi,
+            v_lo: f.v_lat.0,
+            v_hi: f.v_lat.1,
             first_rate: self.settings.lateral_limits.jerk * self.settings.ts * f.rate_fraction,
         };
         (lon, lat)
