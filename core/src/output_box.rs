@@ -90,6 +90,9 @@ pub struct Tube<T, const N: usize> {
     pub margin_d: T,
     /// The longitudinal safety margin included in `s_lo` / `s_hi`.
     pub margin_s: T,
+    /// Rear of the set where the footprints overlap, at steps 1..=N, for an obstacle that
+    /// goes on braking as it has shown (`s_lo + margin_s` at constant velocity).
+    pub hard_s_lo: [T; N],
 }
 
 /// Lateral speed below which an obstacle is predicted to keep its lateral position, m/s.
@@ -118,8 +121,14 @@ impl<T: Real, const N: usize> Tube<T, N> {
     /// motion*, where it stops: a vehicle changing lanes ends in a lane, it does not cross the
     /// road. Pure constant velocity would sweep a cut-in or cut-out across every lane within
     /// the horizon and leave no side to pass on.
+    ///
+    /// `braking` (<= 0, m/s^2) is a deceleration the obstacle has shown. The tube with its
+    /// margins stays the paper's constant velocity; only the rear of the hard set
+    /// (`hard_s_lo`) assumes it goes on braking until it stops, so a host already inside the
+    /// margin of a braking lead is not let onto where the lead will be.
     pub fn new(
         o: &Obstacle<T>,
+        braking: T,
         host: &Dimensions<T>,
         set: &BoxSettings<T>,
         road: &Road<T>,
@@ -135,6 +144,7 @@ impl<T: Real, const N: usize> Tube<T, N> {
             d_hi: [T::zero(); N],
             margin_d: set.margin_width_factor * o.size.width,
             margin_s: set.margin_length_factor * o.size.length,
+            hard_s_lo: [T::zero(); N],
         };
         let w = road.lane_width.to_f64();
         let top = f64::from(road.lanes.max(1) - 1);
@@ -156,8 +166,22 @@ impl<T: Real, const N: usize> Tube<T, N> {
         } else {
             None
         };
+        let braking = braking.min(T::zero());
+        // Time at which a braking obstacle stops (it does not reverse).
+        let t_stop = if braking < T::zero() && o.s.v > T::zero() {
+            -o.s.v / braking
+        } else {
+            T::one() / T::zero()
+        };
         for k in 0..N {
-            let (s, mut d) = o.predict(T::lit((k + 1) as f64) * ts);
+            let t_k = T::lit((k + 1) as f64) * ts;
+            let (s, mut d) = o.predict(t_k);
+            let mut s_braking = s;
+            if braking < T::zero() {
+                let tb = t_k.min(t_stop);
+                s_braking = o.s.p + o.s.v * tb + T::lit(0.5) * braking * tb * tb;
+            }
+            t.hard_s_lo[k] = s_braking.min(s) - (hs - t.margin_s);
             match stop {
                 Some(c) if o.d.v > T::zero() => d = d.min(c.max(o.d.p)),
                 Some(c) => d = d.max(c.min(o.d.p)),
@@ -174,7 +198,7 @@ impl<T: Real, const N: usize> Tube<T, N> {
     /// True when a host centre at `(s, d)` at step `k` makes the footprints overlap (the
     /// tube without its margins).
     pub fn hits(&self, k: usize, s: T, d: T) -> bool {
-        s > self.s_lo[k] + self.margin_s
+        s > self.hard_s_lo[k]
             && s < self.s_hi[k] - self.margin_s
             && d > self.d_lo[k] + self.margin_d
             && d < self.d_hi[k] - self.margin_d

@@ -110,14 +110,19 @@ impl Track {
             .unwrap_or(0.0)
     }
 
-    /// Longitudinal acceleration at `t` from the recorded speeds, m/s^2.
+    /// Longitudinal acceleration at `t` from the recorded speeds, m/s^2: the speed change
+    /// over the recorded second around `t` (NGSIM speeds are noisy step to step).
     pub fn accel_at(&self, t: f64) -> f64 {
         let n = self.states.len();
         if n < 2 {
             return 0.0;
         }
-        let i = (((t - self.t0) / self.dt).floor().max(0.0) as usize).min(n - 2);
-        (self.states[i + 1].0.v - self.states[i].0.v) / self.dt
+        let at = |x: f64| (((x - self.t0) / self.dt).round().max(0.0) as usize).min(n - 1);
+        let (i, j) = (at(t - 0.5), at(t + 0.5));
+        if j <= i {
+            return 0.0;
+        }
+        (self.states[j].0.v - self.states[i].0.v) / ((j - i) as f64 * self.dt)
     }
 }
 
@@ -302,12 +307,15 @@ pub fn demand_ahead(
         if in_path(0.0) && ego.s.v > 1.0 {
             headway = headway.min(gap.max(0.0) / ego.s.v);
         }
+        let room = (gap - 1.0).max(0.1);
         let closing = ego.s.v - o.s.v;
         if closing > 0.0 {
-            need = need.max(closing * closing / (2.0 * (gap - 1.0).max(0.1)));
+            need = need.max(closing * closing / (2.0 * room));
         }
-        if *accel < -HARD_BRAKING && ego.s.v > 0.5 && gap / ego.s.v < 2.0 {
-            need = need.max(-accel);
+        // A braking lead: stop within the room plus the lead's own stopping distance.
+        if *accel < -0.5 {
+            let lead_stop = o.s.v.max(0.0).powi(2) / (2.0 * -accel);
+            need = need.max(ego.s.v.max(0.0).powi(2) / (2.0 * (room + lead_stop)));
         }
     }
     (need, headway)

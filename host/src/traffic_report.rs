@@ -397,6 +397,33 @@ pub fn write(dir: &Path, batch: &Batch, opt: &Options) -> Result<Vec<Totals>, Bo
         md.push_str(&totals_table(&all_totals(&runs, opt)));
         let _ = writeln!(md, "\n![{}](plots/{}.svg)", road.scenario, road.scenario);
     }
+    let trace_file = |r: &TrafficRun| {
+        format!(
+            "traces/{}-{}-{}.json",
+            r.scenario,
+            r.replaced,
+            name(r.controller, r.plant).replace(' ', "-")
+        )
+    };
+    // A trace for every run a planning engineer would open: an at-fault collision, or
+    // braking harder than 3 m/s^2 that nothing ahead required.
+    for r in batch.runs.iter().filter(|r| {
+        r.collision.as_ref().is_some_and(|c| c.at_fault) || r.hard_braking_unrequired_s > 0.0
+    }) {
+        crate::output::write_json(
+            &dir.join(trace_file(r)),
+            &serde_json::json!({
+                "scenario": r.scenario,
+                "replaced": r.replaced,
+                "controller": r.controller,
+                "plant": r.plant,
+                "host": r.host,
+                "collision": r.collision,
+                "scenes": r.scenes,
+                "samples": r.samples,
+            }),
+        )?;
+    }
     let faults: Vec<&TrafficRun> = batch
         .runs
         .iter()
@@ -410,26 +437,7 @@ pub fn write(dir: &Path, batch: &Batch, opt: &Options) -> Result<Vec<Totals>, Bo
     }
     for r in &faults {
         let Some(c) = &r.collision else { continue };
-        let file = format!(
-            "traces/{}-{}-{}.json",
-            r.scenario,
-            r.replaced,
-            name(r.controller, r.plant).replace(' ', "-")
-        );
-        crate::output::write_json(
-            &dir.join(&file),
-            &serde_json::json!({
-                "scenario": r.scenario,
-                "replaced": r.replaced,
-                "controller": r.controller,
-                "plant": r.plant,
-                "host": r.host,
-                "collision": c,
-                "collision_step": r.scenes.len().saturating_sub(1),
-                "scenes": r.scenes,
-                "samples": r.samples,
-            }),
-        )?;
+        let file = trace_file(r);
         let _ = writeln!(
             md,
             "| {} | {} | {} | {:.2} | {:?} | {} | [{}]({}) |",
@@ -439,6 +447,30 @@ pub fn write(dir: &Path, batch: &Batch, opt: &Options) -> Result<Vec<Totals>, Bo
             c.t,
             c.kind,
             c.other,
+            file,
+            file
+        );
+    }
+    let braking: Vec<&TrafficRun> = batch
+        .runs
+        .iter()
+        .filter(|r| r.hard_braking_unrequired_s > 0.0)
+        .collect();
+    md.push_str("\n## Braking harder than 3 m/s^2 with nothing ahead requiring it\n\n");
+    if braking.is_empty() {
+        md.push_str("None.\n");
+    } else {
+        md.push_str("| scenario | replaced car | planner | seconds | trace |\n|---|---|---|---|---|\n");
+    }
+    for r in &braking {
+        let file = trace_file(r);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.2} | [{}]({}) |",
+            r.scenario,
+            r.replaced,
+            name(r.controller, r.plant),
+            r.hard_braking_unrequired_s,
             file,
             file
         );

@@ -55,6 +55,11 @@ pub struct Settings<T> {
     /// What the tyres can give across the road, m/s^2: bounds the total lateral
     /// acceleration, centripetal part included, and the lateral command itself (0.6 g).
     pub lateral_physical_limit: T,
+    /// Deceleration the host uses before it gives up part of a longitudinal margin, m/s^2
+    /// (3 m/s^2, the hard-braking threshold of the traffic benchmark): a host inside a
+    /// vehicle's margin closes the margin at this deceleration rather than restore it at
+    /// the limit, and brakes harder only to keep out of the set where footprints touch.
+    pub comfortable_braking: T,
     /// Largest heading of the host relative to the road, rad: the lateral speed is bounded
     /// by `v_s tan(heading_limit)` (0.15 rad, 8.6 degrees).
     pub heading_limit: T,
@@ -103,6 +108,7 @@ impl<T: Real> Settings<T> {
             },
             lateral_physical_limit: l(6.0),
             heading_limit: l(0.15),
+            comfortable_braking: l(3.0),
             output_box: BoxSettings {
                 length_factor: l(3.5),
                 width_factor: l(2.5),
@@ -251,6 +257,9 @@ pub trait Planner<T: Real, const N: usize, const M: usize> {
     fn settings(&self) -> &Settings<T>;
 }
 
+/// Deceleration an obstacle must show before it is predicted to go on braking, m/s^2.
+const BRAKING_SHOWN: f64 = 1.0;
+
 /// Lateral speed always allowed, m/s: what a plant's tracking error leaves at a standstill.
 const LATERAL_CREEP: f64 = 0.3;
 
@@ -303,6 +312,9 @@ struct Memory<T, const N: usize, const M: usize> {
     solved_at: Option<T>,
     /// Cycles in a row that continued it.
     continued: u8,
+    /// Per obstacle id: longitudinal speed last cycle and the filtered deceleration it has
+    /// shown, for the tubes of braking leads.
+    speeds: heapless::Vec<(u32, T, T), M>,
 }
 
 impl<T: Real, const N: usize, const M: usize> Memory<T, N, M> {
@@ -364,8 +376,9 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub a_lat_lo: T,
     pub a_lat_hi: T,
     pub reach_d: ([T; N], [T; N]),
-    /// What the host can reach along the road (planning frame), braking no further than
-    /// standstill.
+    /// What the host can reach along the road (planning frame) braking at most at
+    /// `comfortable_braking` and no further than standstill: where a margin asks for more,
+    /// the margin gives (rule 5), down to the hard set.
     pub reach_s: ([T; N], [T; N]),
     /// Lateral speed bounds of this cycle (coupled to the forward speed).
     pub v_lat: (T, T),
@@ -473,6 +486,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             }
         }
         positive(s.lateral_physical_limit, "lateral_physical_limit")?;
+        positive(s.comfortable_braking, "comfortable_braking")?;
         if !(s.heading_limit.finite() && s.heading_limit > T::zero() && s.heading_limit < T::lit(1.0)) {
             return Err(SettingsError::Invalid {
                 field: "heading_limit",
@@ -515,6 +529,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 solved_inputs: [Control::default(); N],
                 solved_at: None,
                 continued: 0,
+                speeds: heapless::Vec::new(),
             },
         })
     }
@@ -527,6 +542,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         self.memory.sides.clear();
         self.memory.solved_at = None;
         self.memory.continued = 0;
+        self.memory.speeds.clear();
     }
 
     pub fn reset_from(&mut self, applied: Control<T>, since: T) -> Result<(), InputError> {
@@ -546,6 +562,34 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             .iter()
             .find(|(i, _)| *i == id)
             .map(|(_, s)| *s)
+    }
+
+    /// The deceleration obstacle `o` has shown, filtered over the cycles it was seen (half
+    /// the last estimate, half the new one); 0 for one first seen, one seen more than a
+    /// second ago, or one that is not braking by more than [`BRAKING_SHOWN`]: recorded
+    /// speeds jitter by that much. O(M).
+    fn braking_filtered(&self, o: &Obstacle<T>, time: T) -> T {
+        let (Some(t), Some(&(_, v, a))) = (
+            self.memory.time,
+            self.memory.speeds.iter().find(|(id, _, _)| *id == o.id),
+        ) else {
+            return T::zero();
+        };
+        let dt = time - t;
+        if !(dt > T::zero() && dt <= T::one()) {
+            return T::zero();
+        }
+        let raw = ((o.s.v - v) / dt).max(self.settings.longitudinal_limits.a_min);
+        T::lit(0.5) * (a + raw)
+    }
+
+    fn braking_shown(&self, o: &Obstacle<T>, time: T) -> T {
+        let a = self.braking_filtered(o, time);
+        if a < -T::lit(BRAKING_SHOWN) {
+            a
+        } else {
+            T::zero()
+        }
     }
 
     /// Validate the scene and prepare the cycle's frame. O(M N).
@@ -614,7 +658,15 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             rel.s.p -= s0;
             followed[j] = rel.s.p < T::zero()
                 && (o.d.p - ego.d.p).abs() < half * (o.size.width + set.host.width);
-            tubes[j] = Some(Tube::new(&rel, &set.host, &set.output_box, &scene.road, ts));
+            let shown = self.braking_shown(o, scene.time);
+            tubes[j] = Some(Tube::new(
+                &rel,
+                shown,
+                &set.host,
+                &set.output_box,
+                &scene.road,
+                ts,
+            ));
             let ttc = time_to_collision(&ego, &set.host, &rel);
             let ov = overlap(&ego, &set.host, &rel);
             braking[j] = must_brake(&set.decision, ttc, ov);
@@ -678,7 +730,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let reach_s = reach(
             ego.s,
             a_prev.a_s,
-            (lim.a_min, lim.a_max),
+            ((-set.comfortable_braking).max(lim.a_min), lim.a_max),
             du_s * rate_fraction,
             du_s,
             (lim.v_min, lim.v_max),
@@ -730,7 +782,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 match side {
                     Side::Behind => {
                         cut_hi = cut_hi.min(tube.s_lo[k]);
-                        hard_hi[k] = hard_hi[k].min(tube.s_lo[k] + tube.margin_s);
+                        hard_hi[k] = hard_hi[k].min(tube.hard_s_lo[k]);
                     }
                     Side::Ahead => {
                         cut_lo = cut_lo.max(tube.s_hi[k]);
@@ -749,8 +801,9 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             );
         }
         // Rule 5 along the road too: a host already inside a margin (a lead that braked, a
-        // vehicle that cut in close) brakes as hard as it can rather than give up the plan,
-        // but never into the set where the footprints touch.
+        // vehicle that cut in close) closes the margin at the comfortable deceleration
+        // rather than give up the plan or restore the margin at the limit; the hard set
+        // where the footprints touch stays, and may ask for more, up to the limit.
         relax(
             &mut lo,
             &mut hi,
@@ -1016,6 +1069,12 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 (d, Side::Clear | Side::Followed) => d,
             };
         }
+        let mut speeds = heapless::Vec::new();
+        for o in scene.obstacles.iter().take(M) {
+            let a = self.braking_filtered(o, scene.time);
+            // Capacity M was checked by validation, so the push cannot fail.
+            let _ = speeds.push((o.id, o.s.v, a));
+        }
         let m = &mut self.memory;
         m.time = Some(scene.time);
         m.applied_at = Some(scene.time);
@@ -1026,6 +1085,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         m.has_plan = true;
         m.last = inputs[0];
         m.sides = side_list.clone();
+        m.speeds = speeds;
         match status {
             PlanStatus::Solved => {
                 m.solved_inputs = inputs;
