@@ -5,6 +5,7 @@
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
 use proptest::prelude::*;
+use rocmpc_host::traffic;
 use rocmpc_core::planner::{Decision, FallbackReason, Side};
 use rocmpc_core::{
     AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Plan, PlanStatus, Planner, Road,
@@ -40,23 +41,46 @@ fn car(id: u32, s: f64, v: f64, d: f64) -> Obstacle<f64> {
 
 /// The invariants of every answer: finite everywhere; when solved, inputs within their limits
 /// and the host's centre on the road.
+/// The lateral bounds as README states them: the comfort limits bound the manoeuvre part
+/// `a_d`, the physical limit bounds the total `a_d + v^2 k` and `a_d` itself; where they
+/// cannot both hold, physics wins.
+fn lateral_bounds(settings: &Settings<f64>, v: f64, k: f64) -> (f64, f64) {
+    let phys = settings.lateral_physical_limit;
+    let c = v * v * k;
+    let (p_lo, p_hi) = ((-phys - c).max(-phys), (phys - c).min(phys));
+    let (p_lo, p_hi) = if p_lo > p_hi {
+        let x = (-c).clamp(-phys, phys);
+        (x, x)
+    } else {
+        (p_lo, p_hi)
+    };
+    let lat = &settings.lateral_limits;
+    let (lo, hi) = (lat.a_min.max(p_lo), lat.a_max.min(p_hi));
+    if lo <= hi {
+        (lo, hi)
+    } else if p_hi < lat.a_min {
+        (p_hi, p_hi)
+    } else {
+        (p_lo, p_lo)
+    }
+}
+
 fn check_plan(plan: &Plan<f64, N, M>, settings: &Settings<f64>, road: &Road<f64>, speed: f64) {
     for (k, (z, u)) in plan.states.iter().zip(&plan.inputs).enumerate() {
         for x in [z.s.p, z.s.v, z.d.p, z.d.v, u.a_s, u.a_d] {
             assert!(x.is_finite(), "non-finite value at step {k}: {plan:?}");
         }
-        if plan.status == PlanStatus::Solved {
+        if matches!(plan.status, PlanStatus::Solved | PlanStatus::Continued(_)) {
             let lon = &settings.longitudinal_limits;
-            let lat = &settings.lateral_limits;
-            let centripetal = speed * speed * road.curvature;
+            let (lo, hi) = lateral_bounds(settings, speed, road.curvature);
             assert!(
                 u.a_s >= lon.a_min - 1e-6 && u.a_s <= lon.a_max + 1e-6,
                 "a_s {} at {k}",
                 u.a_s
             );
             assert!(
-                u.a_d + centripetal >= lat.a_min - 1e-6 && u.a_d + centripetal <= lat.a_max + 1e-6,
-                "a_d {} at {k}",
+                u.a_d >= lo - 1e-6 && u.a_d <= hi + 1e-6,
+                "a_d {} at {k} outside [{lo}, {hi}]",
                 u.a_d
             );
             assert!(
@@ -316,6 +340,9 @@ fn avoidable(e: EgoState<f64>, obs: &[Obstacle<f64>], steps: usize, ts: f64) -> 
 fn randomized_closed_loop_traffic() {
     let (mut runs, mut steps, mut collisions, mut fallbacks, mut unavoidable, mut max_it) =
         (0, 0, 0, 0, 0, 0u16);
+    // Contacts the ego does not answer for (a non-reactive follower running into it while it
+    // held its lane and braked only as the vehicles ahead required, as in RSS).
+    let mut rear_ended = 0;
     let settings = Settings::<f64>::paper();
     let ts = settings.ts;
     let mut rng = Rng(0x5DEECE66D);
@@ -365,6 +392,8 @@ fn randomized_closed_loop_traffic() {
             };
             let mut e = e0;
             let mut collided = false;
+            let mut contact = None;
+            let mut history = Vec::new();
             runs += 1;
             for k in 0..horizon_steps {
                 let t = k as f64 * ts;
@@ -386,8 +415,7 @@ fn randomized_closed_loop_traffic() {
                 let plan = match p.plan(&sc) {
                     Ok(plan) => plan,
                     Err(rocmpc_core::planner::InputError::ObstacleOverlapsHost { .. }) => {
-                        collided = true;
-                        break;
+                        panic!("case {case}: overlap reached the planner before the contact check")
                     }
                     Err(err) => panic!("case {case}: {err}"),
                 };
@@ -398,9 +426,41 @@ fn randomized_closed_loop_traffic() {
                 for sub in 1..=10 {
                     let dt = ts * sub as f64 / 10.0;
                     let z = e.step(plan.control, dt);
-                    for o in &now {
-                        collided |= overlap((z.s.p, z.d.p), settings.host, o.predict(dt), o.size);
+                    let others: Vec<_> = now
+                        .iter()
+                        .map(|o| {
+                            let mut m = *o;
+                            m.s.p += m.s.v * dt;
+                            (m, 0.0)
+                        })
+                        .collect();
+                    let (need, _) = traffic::demand_ahead(&z, &settings.host, &others);
+                    let hard = plan.control.a_s < -traffic::HARD_BRAKING;
+                    history.push(traffic::EgoSample {
+                        t: t + dt,
+                        s: z.s.p,
+                        d: z.d.p,
+                        vs: z.s.v,
+                        vd: z.d.v,
+                        ax: plan.control.a_s,
+                        ay: plan.control.a_d,
+                        hard_braking: hard,
+                        required: need >= traffic::HARD_BRAKING,
+                    });
+                    if contact.is_none() {
+                        contact = others.iter().map(|(o, _)| *o).find(|o| {
+                            overlap((z.s.p, z.d.p), settings.host, (o.s.p, o.d.p), o.size)
+                        });
                     }
+                }
+                if let Some(o) = contact {
+                    let kind = traffic::classify(&history, &settings.host, &o, r.lane_width);
+                    collided = kind.at_fault();
+                    rear_ended += usize::from(!kind.at_fault());
+                    if collided {
+                        eprintln!("case {case}: {kind:?} with {o:?}");
+                    }
+                    break;
                 }
                 e = e.step(plan.control, ts);
                 e.s.v = e.s.v.max(0.0);
@@ -412,7 +472,7 @@ fn randomized_closed_loop_traffic() {
         }
     }
     println!(
-        "randomized closed loop: {runs} runs ({scenarios} scenarios drawn, {unavoidable} unavoidable skipped), {steps} steps, {collisions} collisions, {fallbacks} fallback steps, max iterations {max_it}"
+        "randomized closed loop: {runs} runs ({scenarios} scenarios drawn, {unavoidable} unavoidable skipped), {steps} steps, {collisions} at-fault collisions, {rear_ended} rear-ended by a non-reactive follower, {fallbacks} fallback steps, max iterations {max_it}"
     );
     assert!(runs >= 1900, "{runs} runs");
     assert_eq!(collisions, 0);

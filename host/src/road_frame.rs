@@ -10,9 +10,10 @@
 //! - The road is the *through lanes*: as many lanes, counted from the left, as every lanelet
 //!   of the chain has beside it. Lanes that appear or end on the right (an on-ramp, an exit,
 //!   an auxiliary lane) are outside the road (`d < 0`); vehicles on them stay obstacles.
-//! - The line is resampled every metre and smoothed over +-15 m (OpenStreetMap lanelets
-//!   carry metre-scale kinks); heading by central differences, curvature as the heading's
-//!   change over +-20 m. `curvature_at` gives the profile along `s`.
+//! - The line is resampled every metre. OpenStreetMap lanelets carry metre-scale kinks, so
+//!   the heading is the chord's direction over +-15 m and the curvature the heading's change
+//!   over +-20 m (positions are not averaged, which would pull the line inside a curve).
+//!   `curvature_at` gives the profile along `s`.
 //! - Lane width is the mean width of the through lanes. NGSIM tracks sit up to about a metre
 //!   off the OpenStreetMap lanelets (SOURCES.md), so the lateral offset and the lane width
 //!   are then registered against the recorded tracks: the pair that brings the vehicles
@@ -350,34 +351,27 @@ fn polyline_length(p: &[Point]) -> f64 {
         .sum()
 }
 
-/// Moving-average smoothing of a resampled line, then heading and curvature profiles.
+/// Heading and curvature profiles of a resampled line. The points stay where the map puts
+/// them (a moving average would pull the line inside every curve, by `L^2 / 6R`: 19 cm on a
+/// 200 m radius); the heading is the direction of the chord over +-15 m, which on an arc is
+/// exactly the tangent at its middle, and the curvature the heading's change over +-20 m.
 fn smooth_line(points: &[Point]) -> Vec<RefPoint> {
     let n = points.len();
     let half = (SMOOTH / SPACING) as usize;
-    let smoothed: Vec<Point> = (0..n)
-        .map(|i| {
-            // A symmetric window, shrunk near the ends so the ends stay put.
-            let h = half.min(i).min(n - 1 - i);
-            let w = &points[i - h..=i + h];
-            let k = w.len() as f64;
-            (
-                w.iter().map(|p| p.0).sum::<f64>() / k,
-                w.iter().map(|p| p.1).sum::<f64>() / k,
-            )
-        })
-        .collect();
     let mut s = 0.0;
     let mut line: Vec<RefPoint> = Vec::with_capacity(n);
     for i in 0..n {
         if i > 0 {
-            let (a, b) = (smoothed[i - 1], smoothed[i]);
+            let (a, b) = (points[i - 1], points[i]);
             s += (b.0 - a.0).hypot(b.1 - a.1);
         }
-        let (a, b) = (smoothed[i.saturating_sub(1)], smoothed[(i + 1).min(n - 1)]);
+        // A symmetric chord, shrunk near the ends.
+        let h = half.min(i).min(n - 1 - i).max(1);
+        let (a, b) = (points[i.saturating_sub(h)], points[(i + h).min(n - 1)]);
         line.push(RefPoint {
             s,
-            x: smoothed[i].0,
-            y: smoothed[i].1,
+            x: points[i].0,
+            y: points[i].1,
             heading: (b.1 - a.1).atan2(b.0 - a.0),
             curvature: 0.0,
         });

@@ -147,7 +147,7 @@ pub fn scene<'a>(
 pub enum Answer {
     /// The core planner solved the frame.
     Solved = 0,
-    /// The core planner answered with its marked fallback (no feasible QP).
+    /// The core planner answered with its marked minimal-risk fallback (no feasible QP).
     Fallback = 1,
     /// The frame was refused (see [`Refusal`]); the plan is the safe stop.
     Refused = 2,
@@ -156,6 +156,8 @@ pub enum Answer {
     DeadlineMissed = 3,
     /// The frame was older than the node's maximum age; the plan is the safe stop.
     Stale = 4,
+    /// No feasible QP; the core planner continued its last optimal plan, still clear.
+    Continued = 5,
 }
 
 impl Answer {
@@ -167,6 +169,7 @@ impl Answer {
             2 => Answer::Refused,
             3 => Answer::DeadlineMissed,
             4 => Answer::Stale,
+            5 => Answer::Continued,
             _ => return None,
         })
     }

@@ -325,6 +325,7 @@ pub fn write_plan(plan: &Plan<f64, FRAME_HORIZON, FRAME_OBSTACLES>, out: &mut Pl
     out.answer = match plan.status {
         PlanStatus::Solved => Answer::Solved,
         PlanStatus::Fallback(_) => Answer::Fallback,
+        PlanStatus::Continued(_) => Answer::Continued,
     } as u32;
     out.reason = Refusal::None as u32;
     out.decision = decision_code(plan.decision);

@@ -24,13 +24,13 @@
 #if defined(ROCMPC_POINTER_64)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 24784
+#define ROCMPC_PLANNER_BYTES 25072
 #endif
 
 #if defined(ROCMPC_POINTER_32)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 24760
+#define ROCMPC_PLANNER_BYTES 25040
 #endif
 
 // Result codes. Zero is success.
@@ -113,7 +113,9 @@ typedef struct RocmpcPlan {
   float a_s;
   // Lateral acceleration to apply now, m/s^2.
   float a_d;
-  // 0: optimal plan; 1: fallback (maximum braking), see `fallback_reason`.
+  // 0: optimal plan; 1: minimal-risk fallback (braking as the vehicle ahead requires,
+  // lane held); 2: the last optimal plan continued (no QP solved this cycle); see
+  // `fallback_reason`.
   uint8_t fallback;
   // 0 none, 1 infeasible, 2 iteration cap, 3 invalid problem.
   uint8_t fallback_reason;

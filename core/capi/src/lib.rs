@@ -30,11 +30,11 @@ type Inner = Rocmpc<f32, ROCMPC_HORIZON, ROCMPC_MAX_OBSTACLES>;
 /// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 /// width).
 #[cfg(target_pointer_width = "64")]
-pub const ROCMPC_PLANNER_BYTES: usize = 24784;
+pub const ROCMPC_PLANNER_BYTES: usize = 25072;
 /// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 /// width).
 #[cfg(target_pointer_width = "32")]
-pub const ROCMPC_PLANNER_BYTES: usize = 24760;
+pub const ROCMPC_PLANNER_BYTES: usize = 25040;
 
 const _: () = assert!(
     size_of::<Inner>() <= ROCMPC_PLANNER_BYTES,
@@ -147,7 +147,9 @@ pub struct RocmpcPlan {
     pub a_s: f32,
     /// Lateral acceleration to apply now, m/s^2.
     pub a_d: f32,
-    /// 0: optimal plan; 1: fallback (maximum braking), see `fallback_reason`.
+    /// 0: optimal plan; 1: minimal-risk fallback (braking as the vehicle ahead requires,
+    /// lane held); 2: the last optimal plan continued (no QP solved this cycle); see
+    /// `fallback_reason`.
     pub fallback: u8,
     /// 0 none, 1 infeasible, 2 iteration cap, 3 invalid problem.
     pub fallback_reason: u8,
@@ -283,6 +285,9 @@ pub extern "C" fn rocmpc_plan(
                 PlanStatus::Fallback(FallbackReason::Infeasible) => (1, 1),
                 PlanStatus::Fallback(FallbackReason::IterationLimit) => (1, 2),
                 PlanStatus::Fallback(FallbackReason::InvalidProblem) => (1, 3),
+                PlanStatus::Continued(FallbackReason::Infeasible) => (2, 1),
+                PlanStatus::Continued(FallbackReason::IterationLimit) => (2, 2),
+                PlanStatus::Continued(FallbackReason::InvalidProblem) => (2, 3),
             };
             plan.decision = match p.decision {
                 Decision::Cruise => 0,
