@@ -295,6 +295,20 @@ pub fn relax<T: Real, const N: usize>(
     }
 }
 
+/// At each step: is the interval `[lo, hi]` non-empty and does it meet `[r_lo, r_hi]`?
+pub fn reachable_steps<T: Real, const N: usize>(
+    lo: &[T; N],
+    hi: &[T; N],
+    r_lo: &[T; N],
+    r_hi: &[T; N],
+) -> [bool; N] {
+    let mut ok = [false; N];
+    for k in 0..N {
+        ok[k] = lo[k] <= hi[k] && lo[k] <= r_hi[k] && hi[k] >= r_lo[k];
+    }
+    ok
+}
+
 /// True when at every step the interval `[lo, hi]` is non-empty and meets `[r_lo, r_hi]`.
 pub fn reachable<T: Real, const N: usize>(
     lo: &[T; N],

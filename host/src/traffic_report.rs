@@ -405,10 +405,12 @@ pub fn write(dir: &Path, batch: &Batch, opt: &Options) -> Result<Vec<Totals>, Bo
             name(r.controller, r.plant).replace(' ', "-")
         )
     };
-    // A trace for every run a planning engineer would open: an at-fault collision, or
-    // braking harder than 3 m/s^2 that nothing ahead required.
+    // A trace for every run a planning engineer would open: an at-fault collision, braking
+    // harder than 3 m/s^2 that nothing ahead required, or a fallback.
     for r in batch.runs.iter().filter(|r| {
-        r.collision.as_ref().is_some_and(|c| c.at_fault) || r.hard_braking_unrequired_s > 0.0
+        r.collision.as_ref().is_some_and(|c| c.at_fault)
+            || r.hard_braking_unrequired_s > 0.0
+            || r.fallback_steps > 0
     }) {
         crate::output::write_json(
             &dir.join(trace_file(r)),

@@ -1,7 +1,7 @@
 //! Enumerated MPC (eq. 4), the paper's baseline: one QP per pass-left / pass-right
 //! combination of the obstacles in range, best feasible cost wins.
 
-use super::{Engine, Plan, PlanStats, Planner, Settings, SettingsError, Side, WarmStart};
+use super::{Engine, Plan, PlanStats, Planner, Settings, SettingsError, Side, Sides, WarmStart};
 use crate::input::InputError;
 use crate::model::Control;
 use crate::model::Scene;
@@ -71,7 +71,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
                 base[j] = Side::Behind;
             }
         }
-        let (s_lo, s_hi) = e.longitudinal_box(&f, &base);
+        let (s_lo, s_hi) = e.longitudinal_box(&f, &Sides::of(base));
         let mut in_range = [0usize; M];
         let mut k = 0;
         for (j, tube) in f.tubes.iter().enumerate() {
@@ -95,7 +95,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
                     Side::Right
                 };
             }
-            let bx = e.output_box(&f, &sides, false);
+            let bx = e.output_box(&f, &Sides::of(sides), false);
             let mut d_ref = [f.lane_d; N];
             let (cut_lo, cut_hi) = (bx.d_lo, bx.d_hi);
             for step in 0..N {
@@ -131,8 +131,8 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
                         Side::Right
                     };
                 }
-                let sides = e.braking_sides(&f, &sides);
-                let bx = e.output_box(&f, &sides, false);
+                let sides = e.braking_sides(&f, &Sides::of(sides));
+                let bx = e.output_box(&f, &Sides::of(sides), false);
                 let d_ref = [f.lane_d; N];
                 let out = e.solve(&f, &bx, &d_ref, &mut self.warm, &mut stats);
                 if out.is_err() {

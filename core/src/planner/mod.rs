@@ -350,6 +350,25 @@ impl<T: Real, const N: usize, const M: usize> Memory<T, N, M> {
     }
 }
 
+/// The side of every obstacle and, for a pass, the step from which it applies: before it
+/// the host stays behind the obstacle (a pass that begins by following, so that a host
+/// close behind a slower vehicle can still overtake it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Sides<const M: usize> {
+    pub side: [Side; M],
+    pub from: [usize; M],
+}
+
+impl<const M: usize> Sides<M> {
+    /// Every pass from the first step.
+    pub fn of(side: [Side; M]) -> Self {
+        Sides {
+            side,
+            from: [0; M],
+        }
+    }
+}
+
 /// One cycle's inputs, in the planning frame (`s` relative to the host), prepared once and
 /// shared by every QP the cycle solves.
 pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
@@ -769,7 +788,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
 impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     /// The longitudinal box for `sides`: nominal about the centre, cut by `Behind` / `Ahead`
     /// obstacles at every step, pushed (rules 1, 3, 4). O(M N).
-    pub fn longitudinal_box(&self, f: &Frame<'_, T, N, M>, sides: &[Side; M]) -> ([T; N], [T; N]) {
+    pub fn longitudinal_box(&self, f: &Frame<'_, T, N, M>, sides: &Sides<M>) -> ([T; N], [T; N]) {
         let inf = T::one() / T::zero();
         let mut lo = [T::zero(); N];
         let mut hi = [T::zero(); N];
@@ -777,9 +796,14 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let mut hard_hi = [inf; N];
         for k in 0..N {
             let (mut cut_lo, mut cut_hi) = (-inf, inf);
-            for (tube, side) in f.tubes.iter().zip(sides) {
+            for ((tube, side), from) in f.tubes.iter().zip(&sides.side).zip(&sides.from) {
                 let Some(tube) = tube else { continue };
+                let behind_for_now = matches!(side, Side::Left | Side::Right) && k < *from;
                 match side {
+                    _ if behind_for_now => {
+                        cut_hi = cut_hi.min(tube.s_lo[k]);
+                        hard_hi[k] = hard_hi[k].min(tube.hard_s_lo[k]);
+                    }
                     Side::Behind => {
                         cut_hi = cut_hi.min(tube.s_lo[k]);
                         hard_hi[k] = hard_hi[k].min(tube.hard_s_lo[k]);
@@ -820,14 +844,18 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     pub fn lateral_cuts(
         &self,
         f: &Frame<'_, T, N, M>,
-        sides: &[Side; M],
+        sides: &Sides<M>,
         s_lo: &[T; N],
         s_hi: &[T; N],
     ) -> Cuts<T, N> {
         let mut c = Cuts::road(f);
         for (j, tube) in f.tubes.iter().enumerate() {
             if let Some(tube) = tube {
-                c.cut(tube, &tube.meets(s_lo, s_hi), sides[j]);
+                let mut meets = tube.meets(s_lo, s_hi);
+                for m in meets.iter_mut().take(sides.from[j]) {
+                    *m = false;
+                }
+                c.cut(tube, &meets, sides.side[j]);
             }
         }
         c
@@ -839,7 +867,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     pub fn output_box(
         &self,
         f: &Frame<'_, T, N, M>,
-        sides: &[Side; M],
+        sides: &Sides<M>,
         feedback: bool,
     ) -> OutputBox<T, N> {
         let (s_lo, s_hi) = self.longitudinal_box(f, sides);
@@ -935,11 +963,11 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     /// the path means: at the first step its tube meets the longitudinal box of `sides`, its
     /// footprint would overlap the host's held at its present lateral position. A vehicle
     /// in the next lane is passed, not braked for. O(M N).
-    pub fn braking_sides(&self, f: &Frame<'_, T, N, M>, sides: &[Side; M]) -> [Side; M] {
-        let mut out = *sides;
+    pub fn braking_sides(&self, f: &Frame<'_, T, N, M>, sides: &Sides<M>) -> [Side; M] {
+        let mut out = sides.side;
         let (s_lo, s_hi) = self.longitudinal_box(f, sides);
         for (j, o) in f.obstacles.iter().enumerate().take(M) {
-            if o.s.p <= f.s0 || !matches!(sides[j], Side::Left | Side::Right) {
+            if o.s.p <= f.s0 || !matches!(sides.side[j], Side::Left | Side::Right) {
                 continue;
             }
             let Some(tube) = &f.tubes[j] else { continue };
@@ -1160,23 +1188,7 @@ impl<T: Real, const N: usize> Cuts<T, N> {
         f: &Frame<'_, T, N, M>,
         feedback: bool,
     ) -> ([T; N], [T; N]) {
-        let (mut lo, mut hi) = if feedback {
-            let mut lo = [T::zero(); N];
-            let mut hi = [T::zero(); N];
-            for k in 0..N {
-                let c = f.centre_d[k];
-                (lo[k], hi[k]) = push(
-                    c - f.half_d,
-                    c + f.half_d,
-                    self.lo[k],
-                    self.hi[k],
-                    f.half_d + f.half_d,
-                );
-            }
-            (lo, hi)
-        } else {
-            (self.lo, self.hi)
-        };
+        let (mut lo, mut hi) = self.nominal_box(f, feedback);
         relax(
             &mut lo,
             &mut hi,
@@ -1185,6 +1197,31 @@ impl<T: Real, const N: usize> Cuts<T, N> {
             &f.reach_d.0,
             &f.reach_d.1,
         );
+        (lo, hi)
+    }
+
+    /// The lateral box before rule 5: with `feedback` the nominal box about the previous
+    /// plan, cut and pushed (rules 1-4), else the road between the cuts.
+    pub fn nominal_box<const M: usize>(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        feedback: bool,
+    ) -> ([T; N], [T; N]) {
+        if !feedback {
+            return (self.lo, self.hi);
+        }
+        let mut lo = [T::zero(); N];
+        let mut hi = [T::zero(); N];
+        for k in 0..N {
+            let c = f.centre_d[k];
+            (lo[k], hi[k]) = push(
+                c - f.half_d,
+                c + f.half_d,
+                self.lo[k],
+                self.hi[k],
+                f.half_d + f.half_d,
+            );
+        }
         (lo, hi)
     }
 }

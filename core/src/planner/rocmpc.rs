@@ -1,12 +1,13 @@
 //! ROCMPC (eq. 5, 8): one side per obstacle, chosen by rule, so one convex QP per axis.
 
 use super::{
-    Cuts, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side, WarmStart,
+    Cuts, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side, Sides,
+    WarmStart,
 };
 use crate::input::InputError;
 use crate::model::Control;
 use crate::model::Scene;
-use crate::output_box::reachable;
+use crate::output_box::reachable_steps;
 use crate::qp::{AxisQp, AxisStep, QpData};
 use crate::real::Real;
 
@@ -76,6 +77,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         let f = self.engine.frame(scene)?;
         let sides = self.choose_sides(&f);
         let output_box = self.engine.output_box(&f, &sides, true);
+        let sides = sides.side;
         let (lon_step, lat_step) = self.engine.axis_steps(&f, &output_box, &[f.lane_d; N]);
         Ok(Problems {
             lon: self.engine.lon.data(&lon_step),
@@ -92,15 +94,16 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         (&self.engine.lon, &self.engine.lat)
     }
 
-    fn choose_sides(&self, f: &Frame<'_, T, N, M>) -> [Side; M] {
+    fn choose_sides(&self, f: &Frame<'_, T, N, M>) -> Sides<M> {
         self.choose_sides_from(f, [None; M])
     }
 
     /// The side choice with some sides fixed beforehand (the braking second chance fixes
     /// the obstacles in the host's path to `Behind` and lets the others be chosen anew on
     /// the box that leaves).
-    fn choose_sides_from(&self, f: &Frame<'_, T, N, M>, fixed: [Option<Side>; M]) -> [Side; M] {
+    fn choose_sides_from(&self, f: &Frame<'_, T, N, M>, fixed: [Option<Side>; M]) -> Sides<M> {
         let mut sides = [Side::Clear; M];
+        let mut from = [0usize; M];
         // `.min(M)`, `get` and the clamps below restate what validation guarantees (at most M
         // obstacles, indices below M) so that the compiler needs no bounds check: no panic
         // path (tests/firmware's panic-check links with panic-never).
@@ -137,7 +140,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         let lane_tenth = T::lit(0.1) * (f.d_max - f.d_min).abs().min(T::lit(3.5));
         // Bound: every restart turns one more obstacle into Behind/Followed, at most M.
         'pass: for _ in 0..=M {
-            let (s_lo, s_hi) = self.engine.longitudinal_box(f, &sides);
+            let (s_lo, s_hi) = self.engine.longitudinal_box(f, &Sides { side: sides, from });
             let mut cuts = Cuts::road(f);
             for &j in order.iter().take(n_obs) {
                 let j = j.min(last);
@@ -178,34 +181,96 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 } else {
                     Side::Left
                 };
+                let ahead = obstacle.s.p > f.s0;
                 let mut chosen = None;
                 for side in [first_choice, other] {
-                    let mut trial = cuts;
-                    trial.cut(tube, &meets, side);
-                    let (bl, bh) = trial.lateral_box(f, true);
-                    if reachable(&bl, &bh, &f.reach_d.0, &f.reach_d.1) {
+                    if let Some((k0, trial)) = self.pass(f, &cuts, tube, &meets, side, ahead) {
                         cuts = trial;
-                        chosen = Some(side);
+                        chosen = Some((side, k0));
                         break;
                     }
                 }
                 match chosen {
-                    Some(side) => sides[j] = side,
+                    Some((side, k0)) => {
+                        sides[j] = side;
+                        from[j] = k0;
+                    }
                     // Neither side fits: follow it if it is ahead; if it is behind, the host
                     // will be in its lane, and it answers for the gap.
                     None => {
-                        sides[j] = if obstacle.s.p > f.s0 {
+                        sides[j] = if ahead {
                             Side::Behind
                         } else {
                             Side::Followed
                         };
+                        from[j] = 0;
                         continue 'pass;
                     }
                 }
             }
             break;
         }
-        sides
+        Sides { side: sides, from }
+    }
+
+    /// Try passing `tube` on `side`: the cuts with it added and the first step `k0` of the
+    /// pass, or `None`. A pass cut at every meeting step that leaves a lateral box within
+    /// reach at every step starts now (`k0 = 0`). Otherwise, for an obstacle ahead, the
+    /// pass may begin later: `k0` is the step after the last meeting step at which the cut,
+    /// margins whole, is out of reach; the host stays behind the obstacle until `k0` (a
+    /// pass that begins by following), provided it can, braking at most comfortably, and
+    /// some meeting step is left to pass at. O(N): the lateral box and its reach are
+    /// per-step conditions.
+    fn pass(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        cuts: &Cuts<T, N>,
+        tube: &crate::output_box::Tube<T, N>,
+        meets: &[bool; N],
+        side: Side,
+        ahead: bool,
+    ) -> Option<(usize, Cuts<T, N>)> {
+        let (r_lo, r_hi) = (&f.reach_d.0, &f.reach_d.1);
+        let (bl, bh) = cuts.lateral_box(f, true);
+        let without = reachable_steps(&bl, &bh, r_lo, r_hi);
+        if without.iter().any(|ok| !*ok) {
+            return None;
+        }
+        let mut all = *cuts;
+        all.cut(tube, meets, side);
+        let (bl, bh) = all.lateral_box(f, true);
+        let with = reachable_steps(&bl, &bh, r_lo, r_hi);
+        if with.iter().all(|ok| *ok) {
+            return Some((0, all));
+        }
+        if !ahead {
+            return None;
+        }
+        // A pass that begins later is planned with its margins whole (rule 5 would put its
+        // bound on the very edge of the reachable set, which a QP may not meet exactly), and
+        // with a tenth of a lane to spare.
+        let (nl, nh) = all.nominal_box(f, true);
+        let spare = T::lit(0.1) * f.road.lane_width;
+        let mut k0 = 0;
+        for k in 0..N {
+            let fits = nl[k] <= nh[k] && nl[k] <= r_hi[k] - spare && nh[k] >= r_lo[k] + spare;
+            if meets[k] && !fits {
+                k0 = k + 1;
+            }
+        }
+        // Something left to pass, and staying behind until then within comfortable braking.
+        let later = meets.iter().skip(k0).any(|m| *m);
+        let can_wait = (0..k0.min(N)).all(|k| tube.s_lo[k] >= f.reach_s.0[k]);
+        if k0 >= N || !later || !can_wait {
+            return None;
+        }
+        let mut masked = *meets;
+        for m in masked.iter_mut().take(k0) {
+            *m = false;
+        }
+        let mut trial = *cuts;
+        trial.cut(tube, &masked, side);
+        Some((k0, trial))
     }
 }
 
@@ -221,7 +286,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
             .solve(&f, &bx, &d_ref, &mut self.warm, &mut stats);
         if outcome.is_err() {
             let braking = self.engine.braking_sides(&f, &sides);
-            if braking != sides {
+            if braking != sides.side {
                 let mut fixed = [None; M];
                 for (slot, side) in fixed.iter_mut().zip(braking) {
                     if side == Side::Behind {
@@ -238,7 +303,9 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
         if outcome.is_err() {
             self.warm.clear();
         }
-        Ok(self.engine.finish(scene, &f, &bx, &sides, outcome, stats))
+        Ok(self
+            .engine
+            .finish(scene, &f, &bx, &sides.side, outcome, stats))
     }
 
     fn reset(&mut self) {
