@@ -93,6 +93,9 @@ pub struct Tube<T, const N: usize> {
     /// Rear of the set where the footprints overlap, at steps 1..=N, for an obstacle that
     /// goes on braking as it has shown (`s_lo + margin_s` at constant velocity).
     pub hard_s_lo: [T; N],
+    /// Extra room kept ahead of an obstacle behind the host, included in `s_hi` (the gap a
+    /// host cutting in front of it must leave).
+    pub room_ahead: T,
 }
 
 /// Lateral speed below which an obstacle is predicted to keep its lateral position, m/s.
@@ -126,9 +129,13 @@ impl<T: Real, const N: usize> Tube<T, N> {
     /// margins stays the paper's constant velocity; only the rear of the hard set
     /// (`hard_s_lo`) assumes it goes on braking until it stops, so a host already inside the
     /// margin of a braking lead is not let onto where the lead will be.
+    ///
+    /// `room_ahead` (>= 0, m) grows the tube's front: the gap a host that moves in front of
+    /// the obstacle must leave it (see `Frame`'s cut-in room).
     pub fn new(
         o: &Obstacle<T>,
         braking: T,
+        room_ahead: T,
         host: &Dimensions<T>,
         set: &BoxSettings<T>,
         road: &Road<T>,
@@ -145,6 +152,7 @@ impl<T: Real, const N: usize> Tube<T, N> {
             margin_d: set.margin_width_factor * o.size.width,
             margin_s: set.margin_length_factor * o.size.length,
             hard_s_lo: [T::zero(); N],
+            room_ahead: room_ahead.max(T::zero()),
         };
         let w = road.lane_width.to_f64();
         let top = f64::from(road.lanes.max(1) - 1);
@@ -188,7 +196,7 @@ impl<T: Real, const N: usize> Tube<T, N> {
                 None => {}
             }
             t.s_lo[k] = s - hs;
-            t.s_hi[k] = s + hs;
+            t.s_hi[k] = s + hs + t.room_ahead;
             t.d_lo[k] = d - hd;
             t.d_hi[k] = d + hd;
         }
@@ -199,7 +207,7 @@ impl<T: Real, const N: usize> Tube<T, N> {
     /// tube without its margins).
     pub fn hits(&self, k: usize, s: T, d: T) -> bool {
         s > self.hard_s_lo[k]
-            && s < self.s_hi[k] - self.margin_s
+            && s < self.s_hi[k] - self.margin_s - self.room_ahead
             && d > self.d_lo[k] + self.margin_d
             && d < self.d_hi[k] - self.margin_d
     }

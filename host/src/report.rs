@@ -30,10 +30,25 @@ pub fn meets_expectations(sc: &Scenario, s: &Summary) -> Vec<String> {
     if sc.expect.avoidable && s.collision {
         problems.push("collision".to_string());
     }
-    let want = match s.controller {
-        Controller::Rocmpc => &sc.expect.rocmpc_decision,
-        Controller::Mpc => &sc.expect.mpc_decision,
+    let (want, overtakes) = match s.controller {
+        Controller::Rocmpc => (&sc.expect.rocmpc_decision, sc.expect.rocmpc_overtakes),
+        Controller::Mpc => (&sc.expect.mpc_decision, sc.expect.mpc_overtakes),
     };
+    match overtakes {
+        Some(true) if !s.overtook => problems.push("did not overtake".to_string()),
+        Some(false) if s.overtook => problems.push("overtook".to_string()),
+        _ => {}
+    }
+    if let Some(n) = sc.expect.max_fallback_steps {
+        if s.fallback_steps > n {
+            problems.push(format!("{} fallback steps (at most {n})", s.fallback_steps));
+        }
+    }
+    if let Some(b) = sc.expect.max_braking_mps2 {
+        if s.max_braking_mps2 > b + 1e-9 {
+            problems.push(format!("braked at {:.2} m/s^2 (at most {b})", s.max_braking_mps2));
+        }
+    }
     if let Some(want) = want {
         let seen = match want.as_str() {
             "brake" => s.brake_steps > 0,

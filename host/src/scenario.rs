@@ -219,6 +219,15 @@ pub struct Expect {
     pub rocmpc_decision: Option<String>,
     /// Decision MPC must take at some step.
     pub mpc_decision: Option<String>,
+    /// ROCMPC ends the run ahead of every obstacle that started ahead of the host slower than
+    /// its cruise speed (it overtook them), or, `false`, behind one of them.
+    pub rocmpc_overtakes: Option<bool>,
+    /// The same for MPC.
+    pub mpc_overtakes: Option<bool>,
+    /// Most fallback steps (minimal-risk or continued) a run may take.
+    pub max_fallback_steps: Option<usize>,
+    /// Hardest braking a run may use, m/s^2 (positive).
+    pub max_braking_mps2: Option<f64>,
 }
 
 fn yes() -> bool {
@@ -231,6 +240,10 @@ impl Default for Expect {
             avoidable: true,
             rocmpc_decision: None,
             mpc_decision: None,
+            rocmpc_overtakes: None,
+            mpc_overtakes: None,
+            max_fallback_steps: None,
+            max_braking_mps2: None,
         }
     }
 }
@@ -361,6 +374,9 @@ impl Scenario {
             ));
         }
         range("host.speed_kmh", self.host.speed_kmh, 0.0, 200.0)?;
+        if let Some(b) = self.expect.max_braking_mps2 {
+            range("expect.max_braking_mps2", b, 0.0, 20.0)?;
+        }
         if self.host.lane >= self.road.lanes {
             return Err(bad(
                 "host.lane",

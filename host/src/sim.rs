@@ -171,6 +171,11 @@ pub struct Summary {
     pub min_speed_mps: f64,
     /// Expected avoidable (from the scenario).
     pub avoidable: bool,
+    /// The host ended ahead of every obstacle that started ahead of it slower than its
+    /// cruise speed (by half their lengths).
+    pub overtook: bool,
+    /// Hardest longitudinal deceleration felt, m/s^2 (positive).
+    pub max_braking_mps2: f64,
     /// Clarabel cross-check of every step's QPs (ROCMPC only), when requested.
     pub crosscheck: Option<CrossSummary>,
     /// Step at which the run ended early because the footprints overlapped.
@@ -583,6 +588,19 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         final_lane_error_m: (end.ego.d.p - road.lane_centre(sc.host.lane)).abs(),
         min_speed_mps: min_speed,
         avoidable: sc.expect.avoidable,
+        overtook: {
+            let t_end = samples.last().map_or(0.0, |x| x.t);
+            (0..sc.obstacles.len())
+                .filter(|&i| {
+                    let o = obstacle_at(sc, i, 0.0);
+                    o.s.p > 0.0 && o.s.v < target.speed
+                })
+                .all(|i| {
+                    let o = obstacle_at(sc, i, t_end);
+                    end.ego.s.p > o.s.p + 0.5 * (o.size.length + host.length)
+                })
+        },
+        max_braking_mps2: samples.iter().map(|x| -x.ax).fold(0.0, f64::max),
         crosscheck: cross,
         ended_at_step: aborted,
     };

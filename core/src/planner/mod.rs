@@ -60,6 +60,10 @@ pub struct Settings<T> {
     /// vehicle's margin closes the margin at this deceleration rather than restore it at
     /// the limit, and brakes harder only to keep out of the set where footprints touch.
     pub comfortable_braking: T,
+    /// Time headway a host that moves in front of a vehicle leaves it, s (1 s): together
+    /// with the gap in which the vehicle cancels its closing speed at
+    /// `comfortable_braking`, the room ahead of every obstacle behind the host.
+    pub cut_in_headway: T,
     /// Largest heading of the host relative to the road, rad: the lateral speed is bounded
     /// by `v_s tan(heading_limit)` (0.15 rad, 8.6 degrees).
     pub heading_limit: T,
@@ -109,6 +113,7 @@ impl<T: Real> Settings<T> {
             lateral_physical_limit: l(6.0),
             heading_limit: l(0.15),
             comfortable_braking: l(3.0),
+            cut_in_headway: l(1.0),
             output_box: BoxSettings {
                 length_factor: l(3.5),
                 width_factor: l(2.5),
@@ -506,6 +511,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         }
         positive(s.lateral_physical_limit, "lateral_physical_limit")?;
         positive(s.comfortable_braking, "comfortable_braking")?;
+        non_negative(s.cut_in_headway, "cut_in_headway")?;
         if !(s.heading_limit.finite() && s.heading_limit > T::zero() && s.heading_limit < T::lit(1.0)) {
             return Err(SettingsError::Invalid {
                 field: "heading_limit",
@@ -678,9 +684,20 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             followed[j] = rel.s.p < T::zero()
                 && (o.d.p - ego.d.p).abs() < half * (o.size.width + set.host.width);
             let shown = self.braking_shown(o, scene.time);
+            // Cutting in front of a vehicle needs the gap it must keep, at its speed, with
+            // its closing speed cancelled at the comfortable deceleration (RSS's safe
+            // distance with a human headway in place of its worst-case braking).
+            let room = if rel.s.p < T::zero() {
+                let closing = (o.s.v - ego.s.v).max(T::zero());
+                o.s.v.max(T::zero()) * set.cut_in_headway
+                    + closing * closing / (T::lit(2.0) * set.comfortable_braking)
+            } else {
+                T::zero()
+            };
             tubes[j] = Some(Tube::new(
                 &rel,
                 shown,
+                room,
                 &set.host,
                 &set.output_box,
                 &scene.road,
@@ -918,11 +935,20 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         d_ref: &[T; N],
     ) -> (AxisStep<T, N>, AxisStep<T, N>) {
         let lim = &self.settings.longitudinal_limits;
+        // A cruise speed below the present one (a curve, a lower target) is approached at
+        // half the comfortable deceleration, not as fast as the cost would brake for it.
+        let mut v_ref = [f.speed; N];
+        if f.speed < f.ego.s.v {
+            let ramp = T::lit(0.5) * self.settings.comfortable_braking * self.settings.ts;
+            for (k, v) in v_ref.iter_mut().enumerate() {
+                *v = (f.ego.s.v - ramp * T::lit((k + 1) as f64)).max(f.speed);
+            }
+        }
         let lon = AxisStep {
             z0: f.ego.s,
             a_prev: f.a_prev.a_s,
             p_ref: [T::zero(); N],
-            v_ref: [f.speed; N],
+            v_ref,
             p_lo: bx.s_lo,
             p_hi: bx.s_hi,
             a_lo: lim.a_min,

@@ -34,7 +34,8 @@ pub struct Problems<T, const N: usize, const M: usize> {
 /// The side choice is what turns eq. 4's enumeration into eq. 5's single QP:
 /// 1. An obstacle that Table 3 says to brake for (TTC below the threshold and overlap above
 ///    it) is followed: [`Side::Behind`].
-/// 2. The others are taken nearest first. One that never meets the longitudinal box is
+/// 2. The others are taken in the order their tubes meet the longitudinal box, nearest
+///    first among those meeting at the same step. One that never meets the longitudinal box is
 ///    [`Side::Clear`]. For one that does, the preferred side is the side it was passed on
 ///    last cycle (real-time feedback: no flip-flopping); failing that, the side of the
 ///    obstacle the box centre is on where they first meet; if the centre is within a tenth
@@ -120,19 +121,27 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 sides[j] = side;
             }
         }
-        // Nearest first: insertion sort of at most M indices.
+        // Soonest first: by the first step at which the tube meets the longitudinal box,
+        // then nearest (a fast car coming up behind is decided before a slow one far ahead,
+        // so the pass of the slow one must leave it room). Insertion sort of at most M.
         let mut order = [0usize; M];
         for j in 0..n_obs {
             order[j] = j;
         }
-        let dist = |j: usize| {
-            f.obstacles
+        let (b_lo, b_hi) = self.engine.longitudinal_box(f, &Sides { side: sides, from: [0; M] });
+        let key = |j: usize| {
+            let meets = f.tubes.get(j).and_then(|t| t.as_ref()).map(|t| t.meets(&b_lo, &b_hi));
+            let first = meets.and_then(|m| m.iter().position(|x| *x)).unwrap_or(N);
+            let dist = f
+                .obstacles
                 .get(j)
-                .map_or(T::zero(), |o| (o.s.p - f.s0).abs())
+                .map_or(T::zero(), |o| (o.s.p - f.s0).abs());
+            (first, dist)
         };
+        let later = |a: (usize, T), b: (usize, T)| a.0 > b.0 || (a.0 == b.0 && a.1 > b.1);
         for i in 1..n_obs {
             let mut k = i;
-            while k > 0 && dist(order[k - 1]) > dist(order[k]) {
+            while k > 0 && later(key(order[k - 1]), key(order[k])) {
                 order.swap(k - 1, k);
                 k -= 1;
             }
