@@ -5,12 +5,12 @@
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
 use proptest::prelude::*;
-use rocmpc_host::traffic;
 use rocmpc_core::planner::{Decision, FallbackReason, Side};
 use rocmpc_core::{
     AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Plan, PlanStatus, Planner, Road,
     Rocmpc, Scene, Settings, Target, VehicleClass,
 };
+use rocmpc_host::traffic;
 
 const N: usize = 20;
 const M: usize = 8;

@@ -9,7 +9,7 @@ use rocmpc_host::commonroad::{CommonRoad, ReadError};
 use rocmpc_host::plant::PlantKind;
 use rocmpc_host::road_frame::RoadFrame;
 use rocmpc_host::sim::Controller;
-use rocmpc_host::traffic::{self, classify, CollisionKind, EgoSample, Recording, Track};
+use rocmpc_host::traffic::{self, classify, CollisionKind, EgoSample, Recording};
 use rocmpc_host::traffic_report::{self, Options};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -91,7 +91,12 @@ fn traffic_at_centres() -> String {
             .collect();
         obstacle(id, "car", &states)
     };
-    [car(10, -1.75, 20.0), car(11, 1.75, 25.0), car(12, -1.75, 15.0)].concat()
+    [
+        car(10, -1.75, 20.0),
+        car(11, 1.75, 25.0),
+        car(12, -1.75, 15.0),
+    ]
+    .concat()
 }
 
 #[test]
@@ -107,14 +112,24 @@ fn reader_follows_successors_and_the_frame_matches_a_hand_computed_road() {
     assert_eq!(frame.lanes, 2);
     // The chain runs 1 -> 3: 200 m of reference line.
     assert!((frame.length() - 200.0).abs() < 1.0, "{}", frame.length());
-    assert!((frame.lane_width - 3.5).abs() < 1e-9, "{}", frame.lane_width);
+    assert!(
+        (frame.lane_width - 3.5).abs() < 1e-9,
+        "{}",
+        frame.lane_width
+    );
     assert!(frame.shift.abs() < 1e-9, "{}", frame.shift);
     assert!(frame.max_abs_curvature() < 1e-9);
     // Left edge y = 3.5 is d = 7; y = -1.75 is the right lane's centre d = 1.75.
     let (s, d) = frame.project(50.0, -1.75);
-    assert!((s - 50.0).abs() < 1e-9 && (d - 1.75).abs() < 1e-9, "{s} {d}");
+    assert!(
+        (s - 50.0).abs() < 1e-9 && (d - 1.75).abs() < 1e-9,
+        "{s} {d}"
+    );
     let (s, d) = frame.project(150.0, 3.0);
-    assert!((s - 150.0).abs() < 1e-9 && (d - 6.5).abs() < 1e-9, "{s} {d}");
+    assert!(
+        (s - 150.0).abs() < 1e-9 && (d - 6.5).abs() < 1e-9,
+        "{s} {d}"
+    );
     // 20 m/s at 0.1 rad to the road.
     let (vs, vd) = frame.velocity(50.0, 0.0, 0.1, 20.0);
     assert!((vs - 20.0 * 0.1f64.cos()).abs() < 1e-9 && (vd - 20.0 * 0.1f64.sin()).abs() < 1e-9);
@@ -131,7 +146,11 @@ fn registration_recovers_an_offset_map() {
     let cr = CommonRoad::parse(&file(&(shifted + &traffic_at_centres())), "t.xml", "t").unwrap();
     let frame = RoadFrame::new(&cr).unwrap();
     let (_, d) = frame.project(50.0, -1.75);
-    assert!((d - 1.75).abs() < 0.03, "registered d {d}, shift {}", frame.shift);
+    assert!(
+        (d - 1.75).abs() < 0.03,
+        "registered d {d}, shift {}",
+        frame.shift
+    );
     assert!(frame.registration_rms < 0.03, "{}", frame.registration_rms);
 }
 
@@ -165,7 +184,11 @@ fn a_curved_chain_has_the_curvature_of_its_arc() {
     let cr = CommonRoad::parse(&file(&road), "t.xml", "t").unwrap();
     let frame = RoadFrame::new(&cr).unwrap();
     assert_eq!(frame.lanes, 2);
-    assert!((frame.lane_width - 3.5).abs() < 0.01, "{}", frame.lane_width);
+    assert!(
+        (frame.lane_width - 3.5).abs() < 0.01,
+        "{}",
+        frame.lane_width
+    );
     // The reference is the left edge, radius 196.5 m.
     let k = frame.curvature_at(60.0);
     assert!((k - 1.0 / 196.5).abs() < 0.02 / 196.5, "curvature {k}");
@@ -173,29 +196,87 @@ fn a_curved_chain_has_the_curvature_of_its_arc() {
 
 #[test]
 fn bad_files_get_errors_naming_the_file_and_the_element() {
-    let gap = obstacle(7, "car", &[(0, 1.0, 0.0, 0.0, 10.0), (1, 2.0, 0.0, 0.0, 10.0), (3, 4.0, 0.0, 0.0, 10.0)]);
+    let gap = obstacle(
+        7,
+        "car",
+        &[
+            (0, 1.0, 0.0, 0.0, 10.0),
+            (1, 2.0, 0.0, 0.0, 10.0),
+            (3, 4.0, 0.0, 0.0, 10.0),
+        ],
+    );
     let e = CommonRoad::parse(&file(&(two_lane_road() + &gap)), "gap.xml", "gap").unwrap_err();
-    assert!(matches!(e, ReadError::TrackGap { obstacle: 7, from: 1, to: 3, .. }), "{e}");
-    assert!(e.to_string().contains("gap.xml") && e.to_string().contains("obstacle 7"), "{e}");
+    assert!(
+        matches!(
+            e,
+            ReadError::TrackGap {
+                obstacle: 7,
+                from: 1,
+                to: 3,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(
+        e.to_string().contains("gap.xml") && e.to_string().contains("obstacle 7"),
+        "{e}"
+    );
 
-    let e = CommonRoad::parse("<commonRoad timeStepSize=\"0.1\"><lanelet", "broken.xml", "b").unwrap_err();
-    assert!(matches!(e, ReadError::Xml { .. }) && e.to_string().contains("broken.xml"), "{e}");
+    let e = CommonRoad::parse(
+        "<commonRoad timeStepSize=\"0.1\"><lanelet",
+        "broken.xml",
+        "b",
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, ReadError::Xml { .. }) && e.to_string().contains("broken.xml"),
+        "{e}"
+    );
 
     let dangling = two_lane_road().replace("<successor ref=\"3\"/>", "<successor ref=\"99\"/>");
     let e = CommonRoad::parse(&file(&dangling), "dangling.xml", "d").unwrap_err();
     assert!(
-        matches!(e, ReadError::MissingLanelet { from: 1, reference: 99, link: "successor", .. }),
+        matches!(
+            e,
+            ReadError::MissingLanelet {
+                from: 1,
+                reference: 99,
+                link: "successor",
+                ..
+            }
+        ),
         "{e}"
     );
 
-    let e = CommonRoad::parse(&file(&two_lane_road().replace("<x>50</x>", "<x>fifty</x>")), "nan.xml", "n").unwrap_err();
-    assert!(e.to_string().contains("lanelet 1/leftBound/point/x") && e.to_string().contains("fifty"), "{e}");
+    let e = CommonRoad::parse(
+        &file(&two_lane_road().replace("<x>50</x>", "<x>fifty</x>")),
+        "nan.xml",
+        "n",
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("lanelet 1/leftBound/point/x") && e.to_string().contains("fifty"),
+        "{e}"
+    );
 
     // Traffic driving against every lanelet: no same-direction chain.
-    let against: String = [obstacle(1, "car", &[(0, 50.0, -1.75, std::f64::consts::PI, 20.0), (1, 48.0, -1.75, std::f64::consts::PI, 20.0)])].concat();
+    let against: String = [obstacle(
+        1,
+        "car",
+        &[
+            (0, 50.0, -1.75, std::f64::consts::PI, 20.0),
+            (1, 48.0, -1.75, std::f64::consts::PI, 20.0),
+        ],
+    )]
+    .concat();
     let cr = CommonRoad::parse(&file(&(two_lane_road() + &against)), "against.xml", "a").unwrap();
     let e = RoadFrame::new(&cr).unwrap_err();
-    assert!(e.to_string().contains("no chain of same-direction lanelets"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("no chain of same-direction lanelets"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -213,12 +294,20 @@ fn uncertain_positions_and_interval_values_read_as_their_middle() {
 
 #[test]
 fn a_recorded_obstacle_replays_its_track_exactly() {
-    let cr = CommonRoad::parse(&file(&(two_lane_road() + &traffic_at_centres())), "t.xml", "t").unwrap();
+    let cr = CommonRoad::parse(
+        &file(&(two_lane_road() + &traffic_at_centres())),
+        "t.xml",
+        "t",
+    )
+    .unwrap();
     let rec = Recording::new(&cr, "t.xml").unwrap();
     let tr = &rec.tracks[0];
     for (k, (s, d)) in tr.states.iter().enumerate() {
         let o = tr.at(tr.t0 + k as f64 * tr.dt).unwrap();
-        assert!((o.s.p - s.p).abs() < 1e-9 && (o.d.p - d.p).abs() < 1e-9, "step {k}");
+        assert!(
+            (o.s.p - s.p).abs() < 1e-9 && (o.d.p - d.p).abs() < 1e-9,
+            "step {k}"
+        );
         assert!((o.s.v - s.v).abs() < 1e-9);
     }
     // Between recorded steps: linear interpolation; outside the track: absent.
@@ -328,7 +417,10 @@ fn demand_ahead_counts_a_braking_lead() {
     assert!((headway - 15.0 / 14.0).abs() < 1e-6);
     // ... but braking at 6 m/s^2 it asks for 14^2 / (2 (14 + 14^2 / 12)) = 3.24 m/s^2.
     let (need, _) = traffic::demand_ahead(&ego, &host, &[(lead, -6.0)]);
-    assert!((need - 196.0 / (2.0 * (14.0 + 196.0 / 12.0))).abs() < 1e-6, "{need}");
+    assert!(
+        (need - 196.0 / (2.0 * (14.0 + 196.0 / 12.0))).abs() < 1e-6,
+        "{need}"
+    );
     // A vehicle in the next lane asks for nothing.
     let beside = other(10.0, 0.0, 5.25, 0.0);
     assert_eq!(traffic::demand_ahead(&ego, &host, &[(beside, 0.0)]).0, 0.0);
@@ -354,7 +446,9 @@ fn need_shared() -> Option<Vec<PathBuf>> {
             std::env::var_os("CI").is_none(),
             "../shared/traffic/ is missing in CI"
         );
-        eprintln!("SKIPPED: ../shared/traffic/ not found (recorded traffic is not in the repository)");
+        eprintln!(
+            "SKIPPED: ../shared/traffic/ not found (recorded traffic is not in the repository)"
+        );
     }
     files
 }
@@ -425,10 +519,21 @@ fn rocmpc_is_never_at_fault_in_recorded_traffic() {
         .runs
         .iter()
         .filter(|r| r.collision.as_ref().is_some_and(|c| c.at_fault))
-        .map(|r| format!("{} car {} {:?}: {:?}", r.scenario, r.replaced, r.plant, r.collision))
+        .map(|r| {
+            format!(
+                "{} car {} {:?}: {:?}",
+                r.scenario, r.replaced, r.plant, r.collision
+            )
+        })
         .collect();
     assert!(faults.is_empty(), "at-fault collisions: {faults:#?}");
     for r in &batch.runs {
-        assert!(r.refused.is_none(), "{} car {}: {:?}", r.scenario, r.replaced, r.refused);
+        assert!(
+            r.refused.is_none(),
+            "{} car {}: {:?}",
+            r.scenario,
+            r.replaced,
+            r.refused
+        );
     }
 }

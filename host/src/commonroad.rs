@@ -152,13 +152,17 @@ impl CommonRoad {
                 .map_err(io)?;
             s
         } else {
-            String::from_utf8(bytes).map_err(|e| {
-                io(std::io::Error::new(std::io::ErrorKind::InvalidData, e))
-            })?
+            String::from_utf8(bytes)
+                .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?
         };
         let stem = path
             .file_name()
-            .map(|s| s.to_string_lossy().trim_end_matches(".gz").trim_end_matches(".xml").to_owned())
+            .map(|s| {
+                s.to_string_lossy()
+                    .trim_end_matches(".gz")
+                    .trim_end_matches(".xml")
+                    .to_owned()
+            })
             .unwrap_or_default();
         Self::parse(&text, &file, &stem)
     }
@@ -245,12 +249,17 @@ impl Reader<'_> {
     fn number(&self, text: &str, element: &str) -> Result<f64, ReadError> {
         match text.trim().parse::<f64>() {
             Ok(x) if x.is_finite() => Ok(x),
-            _ => Err(self.err(element, &format!("expected a finite number, found {text:?}"))),
+            _ => Err(self.err(
+                element,
+                &format!("expected a finite number, found {text:?}"),
+            )),
         }
     }
 
     fn text(&self, node: Node<'_, '_>, name: &str) -> Option<String> {
-        child(node, name).and_then(|c| c.text()).map(|t| t.trim().to_owned())
+        child(node, name)
+            .and_then(|c| c.text())
+            .map(|t| t.trim().to_owned())
     }
 
     fn id(&self, node: Node<'_, '_>, what: &str) -> Result<u64, ReadError> {
@@ -336,9 +345,14 @@ impl Reader<'_> {
         let (x, y) = match child(pos, "point") {
             Some(point) => self.point(point, &pos_at)?,
             None => {
-                let c = centre("rectangle").or_else(|| centre("circle")).ok_or_else(|| {
-                    self.err(&pos_at, "expected a <point>, or a <rectangle> or <circle> with a <center>")
-                })?;
+                let c = centre("rectangle")
+                    .or_else(|| centre("circle"))
+                    .ok_or_else(|| {
+                        self.err(
+                            &pos_at,
+                            "expected a <point>, or a <rectangle> or <circle> with a <center>",
+                        )
+                    })?;
                 let coord = |n: &str| -> Result<f64, ReadError> {
                     let e = format!("{pos_at}/center/{n}");
                     let t = self.text(c, n).ok_or_else(|| self.err(&e, "missing"))?;
@@ -374,13 +388,17 @@ impl Reader<'_> {
     fn obstacle(&self, node: Node<'_, '_>) -> Result<Recorded, ReadError> {
         let id = self.id(node, "obstacle")?;
         let at = format!("obstacle {id}");
-        let kind = self.text(node, "type").unwrap_or_else(|| "unknown".to_owned());
+        let kind = self
+            .text(node, "type")
+            .unwrap_or_else(|| "unknown".to_owned());
         let rect = child(node, "shape")
             .and_then(|s| child(s, "rectangle"))
             .ok_or_else(|| self.err(&format!("{at}/shape"), "expected a <rectangle>"))?;
         let size = |name: &str| -> Result<f64, ReadError> {
             let e = format!("{at}/shape/rectangle/{name}");
-            let t = self.text(rect, name).ok_or_else(|| self.err(&e, "missing"))?;
+            let t = self
+                .text(rect, name)
+                .ok_or_else(|| self.err(&e, "missing"))?;
             let v = self.number(&t, &e)?;
             if v > 0.0 && v <= 30.0 {
                 Ok(v)

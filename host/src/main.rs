@@ -214,8 +214,8 @@ fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
         }
         Command::Replay { trace, controller } => {
             let text = std::fs::read_to_string(&trace)?;
-            let tr: rocmpc_host::traffic::Trace = serde_json::from_str(&text)
-                .map_err(|e| format!("{}: {e}", trace.display()))?;
+            let tr: rocmpc_host::traffic::Trace =
+                serde_json::from_str(&text).map_err(|e| format!("{}: {e}", trace.display()))?;
             let c = match controller {
                 Some(Controllers::Mpc) => Controller::Mpc,
                 Some(_) => Controller::Rocmpc,

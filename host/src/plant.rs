@@ -6,7 +6,9 @@ use crate::geometry::Frame;
 use rocmpc_core::{AxisState, Control, EgoState};
 
 /// Which plant.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum PlantKind {
     /// The planner's double integrator in the road frame.

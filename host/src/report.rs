@@ -46,7 +46,10 @@ pub fn meets_expectations(sc: &Scenario, s: &Summary) -> Vec<String> {
     }
     if let Some(b) = sc.expect.max_braking_mps2 {
         if s.max_braking_mps2 > b + 1e-9 {
-            problems.push(format!("braked at {:.2} m/s^2 (at most {b})", s.max_braking_mps2));
+            problems.push(format!(
+                "braked at {:.2} m/s^2 (at most {b})",
+                s.max_braking_mps2
+            ));
         }
     }
     if let Some(want) = want {

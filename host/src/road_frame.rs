@@ -113,7 +113,10 @@ impl RoadFrame {
                 (x + s.orientation.cos(), y + s.orientation.sin())
             });
         let along_traffic = |c: &[&Lanelet]| -> bool {
-            let (a, b) = (c[0].left[0], c[c.len() - 1].left[c[c.len() - 1].left.len() - 1]);
+            let (a, b) = (
+                c[0].left[0],
+                c[c.len() - 1].left[c[c.len() - 1].left.len() - 1],
+            );
             (hx == 0.0 && hy == 0.0) || (b.0 - a.0) * hx + (b.1 - a.1) * hy > 0.0
         };
         let starts = cr.lanelets.iter().filter(|l| {
@@ -130,7 +133,9 @@ impl RoadFrame {
             .map(|l| chain(&by_id, l))
             .filter(|c| along_traffic(c))
             .max_by(|a, b| lane_metres(a).total_cmp(&lane_metres(b)))
-            .ok_or_else(|| no_chain("no leftmost lanelet without predecessor runs with the traffic"))?;
+            .ok_or_else(|| {
+                no_chain("no leftmost lanelet without predecessor runs with the traffic")
+            })?;
         if length(&best) < 10.0 {
             return Err(no_chain("the longest chain is shorter than 10 m"));
         }
@@ -213,7 +218,10 @@ impl RoadFrame {
 
     /// Largest |curvature| of the profile, 1/m.
     pub fn max_abs_curvature(&self) -> f64 {
-        self.line.iter().map(|p| p.curvature.abs()).fold(0.0, f64::max)
+        self.line
+            .iter()
+            .map(|p| p.curvature.abs())
+            .fold(0.0, f64::max)
     }
 
     fn sample(&self, s: f64) -> RefPoint {

@@ -25,15 +25,17 @@
 //! `c^2 / (2 (gap - 1))`, is at least 3 m/s^2, or the vehicle is itself braking harder than
 //! 3 m/s^2 within a 2 s headway.
 
-use crate::commonroad::{CommonRoad, ReadError};
 use crate::comfort::{score, Comfort, Factors};
+use crate::commonroad::{CommonRoad, ReadError};
 use crate::geometry::{clearance, Footprint, Frame};
 use crate::plant::{Bicycle, Linear, PlantKind, Reference};
 use crate::road_frame::{FrameError, RoadFrame};
 use crate::scenario::CAPACITY;
 use crate::sim::{Controller, Percentiles, DT, RECORD_EVERY};
 use rocmpc_core::planner::{PlanStatus, Planner, Settings};
-use rocmpc_core::{AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Road, Rocmpc, Scene, Target};
+use rocmpc_core::{
+    AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Road, Rocmpc, Scene, Target,
+};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -259,7 +261,10 @@ pub enum CollisionKind {
 impl CollisionKind {
     /// Whether the ego answers for it.
     pub fn at_fault(self) -> bool {
-        !matches!(self, CollisionKind::RearEnded | CollisionKind::StruckFromSide)
+        !matches!(
+            self,
+            CollisionKind::RearEnded | CollisionKind::StruckFromSide
+        )
     }
 }
 
@@ -546,8 +551,12 @@ fn planner(
 ) -> Result<Box<dyn Planner<f64, HORIZON, CAPACITY> + Send>, TrafficError> {
     let err = |e: rocmpc_core::planner::SettingsError| TrafficError::Settings(e.to_string());
     Ok(match controller {
-        Controller::Rocmpc => Box::new(Rocmpc::<f64, HORIZON, CAPACITY>::new(settings).map_err(err)?),
-        Controller::Mpc => Box::new(EnumeratedMpc::<f64, HORIZON, CAPACITY>::new(settings).map_err(err)?),
+        Controller::Rocmpc => {
+            Box::new(Rocmpc::<f64, HORIZON, CAPACITY>::new(settings).map_err(err)?)
+        }
+        Controller::Mpc => {
+            Box::new(EnumeratedMpc::<f64, HORIZON, CAPACITY>::new(settings).map_err(err)?)
+        }
     })
 }
 
@@ -588,8 +597,7 @@ pub fn run(
     let (s0, d0) = track.states[0];
     let ego0 = EgoState { s: s0, d: d0 };
     let lane = ((d0.p / rec.frame.lane_width).floor().max(0.0) as u8).min(rec.frame.lanes - 1);
-    let mean_speed =
-        track.states.iter().map(|(s, _)| s.v).sum::<f64>() / track.states.len() as f64;
+    let mean_speed = track.states.iter().map(|(s, _)| s.v).sum::<f64>() / track.states.len() as f64;
     let target = Target {
         lane,
         speed: s0.v.max(mean_speed).clamp(0.0, 45.0),
@@ -672,7 +680,17 @@ pub fn run(
             target: (target.lane, target.speed),
             obstacles: obstacles
                 .iter()
-                .map(|o| (o.id, o.size.length, o.size.width, o.s.p, o.s.v, o.d.p, o.d.v))
+                .map(|o| {
+                    (
+                        o.id,
+                        o.size.length,
+                        o.size.width,
+                        o.s.p,
+                        o.s.v,
+                        o.d.p,
+                        o.d.v,
+                    )
+                })
                 .collect(),
             status: format!("{:?}", plan.status).to_lowercase(),
             control: [plan.control.a_s, plan.control.a_d],

@@ -136,7 +136,10 @@ pub fn totals(runs: &[&TrafficRun], controller: Controller, plant: PlantKind) ->
         .iter()
         .filter(|r| r.controller == controller && r.plant == plant)
         .collect();
-    let times: Vec<f64> = rs.iter().flat_map(|r| r.step_times.iter().copied()).collect();
+    let times: Vec<f64> = rs
+        .iter()
+        .flat_map(|r| r.step_times.iter().copied())
+        .collect();
     let fold = |f: &dyn Fn(&TrafficRun) -> f64| rs.iter().map(|r| f(r)).fold(0.0, f64::max);
     Totals {
         controller,
@@ -342,7 +345,11 @@ pub fn all_totals(runs: &[&TrafficRun], opt: &Options) -> Vec<Totals> {
 ///
 /// # Errors
 /// I/O, serialisation and plotting errors.
-pub fn write(dir: &Path, batch: &Batch, opt: &Options) -> Result<Vec<Totals>, Box<dyn std::error::Error>> {
+pub fn write(
+    dir: &Path,
+    batch: &Batch,
+    opt: &Options,
+) -> Result<Vec<Totals>, Box<dyn std::error::Error>> {
     std::fs::create_dir_all(dir.join("traces"))?;
     std::fs::create_dir_all(dir.join("plots"))?;
     let all: Vec<&TrafficRun> = batch.runs.iter().collect();
@@ -462,7 +469,9 @@ pub fn write(dir: &Path, batch: &Batch, opt: &Options) -> Result<Vec<Totals>, Bo
     if braking.is_empty() {
         md.push_str("None.\n");
     } else {
-        md.push_str("| scenario | replaced car | planner | seconds | trace |\n|---|---|---|---|---|\n");
+        md.push_str(
+            "| scenario | replaced car | planner | seconds | trace |\n|---|---|---|---|---|\n",
+        );
     }
     for r in &braking {
         let file = trace_file(r);
@@ -484,14 +493,22 @@ pub fn write(dir: &Path, batch: &Batch, opt: &Options) -> Result<Vec<Totals>, Bo
             .iter()
             .filter(|r| r.scenario == rec.name)
             .collect();
-        plot(&dir.join("plots").join(format!("{}.svg", rec.name)), rec, &runs)?;
+        plot(
+            &dir.join("plots").join(format!("{}.svg", rec.name)),
+            rec,
+            &runs,
+        )?;
     }
     Ok(totals)
 }
 
 /// The ego's paths among the recorded vehicles, in the road frame: recorded tracks grey, the
 /// ego's paths of ROCMPC on the linear plant blue, every collision marked (red: at fault).
-fn plot(file: &Path, rec: &Recording, runs: &[&TrafficRun]) -> Result<(), Box<dyn std::error::Error>> {
+fn plot(
+    file: &Path,
+    rec: &Recording,
+    runs: &[&TrafficRun],
+) -> Result<(), Box<dyn std::error::Error>> {
     let root = SVGBackend::new(file, (1400, 420)).into_drawing_area();
     root.fill(&WHITE)?;
     let (mut s0, mut s1) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -507,14 +524,21 @@ fn plot(file: &Path, rec: &Recording, runs: &[&TrafficRun]) -> Result<(), Box<dy
     let w = rec.frame.width();
     let mut chart = ChartBuilder::on(&root)
         .caption(
-            format!("{}: ego paths (ROCMPC, linear) among recorded vehicles", rec.name),
+            format!(
+                "{}: ego paths (ROCMPC, linear) among recorded vehicles",
+                rec.name
+            ),
             ("sans-serif", 18),
         )
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(50)
         .build_cartesian_2d(s0..s1, -4.0..w + 1.0)?;
-    chart.configure_mesh().x_desc("s [m]").y_desc("d [m]").draw()?;
+    chart
+        .configure_mesh()
+        .x_desc("s [m]")
+        .y_desc("d [m]")
+        .draw()?;
     for lane in 0..=rec.frame.lanes {
         let d = f64::from(lane) * rec.frame.lane_width;
         chart.draw_series(LineSeries::new([(s0, d), (s1, d)], BLACK.mix(0.4)))?;

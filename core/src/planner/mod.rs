@@ -367,10 +367,7 @@ pub(crate) struct Sides<const M: usize> {
 impl<const M: usize> Sides<M> {
     /// Every pass from the first step.
     pub fn of(side: [Side; M]) -> Self {
-        Sides {
-            side,
-            from: [0; M],
-        }
+        Sides { side, from: [0; M] }
     }
 }
 
@@ -512,7 +509,10 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         positive(s.lateral_physical_limit, "lateral_physical_limit")?;
         positive(s.comfortable_braking, "comfortable_braking")?;
         non_negative(s.cut_in_headway, "cut_in_headway")?;
-        if !(s.heading_limit.finite() && s.heading_limit > T::zero() && s.heading_limit < T::lit(1.0)) {
+        if !(s.heading_limit.finite()
+            && s.heading_limit > T::zero()
+            && s.heading_limit < T::lit(1.0))
+        {
             return Err(SettingsError::Invalid {
                 field: "heading_limit",
                 expected: "finite, 0 < heading_limit < 1 rad",

@@ -1,8 +1,7 @@
 //! ROCMPC (eq. 5, 8): one side per obstacle, chosen by rule, so one convex QP per axis.
 
 use super::{
-    Cuts, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side, Sides,
-    WarmStart,
+    Cuts, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side, Sides, WarmStart,
 };
 use crate::input::InputError;
 use crate::model::Control;
@@ -128,9 +127,19 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         for j in 0..n_obs {
             order[j] = j;
         }
-        let (b_lo, b_hi) = self.engine.longitudinal_box(f, &Sides { side: sides, from: [0; M] });
+        let (b_lo, b_hi) = self.engine.longitudinal_box(
+            f,
+            &Sides {
+                side: sides,
+                from: [0; M],
+            },
+        );
         let key = |j: usize| {
-            let meets = f.tubes.get(j).and_then(|t| t.as_ref()).map(|t| t.meets(&b_lo, &b_hi));
+            let meets = f
+                .tubes
+                .get(j)
+                .and_then(|t| t.as_ref())
+                .map(|t| t.meets(&b_lo, &b_hi));
             let first = meets.and_then(|m| m.iter().position(|x| *x)).unwrap_or(N);
             let dist = f
                 .obstacles
@@ -149,7 +158,9 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         let lane_tenth = T::lit(0.1) * (f.d_max - f.d_min).abs().min(T::lit(3.5));
         // Bound: every restart turns one more obstacle into Behind/Followed, at most M.
         'pass: for _ in 0..=M {
-            let (s_lo, s_hi) = self.engine.longitudinal_box(f, &Sides { side: sides, from });
+            let (s_lo, s_hi) = self
+                .engine
+                .longitudinal_box(f, &Sides { side: sides, from });
             let mut cuts = Cuts::road(f);
             for &j in order.iter().take(n_obs) {
                 let j = j.min(last);
@@ -207,11 +218,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     // Neither side fits: follow it if it is ahead; if it is behind, the host
                     // will be in its lane, and it answers for the gap.
                     None => {
-                        sides[j] = if ahead {
-                            Side::Behind
-                        } else {
-                            Side::Followed
-                        };
+                        sides[j] = if ahead { Side::Behind } else { Side::Followed };
                         from[j] = 0;
                         continue 'pass;
                     }
