@@ -124,8 +124,8 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         // then nearest (a fast car coming up behind is decided before a slow one far ahead,
         // so the pass of the slow one must leave it room). Insertion sort of at most M.
         let mut order = [0usize; M];
-        for j in 0..n_obs {
-            order[j] = j;
+        for (j, slot) in order.iter_mut().enumerate() {
+            *slot = j;
         }
         let (b_lo, b_hi) = self.engine.longitudinal_box(
             f,
@@ -276,7 +276,12 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         }
         // Something left to pass, and staying behind until then within comfortable braking.
         let later = meets.iter().skip(k0).any(|m| *m);
-        let can_wait = (0..k0.min(N)).all(|k| tube.s_lo[k] >= f.reach_s.0[k]);
+        let can_wait = tube
+            .s_lo
+            .iter()
+            .zip(&f.reach_s.0)
+            .take(k0)
+            .all(|(s, r)| s >= r);
         if k0 >= N || !later || !can_wait {
             return None;
         }
