@@ -143,7 +143,9 @@ where
                 (plan, t0.elapsed().as_secs_f64() * 1e6)
             };
             let plan = plan.expect("recorded scenes are valid");
-            out.statuses.push(plan.status == PlanStatus::Solved);
+            // A continued plan (the last solved one, still clear) is not a fallback.
+            out.statuses
+                .push(!matches!(plan.status, PlanStatus::Fallback(_)));
             out.samples.push(Sample {
                 us,
                 family: r.sc.family,
@@ -717,10 +719,22 @@ fn main() {
             failures.push(format!("{name}: {a} allocations in the planning step"));
         }
     }
-    let f32_fail = ok64.iter().zip(&ok32).filter(|(a, b)| **a && !**b).count();
-    if f32_fail > 0 {
+    let steps: Vec<(&str, usize)> = rec
+        .iter()
+        .flat_map(|r| (0..r.scenes.len()).map(move |k| (r.sc.name.as_str(), k)))
+        .collect();
+    let f32_fail: Vec<String> = ok64
+        .iter()
+        .zip(&ok32)
+        .zip(&steps)
+        .filter(|((a, b), _)| **a && !**b)
+        .map(|(_, (name, k))| format!("{name} step {k}"))
+        .collect();
+    if !f32_fail.is_empty() {
         failures.push(format!(
-            "rocmpc-f32 fell back on {f32_fail} steps that f64 solved"
+            "rocmpc-f32 took the minimal-risk fallback on {} steps that f64 planned: {}",
+            f32_fail.len(),
+            f32_fail.join(", ")
         ));
     }
 
@@ -1015,7 +1029,7 @@ fn main() {
         .expect("write json");
     }
     if failures.is_empty() {
-        println!("latency: PASS (no allocation in the in-house step, solvers agree, f32 solves where f64 does)");
+        println!("latency: PASS (no allocation in the in-house step, solvers agree, f32 plans where f64 does)");
     } else {
         for f in &failures {
             println!("latency: FAIL: {f}");

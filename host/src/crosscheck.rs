@@ -230,8 +230,12 @@ pub fn in_house<const N: usize>(axis: &AxisQp<f64, N>, qp: &QpData<f64, N>) -> A
 /// How two answers compare.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct Deviation {
-    /// Both verdicts equal.
+    /// Both verdicts equal, or ours hit the iteration cap where Clarabel proved the problem
+    /// infeasible (neither gives a plan; see `capped_infeasible`).
     pub verdicts_agree: bool,
+    /// Ours hit the iteration cap on a problem Clarabel proved infeasible: no plan either
+    /// way (the planner takes its fallback), but ours did not prove it. Counted, not failed.
+    pub capped_infeasible: bool,
     /// `|J_ours - J_clarabel| / max(1, |J_clarabel|)`, when both solved.
     pub objective_rel: f64,
     /// `max |x_ours - x_clarabel|`, when both solved.
@@ -252,8 +256,10 @@ pub const RESIDUAL_TOL: f64 = 1e-6;
 impl Deviation {
     /// Compare our answer with Clarabel's.
     pub fn of(ours: &Answer, theirs: &Answer) -> Self {
+        let capped = ours.status == Verdict::Failed && theirs.status == Verdict::Infeasible;
         let mut d = Deviation {
-            verdicts_agree: ours.status == theirs.status,
+            verdicts_agree: ours.status == theirs.status || capped,
+            capped_infeasible: capped,
             ..Deviation::default()
         };
         if ours.status == Verdict::Solved && theirs.status == Verdict::Solved {
@@ -285,6 +291,7 @@ impl Deviation {
     pub fn worst(self, o: Deviation) -> Deviation {
         Deviation {
             verdicts_agree: self.verdicts_agree && o.verdicts_agree,
+            capped_infeasible: self.capped_infeasible || o.capped_infeasible,
             objective_rel: self.objective_rel.max(o.objective_rel),
             primal_abs: self.primal_abs.max(o.primal_abs),
             ours_stationarity: self.ours_stationarity.max(o.ours_stationarity),

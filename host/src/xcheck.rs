@@ -34,6 +34,8 @@ pub struct Tally {
     pub solved: usize,
     /// Infeasible for both.
     pub infeasible: usize,
+    /// Ours capped where Clarabel proved infeasibility (no plan either way; not a failure).
+    pub capped: usize,
     /// Outside tolerance.
     pub failures: usize,
     /// Worst deviations over the solved ones.
@@ -49,6 +51,9 @@ impl Tally {
         }
         if d.verdicts_agree && ours.status == Verdict::Infeasible {
             self.infeasible += 1;
+        }
+        if d.capped_infeasible {
+            self.capped += 1;
         }
         if !d.ok() {
             self.failures += 1;
@@ -259,11 +264,12 @@ pub fn run(
     }
     let mut ok = true;
     println!(
-        "{:<13} {:>7} {:>7} {:>10} {:>8} {:>12} {:>12} {:>12} {:>12}",
+        "{:<13} {:>7} {:>7} {:>10} {:>7} {:>8} {:>12} {:>12} {:>12} {:>12}",
         "kind",
         "cases",
         "solved",
         "infeasible",
+        "capped",
         "failures",
         "objective",
         "primal",
@@ -273,11 +279,12 @@ pub fn run(
     for (kind, t) in &tallies {
         let w = t.worst.unwrap_or_default();
         println!(
-            "{:<13} {:>7} {:>7} {:>10} {:>8} {:>12.2e} {:>12.2e} {:>12.2e} {:>12.2e}",
+            "{:<13} {:>7} {:>7} {:>10} {:>7} {:>8} {:>12.2e} {:>12.2e} {:>12.2e} {:>12.2e}",
             format!("{kind:?}").to_lowercase(),
             t.cases,
             t.solved,
             t.infeasible,
+            t.capped,
             t.failures,
             w.objective_rel,
             w.primal_abs,
@@ -287,7 +294,7 @@ pub fn run(
         ok &= t.failures == 0;
     }
     println!(
-        "tolerances: verdicts equal, objective <= {:.0e} relative, our KKT residuals <= {:.0e}; primal difference reported, not judged",
+        "tolerances: verdicts equal (capped = our iteration cap on a problem Clarabel proves infeasible: no plan either way, counted, not failed), objective <= {:.0e} relative, our KKT residuals <= {:.0e}; primal difference reported, not judged",
         crosscheck::OBJECTIVE_TOL,
         crosscheck::RESIDUAL_TOL
     );
