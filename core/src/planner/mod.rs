@@ -752,7 +752,9 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let v_lat = (scene.ego.s.v.max(T::zero()) * set.heading_limit.tan())
             .max(T::lit(LATERAL_CREEP))
             .min(ll.v_max.min(-ll.v_min));
-        let v_lat = (-v_lat, v_lat);
+        // Never tighter than the lateral speed the host already has: it cannot be cancelled
+        // in no time, and a bound just under it leaves the QP degenerate (f32 cycled on one).
+        let v_lat = ((-v_lat).min(scene.ego.d.v), v_lat.max(scene.ego.d.v));
         let reach_d = reach(
             ego.d,
             a_prev.a_d,
