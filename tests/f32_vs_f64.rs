@@ -86,7 +86,25 @@ fn f32_verdicts_and_plans_match_f64_on_every_shipped_scenario() {
                 );
             }
             steps += 1;
-            if plan32.decision != plan64.decision || plan32.sides != plan64.sides {
+            // A borderline test (does a tube meet the box at a step?) can fall either way in
+            // f32 and f64 with the same sides: the boxes then differ, and so do the plans.
+            let b64 = &plan64.output_box;
+            let b32 = &plan32.output_box;
+            let box_differs = (0..20).any(|k| {
+                [
+                    (b32.s_lo[k], b64.s_lo[k]),
+                    (b32.s_hi[k], b64.s_hi[k]),
+                    (b32.d_lo[k], b64.d_lo[k]),
+                    (b32.d_hi[k], b64.d_hi[k]),
+                ]
+                .iter()
+                .any(|(a, b)| (f64::from(*a) - *b).abs() > 0.01)
+            });
+            if plan32.decision != plan64.decision
+                || plan32.sides != plan64.sides
+                || plan32.pass_from != plan64.pass_from
+                || box_differs
+            {
                 decision_differs += 1;
             } else {
                 for k in 0..20 {
@@ -98,7 +116,7 @@ fn f32_verdicts_and_plans_match_f64_on_every_shipped_scenario() {
             ego = ego.step(driving.control, s64.ts);
         }
     }
-    println!("stateless: {steps} steps, {decision_differs} with another decision or side, worst plan deviation {worst_m:.2e} m");
+    println!("stateless: {steps} steps, {decision_differs} with another decision, side or box, worst plan deviation {worst_m:.2e} m");
     assert!(steps > 4000);
     assert!(
         decision_differs * 1000 <= steps,

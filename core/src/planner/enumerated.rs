@@ -141,7 +141,9 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
                 (out, sides, bx)
             }
         };
-        Ok(self.engine.finish(scene, &f, &bx, &sides, outcome, stats))
+        Ok(self
+            .engine
+            .finish(scene, &f, &bx, &Sides::of(sides), outcome, stats))
     }
 
     fn reset(&mut self) {

@@ -223,6 +223,10 @@ pub struct Plan<T, const N: usize, const M: usize> {
     pub decision: Decision,
     /// Side chosen for each obstacle, in the order of the scene's slice.
     pub sides: heapless::Vec<(u32, Side), M>,
+    /// For each obstacle in slice order, the step from which its `Left` / `Right` pass
+    /// applies (0: now); before it the host stays behind it (a pass that begins by
+    /// following). Entries past the scene's obstacles are 0.
+    pub pass_from: [u8; M],
     /// The obstacle closest in time, if any.
     pub threat: Option<Threat<T>>,
     /// Optimal, or the fallback and why.
@@ -1072,10 +1076,15 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         scene: &Scene<'_, T>,
         f: &Frame<'_, T, N, M>,
         bx: &OutputBox<T, N>,
-        sides: &[Side; M],
+        chosen: &Sides<M>,
         outcome: Result<Solved<T, N>, FallbackReason>,
         stats: PlanStats,
     ) -> Plan<T, N, M> {
+        let sides = &chosen.side;
+        let mut pass_from = [0u8; M];
+        for (p, k) in pass_from.iter_mut().zip(&chosen.from) {
+            *p = (*k).min(usize::from(u8::MAX)) as u8;
+        }
         let ts = self.settings.ts;
         let (inputs, status, cost) = match outcome {
             Err(reason) => match self.continuation(f, scene.time) {
@@ -1159,6 +1168,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             output_box: abs_box,
             decision,
             sides: side_list,
+            pass_from,
             threat: f.threat,
             status,
             cost,

@@ -324,9 +324,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
         if outcome.is_err() {
             self.warm.clear();
         }
-        Ok(self
-            .engine
-            .finish(scene, &f, &bx, &sides.side, outcome, stats))
+        Ok(self.engine.finish(scene, &f, &bx, &sides, outcome, stats))
     }
 
     fn reset(&mut self) {
