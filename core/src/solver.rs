@@ -435,8 +435,12 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 lam_new += t;
                 ws.remove(kb);
                 iterations = iterations.saturating_add(1);
+                // The cap counts these changes too: it is the bound, not a target.
+                if iterations >= settings.max_iterations {
+                    break;
+                }
             }
-            if status == SolveStatus::Infeasible {
+            if status == SolveStatus::Infeasible || iterations >= settings.max_iterations {
                 break;
             }
             iterations = iterations.saturating_add(1);
