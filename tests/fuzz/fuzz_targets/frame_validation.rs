@@ -92,7 +92,8 @@ fuzz_target!(|data: &[u8]| {
         for x in out.trajectory.iter().flatten().chain([&out.a_s, &out.a_d]) {
             assert!(x.finite(), "non-finite plan frame: {out:?}");
         }
-        if answer == Answer::Solved {
+        // A continued plan is the last solved one, checked against this frame's limits.
+        if matches!(answer, Answer::Solved | Answer::Continued) {
             assert!(out.a_s >= limits.a_min - 1e-6 && out.a_s <= limits.a_max + 1e-6);
         } else {
             // A stop never raises the command: it ramps down from the control in force (at

@@ -38,6 +38,28 @@ impl Bytes<'_> {
     }
 }
 
+/// The lateral bounds as the README states them: comfort bounds the manoeuvre part `a_d`,
+/// the physical limit the total `a_d + v^2 k` and `a_d` itself; where both cannot hold,
+/// physics wins.
+fn lateral_bounds<T: Real>(s: &Settings<T>, v: T, k: T) -> (T, T) {
+    let phys = s.lateral_physical_limit;
+    let c = v * v * k;
+    let (mut p_lo, mut p_hi) = ((-phys - c).max(-phys), (phys - c).min(phys));
+    if p_lo > p_hi {
+        let x = (-c).max(-phys).min(phys);
+        (p_lo, p_hi) = (x, x);
+    }
+    let (ll, lh) = (s.lateral_limits.a_min, s.lateral_limits.a_max);
+    let (lo, hi) = (ll.max(p_lo), lh.min(p_hi));
+    if lo <= hi {
+        (lo, hi)
+    } else if p_hi < ll {
+        (p_hi, p_hi)
+    } else {
+        (p_lo, p_lo)
+    }
+}
+
 fn check<T: Real, const K: usize>(
     plan: &rocmpc_core::Plan<T, N, K>,
     s: &Settings<T>,
@@ -52,15 +74,12 @@ fn check<T: Real, const K: usize>(
             // Solved plans hold their rows to the solver's verification tolerance relative to
             // max(1, |bound|) (1e-7 in f64, 1e-3 in f32), here taken at the largest limit, 8.
             let tol = T::VERIFY_TOL * T::lit(8.0);
-            let c = v * v * road.curvature;
+            let (lo, hi) = lateral_bounds(s, v, road.curvature);
             assert!(
                 u.a_s >= s.longitudinal_limits.a_min - tol
                     && u.a_s <= s.longitudinal_limits.a_max + tol
             );
-            assert!(
-                u.a_d + c >= s.lateral_limits.a_min - tol
-                    && u.a_d + c <= s.lateral_limits.a_max + tol
-            );
+            assert!(u.a_d >= lo - tol && u.a_d <= hi + tol);
             assert!(
                 z.d.p >= -tol * T::one().max(road.width())
                     && z.d.p <= road.width() * (T::one() + tol) + tol
