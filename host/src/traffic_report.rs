@@ -512,7 +512,10 @@ fn plot(
     let root = SVGBackend::new(file, (1400, 420)).into_drawing_area();
     root.fill(&WHITE)?;
     let (mut s0, mut s1) = (f64::INFINITY, f64::NEG_INFINITY);
-    let recorded = rec.tracks.iter().flat_map(|tr| tr.states.iter().map(|(s, _)| s.p));
+    let recorded = rec
+        .tracks
+        .iter()
+        .flat_map(|tr| tr.states.iter().map(|(s, _)| s.p));
     let driven = runs.iter().flat_map(|r| r.samples.iter().map(|x| x.s));
     for s in recorded.chain(driven) {
         s0 = s0.min(s);
