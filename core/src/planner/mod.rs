@@ -673,8 +673,11 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         }
 
         let edge = half * set.host.width + set.output_box.edge_margin;
-        let d_min = edge;
-        let d_max = scene.road.width() - edge;
+        // A host already inside the edge margin (a wide car near the line, a plant that drifted)
+        // is not forced back out of it at once: the soft edge is where it is, and the lane
+        // reference brings it back (rule 5 for the road edge).
+        let d_min = edge.min(scene.ego.d.p);
+        let d_max = (scene.road.width() - edge).max(scene.ego.d.p);
         // Over the edge is not a collision: the hard limit is the centre on the road.
         let d_min_hard = T::zero();
         let d_max_hard = scene.road.width();
