@@ -32,7 +32,8 @@ pub struct Problems<T, const N: usize, const M: usize> {
 /// # How the sides are chosen
 /// The side choice is what turns eq. 4's enumeration into eq. 5's single QP:
 /// 1. An obstacle that Table 3 says to brake for (TTC below the threshold and overlap above
-///    it) is followed: [`Side::Behind`].
+///    it) is followed: [`Side::Behind`]. A follower (behind the host, the footprints
+///    overlapping across the road) is [`Side::Followed`]: it answers for the gap (RSS).
 /// 2. The others are taken in the order their tubes meet the longitudinal box, nearest
 ///    first among those meeting at the same step. One that never meets the longitudinal box is
 ///    [`Side::Clear`]. For one that does, the preferred side is the side it was passed on
@@ -42,12 +43,17 @@ pub struct Problems<T, const N: usize, const M: usize> {
 ///    (within a centimetre, so that f32 and f64 break it alike).
 /// 3. A side is taken only if the lateral box it leaves, cut, pushed and relaxed (rules 4
 ///    and 5 of [`output_box`](crate::output_box)), is non-empty at every step and within what
-///    the lateral acceleration and jerk limits can reach (O(N) test). Otherwise the other side is tried. If neither fits, the obstacle is followed
-///    (or, when it is behind the host, kept behind) and the choice restarts, since the new
-///    longitudinal box changes which tubes it meets: at most `M + 1` passes.
+///    the lateral acceleration, jerk and speed limits can reach (O(N) test). For an obstacle
+///    ahead the pass may begin later ([`Plan::pass_from`]): the host stays behind it until
+///    the step from which the side fits with its margins whole. Otherwise the other side is
+///    tried. If neither fits, the obstacle is followed (`Behind`) when it is ahead, or left to
+///    answer for the gap (`Followed`) when it is behind, and the choice restarts, since the
+///    new longitudinal box changes which tubes it meets: at most `M + 1` passes.
 ///
-/// If the single QP still fails, the braking second chance follows every obstacle ahead;
-/// if that fails too, the plan is the fallback.
+/// If the single QP still fails, the braking second chance follows the obstacles ahead in
+/// the host's path and chooses the other sides anew; if that fails too, the last solved plan
+/// is continued while it stays clear ([`PlanStatus::Continued`](super::PlanStatus)), then the
+/// minimal-risk fallback.
 #[derive(Clone, Debug)]
 pub struct Rocmpc<T: Real, const N: usize, const M: usize> {
     engine: Engine<T, N, M>,
