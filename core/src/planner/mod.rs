@@ -414,6 +414,8 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub braking: [bool; M],
     /// Followers: behind the host and overlapping it across the road ([`Side::Followed`]).
     pub followed: [bool; M],
+    /// Filtered deceleration each obstacle has shown (remembered for the next cycle).
+    pub shown: [T; M],
 }
 
 /// Outcome of solving one box.
@@ -594,9 +596,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 
     /// The deceleration obstacle `o` has shown, filtered over the cycles it was seen (half
-    /// the last estimate, half the new one); 0 for one first seen, one seen more than a
-    /// second ago, or one that is not braking by more than [`BRAKING_SHOWN`]: recorded
-    /// speeds jitter by that much. O(M).
+    /// the last estimate, half the new one); 0 for one first seen or seen more than a second
+    /// ago. O(M).
     fn braking_filtered(&self, o: &Obstacle<T>, time: T) -> T {
         let (Some(t), Some(&(_, v, a))) = (
             self.memory.time,
@@ -610,15 +611,6 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         }
         let raw = ((o.s.v - v) / dt).max(self.settings.longitudinal_limits.a_min);
         T::lit(0.5) * (a + raw)
-    }
-
-    fn braking_shown(&self, o: &Obstacle<T>, time: T) -> T {
-        let a = self.braking_filtered(o, time);
-        if a < -T::lit(BRAKING_SHOWN) {
-            a
-        } else {
-            T::zero()
-        }
     }
 
     /// Validate the scene and prepare the cycle's frame. O(M N).
@@ -684,13 +676,20 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let mut tubes = [None; M];
         let mut braking = [false; M];
         let mut followed = [false; M];
+        let mut shown = [T::zero(); M];
         let mut threat: Option<Threat<T>> = None;
         for (j, o) in scene.obstacles.iter().enumerate().take(M) {
             let mut rel = *o;
             rel.s.p -= s0;
             followed[j] = rel.s.p < T::zero()
                 && (o.d.p - ego.d.p).abs() < half * (o.size.width + set.host.width);
-            let shown = self.braking_shown(o, scene.time);
+            shown[j] = self.braking_filtered(o, scene.time);
+            // Only braking beyond BRAKING_SHOWN is predicted: recorded speeds jitter by that.
+            let predicted = if shown[j] < -T::lit(BRAKING_SHOWN) {
+                shown[j]
+            } else {
+                T::zero()
+            };
             // Cutting in front of a vehicle needs the gap it must keep, at its speed, with
             // its closing speed cancelled at the comfortable deceleration (RSS's safe
             // distance with a human headway in place of its worst-case braking).
@@ -703,7 +702,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             };
             tubes[j] = Some(Tube::new(
                 &rel,
-                shown,
+                predicted,
                 room,
                 &set.host,
                 &set.output_box,
@@ -807,6 +806,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             threat,
             braking,
             followed,
+            shown,
         })
     }
 }
@@ -1138,10 +1138,9 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             };
         }
         let mut speeds = heapless::Vec::new();
-        for o in scene.obstacles.iter().take(M) {
-            let a = self.braking_filtered(o, scene.time);
+        for (o, a) in scene.obstacles.iter().zip(&f.shown) {
             // Capacity M was checked by validation, so the push cannot fail.
-            let _ = speeds.push((o.id, o.s.v, a));
+            let _ = speeds.push((o.id, o.s.v, *a));
         }
         let m = &mut self.memory;
         m.time = Some(scene.time);
