@@ -137,3 +137,33 @@ fn curved_road_cartesian_pass() {
         assert!(last.y > 100.0, "{controller:?}: y = {}", last.y);
     }
 }
+
+/// The side choice hands the solver boxes it can solve: in a slalom between a slow car and a
+/// van (three lanes) and between two parked vans, the first QP of a cycle fails (and the
+/// braking second chance runs, four QPs instead of two) in at most a few cycles. Before the
+/// choice restarted cleanly and tested the speed bound across steps
+/// (`output_box::traversable`), it failed in 149 of 180 cycles and 49 of 120.
+#[test]
+fn the_side_choice_rarely_needs_the_second_chance() {
+    for name in ["three-lane-straight", "staggered-parked-vans", "multi-s2"] {
+        let sc = scenario::resolve(name).expect("shipped");
+        for plant in [PlantKind::Linear, PlantKind::Bicycle] {
+            let r = sim::run(
+                &sc,
+                Options {
+                    controller: Controller::Rocmpc,
+                    plant,
+                    crosscheck: false,
+                    keep_qps: false,
+                },
+            )
+            .expect("runs");
+            let second = r.steps.iter().filter(|s| s.qps >= 4).count();
+            assert!(
+                second <= 3,
+                "{name} {plant:?}: second chance in {second} of {} cycles",
+                r.steps.len()
+            );
+        }
+    }
+}

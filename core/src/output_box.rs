@@ -93,8 +93,8 @@ pub struct Tube<T, const N: usize> {
     /// Rear of the set where the footprints overlap, at steps 1..=N, for an obstacle that
     /// goes on braking as it has shown (`s_lo + margin_s` at constant velocity).
     pub hard_s_lo: [T; N],
-    /// Extra room kept ahead of an obstacle behind the host, included in `s_hi` (the gap a
-    /// host cutting in front of it must leave).
+    /// Extra room kept ahead of the obstacle, included in `s_hi` (the gap a host cutting in
+    /// front of it must leave).
     pub room_ahead: T,
 }
 
@@ -317,6 +317,32 @@ pub fn reachable_steps<T: Real, const N: usize>(
     ok
 }
 
+/// True when a path that moves at most `v.0 * ts` / `v.1 * ts` per step can start at `p0`
+/// and be inside `[lo[k], hi[k]]` at every step `k`. The forward sweep of the interval of
+/// such positions is exact for the speed bound alone, so `false` proves the QP (which adds
+/// acceleration and jerk) infeasible. It sees what the per-step reach cannot: a box that
+/// jumps from one side of the road to the other between two steps (the end of one pass's
+/// cut and the start of the next). O(N).
+pub fn traversable<T: Real, const N: usize>(
+    p0: T,
+    lo: &[T; N],
+    hi: &[T; N],
+    v: (T, T),
+    ts: T,
+) -> bool {
+    // A millimetre of slack: rule 5 puts bounds on the very edge of the reachable set.
+    let tol = T::lit(1e-3);
+    let (mut a, mut b) = (p0, p0);
+    for k in 0..N {
+        a = (a + v.0 * ts).max(lo[k]);
+        b = (b + v.1 * ts).min(hi[k]);
+        if a > b + tol {
+            return false;
+        }
+    }
+    true
+}
+
 /// True when at every step the interval `[lo, hi]` is non-empty and meets `[r_lo, r_hi]`.
 pub fn reachable<T: Real, const N: usize>(
     lo: &[T; N],
@@ -344,6 +370,32 @@ mod tests {
         assert!(l > h);
         // No cut: unchanged.
         assert_eq!(push(0.0, 4.0, -10.0, 10.0, 4.0), (0.0, 4.0));
+    }
+
+    #[test]
+    fn traversable_sees_a_box_that_jumps_faster_than_the_speed_bound() {
+        // From d = 4.1 at 0.75 m/s at most: right of 3.97 until step 14, then left of 3.04
+        // from step 15 (the end of one pass and the start of the next, as in the staggered
+        // vans): 0.93 m in one 0.25 s step.
+        let mut lo = [3.97; 20];
+        let mut hi = [5.87; 20];
+        for k in 15..20 {
+            lo[k] = 1.14;
+            hi[k] = 3.04;
+        }
+        assert!(!traversable(4.1, &lo, &hi, (-0.75, 0.75), 0.25));
+        // At 3.8 m/s the same jump is one step's travel.
+        assert!(traversable(4.1, &lo, &hi, (-3.8, 3.8), 0.25));
+        // A box that starts out of a step's travel from the host.
+        let (lo, hi) = ([5.0; 20], [6.0; 20]);
+        assert!(!traversable(4.1, &lo, &hi, (-0.75, 0.75), 0.25));
+        // Exact at the boundary: 0.9 m needs 0.9 / (0.75 * 0.25) = 4.8 steps; reachable at
+        // step 5 (index 4), not at step 4 (index 3).
+        let (mut lo, hi) = ([0.0; 20], [10.0; 20]);
+        lo[4] = 5.0;
+        assert!(traversable(4.1, &lo, &hi, (-0.75, 0.75), 0.25));
+        lo[3] = 5.0;
+        assert!(!traversable(4.1, &lo, &hi, (-0.75, 0.75), 0.25));
     }
 
     #[test]

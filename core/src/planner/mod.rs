@@ -62,7 +62,7 @@ pub struct Settings<T> {
     pub comfortable_braking: T,
     /// Time headway a host that moves in front of a vehicle leaves it, s (1 s): together
     /// with the gap in which the vehicle cancels its closing speed at
-    /// `comfortable_braking`, the room ahead of every obstacle behind the host.
+    /// `comfortable_braking`, the room ahead of every obstacle.
     pub cut_in_headway: T,
     /// Largest heading of the host relative to the road, rad: the lateral speed is bounded
     /// by `v_s tan(heading_limit)` (0.15 rad, 8.6 degrees).
@@ -681,8 +681,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         for (j, o) in scene.obstacles.iter().enumerate().take(M) {
             let mut rel = *o;
             rel.s.p -= s0;
-            followed[j] = rel.s.p < T::zero()
-                && (o.d.p - ego.d.p).abs() < half * (o.size.width + set.host.width);
+            let beside = (o.d.p - ego.d.p).abs() < half * (o.size.width + set.host.width);
             shown[j] = self.braking_filtered(o, scene.time);
             // Only braking beyond BRAKING_SHOWN is predicted: recorded speeds jitter by that.
             let predicted = if shown[j] < -T::lit(BRAKING_SHOWN) {
@@ -692,15 +691,15 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             };
             // Cutting in front of a vehicle needs the gap it must keep, at its speed, with
             // its closing speed cancelled at the comfortable deceleration (RSS's safe
-            // distance with a human headway in place of its worst-case braking).
-            let room = if rel.s.p < T::zero() {
+            // distance with a human headway in place of its worst-case braking). Kept for
+            // vehicles ahead too, the ones a pass will cut in front of: were it added only
+            // once the host is past, the box would jump then and strand the pass.
+            let room = {
                 let closing = (o.s.v - ego.s.v).max(T::zero());
                 o.s.v.max(T::zero()) * set.cut_in_headway
                     + closing * closing / (T::lit(2.0) * set.comfortable_braking)
-            } else {
-                T::zero()
             };
-            tubes[j] = Some(Tube::new(
+            let tube = Tube::new(
                 &rel,
                 predicted,
                 room,
@@ -708,7 +707,21 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 &set.output_box,
                 &scene.road,
                 ts,
-            ));
+            );
+            // A vehicle wholly behind the host that is moving into the host's lane merges
+            // behind it: like one already in the lane, it answers for the gap (RSS), and its
+            // predicted lane change does not push the host aside.
+            let wholly_behind = rel.s.p + half * (o.size.length + set.host.length) < T::zero();
+            let merging = wholly_behind
+                && tube
+                    .d_lo
+                    .last()
+                    .zip(tube.d_hi.last())
+                    .is_some_and(|(lo, hi)| {
+                        *lo + tube.margin_d < ego.d.p && ego.d.p < *hi - tube.margin_d
+                    });
+            followed[j] = rel.s.p < T::zero() && (beside || merging);
+            tubes[j] = Some(tube);
             let ttc = time_to_collision(&ego, &set.host, &rel);
             let ov = overlap(&ego, &set.host, &rel);
             braking[j] = must_brake(&set.decision, ttc, ov);

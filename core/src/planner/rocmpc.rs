@@ -6,7 +6,7 @@ use super::{
 use crate::input::InputError;
 use crate::model::Control;
 use crate::model::Scene;
-use crate::output_box::reachable_steps;
+use crate::output_box::{reachable_steps, traversable};
 use crate::qp::{AxisQp, AxisStep, QpData};
 use crate::real::Real;
 
@@ -33,7 +33,8 @@ pub struct Problems<T, const N: usize, const M: usize> {
 /// The side choice is what turns eq. 4's enumeration into eq. 5's single QP:
 /// 1. An obstacle that Table 3 says to brake for (TTC below the threshold and overlap above
 ///    it) is followed: [`Side::Behind`]. A follower (behind the host, the footprints
-///    overlapping across the road) is [`Side::Followed`]: it answers for the gap (RSS).
+///    overlapping across the road, or wholly behind it and predicted to end its lane change
+///    in the host's lane) is [`Side::Followed`]: it answers for the gap (RSS).
 /// 2. The others are taken in the order their tubes meet the longitudinal box, nearest
 ///    first among those meeting at the same step. One that never meets the longitudinal box is
 ///    [`Side::Clear`]. For one that does, the preferred side is the side it was passed on
@@ -42,13 +43,16 @@ pub struct Problems<T, const N: usize, const M: usize> {
 ///    of a lane of its centre line, the side with more room to the road edge, left on a tie
 ///    (within a centimetre, so that f32 and f64 break it alike).
 /// 3. A side is taken only if the lateral box it leaves, cut, pushed and relaxed (rules 4
-///    and 5 of [`output_box`](crate::output_box)), is non-empty at every step and within what
-///    the lateral acceleration, jerk and speed limits can reach (O(N) test). For an obstacle
+///    and 5 of [`output_box`](crate::output_box)), is non-empty at every step, within what
+///    the lateral acceleration, jerk and speed limits can reach, and can be driven through
+///    from one step to the next at the lateral speed bound
+///    ([`traversable`](crate::output_box::traversable)) (O(N) tests). For an obstacle
 ///    ahead the pass may begin later ([`Plan::pass_from`]): the host stays behind it until
 ///    the step from which the side fits with its margins whole. Otherwise the other side is
 ///    tried. If neither fits, the obstacle is followed (`Behind`) when it is ahead, or left to
-///    answer for the gap (`Followed`) when it is behind, and the choice restarts, since the
-///    new longitudinal box changes which tubes it meets: at most `M + 1` passes.
+///    answer for the gap (`Followed`) when it is behind, and the choice of every pass
+///    restarts, since the new longitudinal box changes which tubes it meets: at most `M + 1`
+///    passes.
 ///
 /// If the single QP still fails, the braking second chance follows the obstacles ahead in
 /// the host's path and chooses the other sides anew; if that fails too, the last solved plan
@@ -164,6 +168,15 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         let lane_tenth = T::lit(0.1) * (f.d_max - f.d_min).abs().min(T::lit(3.5));
         // Bound: every restart turns one more obstacle into Behind/Followed, at most M.
         'pass: for _ in 0..=M {
+            // A restart chooses every pass anew: a pass that began by following (`from > 0`)
+            // shapes the longitudinal box, and a side re-chosen on that box would inherit
+            // meeting steps from the pass it replaces.
+            for (side, k0) in sides.iter_mut().zip(from.iter_mut()) {
+                if matches!(side, Side::Left | Side::Right) {
+                    *side = Side::Clear;
+                    *k0 = 0;
+                }
+            }
             let (s_lo, s_hi) = self
                 .engine
                 .longitudinal_box(f, &Sides { side: sides, from });
@@ -262,8 +275,11 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         all.cut(tube, meets, side);
         let (bl, bh) = all.lateral_box(f, true);
         let with = reachable_steps(&bl, &bh, r_lo, r_hi);
+        let crossable = |bl: &[T; N], bh: &[T; N]| {
+            traversable(f.ego.d.p, bl, bh, f.v_lat, self.engine.settings.ts)
+        };
         if with.iter().all(|ok| *ok) {
-            return Some((0, all));
+            return crossable(&bl, &bh).then_some((0, all));
         }
         if !ahead {
             return None;
@@ -297,7 +313,8 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         }
         let mut trial = *cuts;
         trial.cut(tube, &masked, side);
-        Some((k0, trial))
+        let (bl, bh) = trial.lateral_box(f, true);
+        crossable(&bl, &bh).then_some((k0, trial))
     }
 }
 

@@ -619,3 +619,60 @@ fn reset_from_ramps_within_the_jerk_of_the_time_since() {
     let plan = p.plan(&scene_with(1.0, ego(22.0), &[])).unwrap();
     assert!(plan.control.a_s.is_finite() && plan.control.a_s.abs() <= jerk_s * set.ts + 1e-9);
 }
+
+#[test]
+fn a_vehicle_merging_in_behind_is_followed_and_does_not_push_the_host_aside() {
+    // Three lanes; the host in the middle one. 15 m behind in the right lane, slower, a car
+    // moves into the host's lane at 1 m/s: it merges behind the host and answers for the gap
+    // (RSS). A careful driver holds lane and speed; the free left lane is no reason to
+    // swerve (in recorded US-101 traffic, being pushed that way squeezed the host against a
+    // slow car in the left lane and made it brake).
+    let mut p = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let ts = p.settings().ts;
+    let mut ego = EgoState {
+        s: AxisState { p: 0.0, v: 20.0 },
+        d: AxisState { p: 4.5, v: 0.0 },
+    };
+    let mut other = Obstacle {
+        id: 3,
+        size: VehicleClass::Sedan.dimensions(),
+        s: AxisState { p: -15.0, v: 18.0 },
+        d: AxisState { p: 1.5, v: 1.0 },
+    };
+    for step in 0..12 {
+        let obs = [other];
+        let scene = Scene {
+            time: step as f64 * ts,
+            ego,
+            road: Road {
+                lanes: 3,
+                lane_width: 3.0,
+                curvature: 0.0,
+            },
+            target: Target {
+                lane: 1,
+                speed: 20.0,
+            },
+            obstacles: &obs,
+        };
+        let plan = p.plan(&scene).unwrap();
+        assert_eq!(plan.status, PlanStatus::Solved, "step {step}");
+        assert_eq!(plan.sides[0], (3, Side::Followed), "step {step}");
+        assert!(
+            plan.control.a_s > -0.5,
+            "step {step}: braked {}",
+            plan.control.a_s
+        );
+        ego = ego.step(plan.control, ts);
+        assert!(
+            (ego.d.p - 4.5).abs() < 0.05,
+            "step {step}: pushed to d = {}",
+            ego.d.p
+        );
+        other.s.p += other.s.v * ts;
+        other.d.p = (other.d.p + other.d.v * ts).min(4.5);
+        if other.d.p >= 4.5 {
+            other.d.v = 0.0;
+        }
+    }
+}
