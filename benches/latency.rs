@@ -853,15 +853,29 @@ fn main() {
     // process on this shared machine lands in one replay of a step, not in all of them, and
     // would otherwise enter the bound as if the code could take that long. The raw maximum is
     // reported beside it.
-    let mut fastest: BTreeMap<(usize, usize), Sample> = BTreeMap::new();
-    for s in &roc64 {
-        let e = fastest
-            .entry((s.scenario, s.step))
-            .or_insert_with(|| s.clone());
-        if s.us < e.us {
-            e.us = s.us;
+    let fastest_of = |samples: &[Sample]| {
+        let mut fastest: BTreeMap<(usize, usize), Sample> = BTreeMap::new();
+        for s in samples {
+            let e = fastest
+                .entry((s.scenario, s.step))
+                .or_insert_with(|| s.clone());
+            if s.us < e.us {
+                e.us = s.us;
+            }
         }
-    }
+        fastest
+    };
+    let fastest = fastest_of(&roc64);
+    // The same percentiles over distinct steps, each at the fastest of its replays: what the
+    // code takes, with the preemptions of this shared machine removed.
+    let per_step: Vec<(&str, Vec<f64>)> = [
+        ("rocmpc-f64 (in-house)", &roc64),
+        ("rocmpc-f32 (in-house)", &roc32),
+        ("enumerated-mpc-f64 (in-house)", &mpc64),
+    ]
+    .into_iter()
+    .map(|(name, samples)| (name, sorted(fastest_of(samples).values().map(|s| s.us))))
+    .collect();
     // Worst cost per iteration: steps with the most iterations, time over iterations.
     let per_iter = fastest
         .values()
@@ -930,6 +944,19 @@ fn main() {
         )
         .unwrap();
     }
+    writeln!(md, "\nThe same, per distinct step at the fastest of its {reps} replays (a preemption lands in one replay, not in all; this is what the code takes on this machine):\n\n| planner | steps | p50 [us] | p99 [us] | p99.9 [us] | max [us] |\n|---|---|---|---|---|---|").unwrap();
+    for (name, xs) in &per_step {
+        writeln!(
+            md,
+            "| {name} | {} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            xs.len(),
+            pct(xs, 0.5),
+            pct(xs, 0.99),
+            pct(xs, 0.999),
+            xs.last().copied().unwrap_or(f64::NAN)
+        )
+        .unwrap();
+    }
     writeln!(md, "\n## Ratios of medians against ROCMPC in-house f64\n").unwrap();
     let keys: Vec<String> = all[0].ratios.keys().cloned().collect();
     writeln!(
@@ -963,13 +990,11 @@ fn main() {
         ("ROCMPC f32", &roc32),
         ("enumerated MPC f64", &mpc64),
     ] {
-        // Distinct steps, each at the slowest of its replays: which inputs are slow, not
-        // how often one slow input was timed.
-        let mut slow = samples.clone();
+        // Distinct steps, each at the fastest of its replays: which inputs are slow (the
+        // slowest replays are preemptions of whatever step was running).
+        let mut slow: Vec<Sample> = fastest_of(samples).into_values().collect();
         slow.sort_by(|a, b| b.us.total_cmp(&a.us));
-        let mut seen = std::collections::HashSet::new();
-        slow.retain(|s| seen.insert((s.scenario, s.step)));
-        writeln!(md, "## Slowest {title} steps (distinct steps, slowest replay)\n\n| us | scenario | step | obstacles | iterations | QPs |\n|---|---|---|---|---|---|").unwrap();
+        writeln!(md, "## Slowest {title} steps (distinct steps, fastest of their replays)\n\n| us | scenario | step | obstacles | iterations | QPs |\n|---|---|---|---|---|---|").unwrap();
         for s in slow.iter().take(6) {
             writeln!(
                 md,
