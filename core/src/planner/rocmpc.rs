@@ -253,8 +253,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
     /// reach at every step starts now (`k0 = 0`). Otherwise, for an obstacle ahead, the
     /// pass may begin later: `k0` is the step after the last meeting step at which the cut,
     /// margins whole, is out of reach; the host stays behind the obstacle until `k0` (a
-    /// pass that begins by following), provided it can, braking at most comfortably, and
-    /// some meeting step is left to pass at. O(N): the lateral box and its reach are
+    /// pass that begins by following), provided some meeting step is left to pass at. O(N): the lateral box and its reach are
     /// per-step conditions.
     fn pass(
         &self,
@@ -296,15 +295,12 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 k0 = k + 1;
             }
         }
-        // Something left to pass, and staying behind until then within comfortable braking.
+        // Something left to pass. Staying behind until `k0` asks for no more braking than
+        // following all the way (`Behind`, the alternative), so a wait that needs more than
+        // comfortable braking is no reason to refuse the pass: the box relaxes its margin by
+        // rule 5 as it would for following.
         let later = meets.iter().skip(k0).any(|m| *m);
-        let can_wait = tube
-            .s_lo
-            .iter()
-            .zip(&f.reach_s.0)
-            .take(k0)
-            .all(|(s, r)| s >= r);
-        if k0 >= N || !later || !can_wait {
+        if k0 >= N || !later {
             return None;
         }
         let mut masked = *meets;
