@@ -404,19 +404,31 @@ fn perception_killed_is_noticed_within_two_periods_and_a_new_one_is_picked_up() 
         obs.watch_until(Duration::from_secs(2), |o| {
             o.plans
                 .iter()
-                .filter(|(p, _)| p.answer == Answer::DeadlineMissed as u32)
+                .filter(|(p, _)| {
+                    p.answer == Answer::DeadlineMissed as u32 && p.published_ns > killed
+                })
                 .count()
                 >= 4
         }),
         "no safe stops after the kill"
     );
     let last_frame = obs.sensors.last().unwrap().1;
+    // The stops that answer the silence after the kill. On a loaded machine a deadline can
+    // also be missed while perception still streams; such a stop is earlier than the last
+    // frame and is not the one this test times.
     let stops: Vec<&PlanFrame> = obs
         .plans
         .iter()
         .map(|(p, _)| p)
-        .filter(|p| p.answer == Answer::DeadlineMissed as u32)
+        .filter(|p| {
+            p.answer == Answer::DeadlineMissed as u32 && p.published_ns > last_frame.timestamp_ns
+        })
         .collect();
+    assert!(
+        stops.len() >= 4,
+        "{} safe stops after the last frame",
+        stops.len()
+    );
     let detected = stops[0].published_ns;
     let after_frame = (detected - last_frame.timestamp_ns) as f64 * 1e-6;
     let after_kill = detected.saturating_sub(killed) as f64 * 1e-6;
