@@ -3,6 +3,7 @@
 
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
+use rocmpc_core::Settings;
 use rocmpc_host::plant::PlantKind;
 use rocmpc_host::report::meets_expectations;
 use rocmpc_host::scenario;
@@ -164,6 +165,50 @@ fn the_side_choice_rarely_needs_the_second_chance() {
                 "{name} {plant:?}: second chance in {second} of {} cycles",
                 r.steps.len()
             );
+        }
+    }
+}
+
+/// Issue 13, item 4, measured: one planning step after a plan, the linear plant is exactly
+/// where the plan put it, and the bicycle (lag, tyres) within a tenth of the smallest lateral
+/// margin of the shipped obstacles (0.25 x 1.61 m, the sedan): the per-cycle tracking error
+/// is not what eats the margin (an overshoot built over several cycles can be).
+#[test]
+fn the_plants_track_each_plan_within_the_margin_for_one_cycle() {
+    let margin = Settings::<f64>::paper().output_box.margin_width_factor
+        * rocmpc_core::VehicleClass::Sedan.dimensions::<f64>().width;
+    for name in [
+        "s1-stationary-van",
+        "s3-cutin-car-80",
+        "multi-s2",
+        "curved-s2-van",
+    ] {
+        let sc = scenario::resolve(name).expect("shipped");
+        for plant in [PlantKind::Linear, PlantKind::Bicycle] {
+            let r = sim::run(
+                &sc,
+                Options {
+                    controller: Controller::Rocmpc,
+                    plant,
+                    crosscheck: false,
+                    keep_qps: false,
+                },
+            )
+            .expect("runs");
+            let e = r.summary.tracking_error_d_m;
+            match plant {
+                PlantKind::Linear => {
+                    assert!(e.max < 1e-9, "{name}: linear off its plan by {}", e.max)
+                }
+                PlantKind::Bicycle => {
+                    assert!(e.max > 0.0, "{name}: the bicycle cannot track exactly");
+                    assert!(
+                        e.max < 0.1 * margin,
+                        "{name}: bicycle off its plan by {} m",
+                        e.max
+                    );
+                }
+            }
         }
     }
 }

@@ -205,6 +205,24 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         md,
         "\n{met} of {total} runs meet their scenario's expectations; {collisions} collisions.\n"
     )?;
+    // What a margin must cover: how far each plant ends up from its plan one planning step
+    // later (issue 13, item 4).
+    writeln!(md, "How far across the road the plant is from its plan one planning step after the plan was made (`|d - d_planned|` at t + Ts, solved steps; the worst run's p99 and the largest over every run of the plant). Each cycle replans from where the plant is, so this is the error a lateral margin must cover per cycle; an overshoot that builds up over several cycles (the bicycle's lag in a late swerve) does not show in it:\n\n| plant | p99 [m] | max [m] |\n|---|---|---|")?;
+    for plant in [PlantKind::Linear, PlantKind::Bicycle] {
+        let sums: Vec<&Summary> = entries
+            .iter()
+            .flat_map(|e| e.runs.iter().map(|r| &r.summary))
+            .filter(|s| s.plant == plant)
+            .collect();
+        let worst = |f: &dyn Fn(&Summary) -> f64| sums.iter().map(|s| f(s)).fold(0.0, f64::max);
+        writeln!(
+            md,
+            "| {plant:?} | {:.3} | {:.3} |",
+            worst(&|s| s.tracking_error_d_m.p99),
+            worst(&|s| s.tracking_error_d_m.max),
+        )?;
+    }
+    writeln!(md)?;
 
     // Timing tables.
     let timing = |md: &mut String, title: &str, fam: &[Family]| -> std::fmt::Result {

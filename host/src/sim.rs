@@ -176,6 +176,11 @@ pub struct Summary {
     pub overtook: bool,
     /// Hardest longitudinal deceleration felt, m/s^2 (positive).
     pub max_braking_mps2: f64,
+    /// How far across the road the plant ended up from the plan one planning step later, at
+    /// each step where the plan was solved: `|actual - planned|` at `t + ts` for the plan made
+    /// at `t`, m. The linear plant follows its plan exactly; the bicycle's lag and tyres show
+    /// here (what a lateral safety margin must cover).
+    pub tracking_error_d_m: Percentiles,
     /// Clarabel cross-check of every step's QPs (ROCMPC only), when requested.
     pub crosscheck: Option<CrossSummary>,
     /// Step at which the run ended early because the footprints overlapped.
@@ -310,6 +315,21 @@ pub fn obstacle_at(sc: &Scenario, i: usize, t: f64) -> Obstacle<f64> {
         },
         d: AxisState { p: d, v: vd },
     }
+}
+
+/// `|actual - planned|` across the road one planning step after each solved plan (see
+/// [`Summary::tracking_error_d_m`]): the plan's first predicted point against the host state
+/// the next step's scene starts from.
+fn lateral_tracking_errors(
+    steps: &[Step],
+    scenes: &[(f64, EgoState<f64>, Vec<Obstacle<f64>>)],
+) -> Vec<f64> {
+    steps
+        .iter()
+        .zip(scenes.iter().skip(1))
+        .filter(|(st, _)| st.solved)
+        .filter_map(|(st, (_, ego, _))| st.predicted.first().map(|p| (ego.d.p - p.1).abs()))
+        .collect()
 }
 
 enum AnyPlanner<const N: usize> {
@@ -601,6 +621,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
                 })
         },
         max_braking_mps2: samples.iter().map(|x| -x.ax).fold(0.0, f64::max),
+        tracking_error_d_m: Percentiles::of(&lateral_tracking_errors(&steps, &scenes)),
         crosscheck: cross,
         ended_at_step: aborted,
     };
