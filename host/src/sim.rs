@@ -72,6 +72,9 @@ pub struct Sample {
     pub obstacles: Vec<(f64, f64, f64, f64)>,
 }
 
+/// What the planner saw at one step: time, host state, obstacles.
+pub type Seen = (f64, EgoState<f64>, Vec<Obstacle<f64>>);
+
 /// One planning step, kept for plots and cross-checks.
 #[derive(Clone, Debug)]
 pub struct Step {
@@ -210,7 +213,7 @@ pub struct Run {
     /// Dense QPs of every step (when cross-checking), with both answers.
     pub qps: Vec<(DenseQp, crosscheck::Answer, crosscheck::Answer)>,
     /// What the planner saw at every step (time, host state, obstacles), for replay.
-    pub scenes: Vec<(f64, EgoState<f64>, Vec<Obstacle<f64>>)>,
+    pub scenes: Vec<Seen>,
 }
 
 /// Options of a run.
@@ -320,10 +323,7 @@ pub fn obstacle_at(sc: &Scenario, i: usize, t: f64) -> Obstacle<f64> {
 /// `|actual - planned|` across the road one planning step after each solved plan (see
 /// [`Summary::tracking_error_d_m`]): the plan's first predicted point against the host state
 /// the next step's scene starts from.
-fn lateral_tracking_errors(
-    steps: &[Step],
-    scenes: &[(f64, EgoState<f64>, Vec<Obstacle<f64>>)],
-) -> Vec<f64> {
+fn lateral_tracking_errors(steps: &[Step], scenes: &[Seen]) -> Vec<f64> {
     steps
         .iter()
         .zip(scenes.iter().skip(1))
