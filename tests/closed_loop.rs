@@ -3,7 +3,7 @@
 
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
-use rocmpc_core::Settings;
+use rocmpc_core::{Decision, Settings};
 use rocmpc_host::plant::PlantKind;
 use rocmpc_host::report::meets_expectations;
 use rocmpc_host::scenario;
@@ -209,6 +209,44 @@ fn the_plants_track_each_plan_within_the_margin_for_one_cycle() {
                     );
                 }
             }
+        }
+    }
+}
+
+/// Hysteresis: once moving sideways to get past a vehicle that cut in (|v_d| > 0.5 m/s),
+/// ROCMPC does not drop to following it for a single cycle and steer again (a steer / brake /
+/// steer flip-flop, with a hard brake in the middle). Before the retry with whole margins, the
+/// bicycle plant did so in `s3-cutin-sedan-50` (steps 10-12, -4.3 m/s^2). Not covered: the
+/// cycle the cut-in begins (step 6 of these runs still brakes at about -5 m/s^2 for one cycle
+/// between keeping its lane and passing on the other side).
+#[test]
+fn no_steer_brake_steer_flip_flop_after_a_cut_in() {
+    for name in ["s3-cutin-car-50", "s3-cutin-sedan-50", "s3-cutin-van-50"] {
+        let sc = scenario::resolve(name).expect("shipped");
+        for plant in [PlantKind::Linear, PlantKind::Bicycle] {
+            let r = sim::run(
+                &sc,
+                Options {
+                    controller: Controller::Rocmpc,
+                    plant,
+                    crosscheck: false,
+                    keep_qps: false,
+                },
+            )
+            .expect("runs");
+            let d: Vec<Decision> = r.steps.iter().map(|s| s.decision).collect();
+            let flips: Vec<usize> = (1..d.len().saturating_sub(1))
+                .filter(|&k| {
+                    d[k] == Decision::Brake
+                        && d[k - 1] == Decision::Steer
+                        && d[k + 1] == Decision::Steer
+                        && r.scenes[k].1.d.v.abs() > 0.5
+                })
+                .collect();
+            assert!(
+                flips.is_empty(),
+                "{name} {plant:?}: flip-flops at steps {flips:?}"
+            );
         }
     }
 }

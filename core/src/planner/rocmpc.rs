@@ -54,8 +54,11 @@ pub struct Problems<T, const N: usize, const M: usize> {
 ///    restarts, since the new longitudinal box changes which tubes it meets: at most `M + 1`
 ///    passes.
 ///
-/// If the single QP still fails, the braking second chance follows the obstacles ahead in
-/// the host's path and chooses the other sides anew; if that fails too, the last solved plan
+/// If the single QP fails, the passes of obstacles ahead are chosen again with their margins
+/// whole and a tenth of a lane to spare (rule 5 may have put a bound on the very edge of the
+/// per-step reach, which the QP's limits, acting jointly over the steps, cannot meet): a pass
+/// may then begin by following. If that fails too, the braking second chance follows the
+/// obstacles ahead in the host's path and chooses the other sides anew; if that fails too, the last solved plan
 /// is continued while it stays clear ([`PlanStatus::Continued`](super::PlanStatus)), then the
 /// minimal-risk fallback.
 #[derive(Clone, Debug)]
@@ -105,13 +108,23 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
     }
 
     fn choose_sides(&self, f: &Frame<'_, T, N, M>) -> Sides<M> {
-        self.choose_sides_from(f, [None; M])
+        self.choose_sides_from(f, [None; M], false)
     }
 
     /// The side choice with some sides fixed beforehand (the braking second chance fixes
     /// the obstacles in the host's path to `Behind` and lets the others be chosen anew on
     /// the box that leaves).
-    fn choose_sides_from(&self, f: &Frame<'_, T, N, M>, fixed: [Option<Side>; M]) -> Sides<M> {
+    ///
+    /// With `whole_margins`, a pass of an obstacle ahead is planned only with its margins
+    /// whole and a tenth of a lane to spare (the rule of a pass that begins by following),
+    /// not on the edge of the reachable set that rule 5 leaves: the retry after a QP that
+    /// failed on such an edge.
+    fn choose_sides_from(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        fixed: [Option<Side>; M],
+        whole_margins: bool,
+    ) -> Sides<M> {
         let mut sides = [Side::Clear; M];
         let mut from = [0usize; M];
         // `.min(M)`, `get` and the clamps below restate what validation guarantees (at most M
@@ -223,7 +236,9 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 let ahead = obstacle.s.p > f.s0;
                 let mut chosen = None;
                 for side in [first_choice, other] {
-                    if let Some((k0, trial)) = self.pass(f, &cuts, tube, &meets, side, ahead) {
+                    if let Some((k0, trial)) =
+                        self.pass(f, &cuts, tube, &meets, side, ahead, whole_margins)
+                    {
                         cuts = trial;
                         chosen = Some((side, k0));
                         break;
@@ -263,6 +278,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         meets: &[bool; N],
         side: Side,
         ahead: bool,
+        whole_margins: bool,
     ) -> Option<(usize, Cuts<T, N>)> {
         let (r_lo, r_hi) = (&f.reach_d.0, &f.reach_d.1);
         let (bl, bh) = cuts.lateral_box(f, true);
@@ -277,7 +293,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         let crossable = |bl: &[T; N], bh: &[T; N]| {
             traversable(f.ego.d.p, bl, bh, f.v_lat, self.engine.settings.ts)
         };
-        if with.iter().all(|ok| *ok) {
+        if with.iter().all(|ok| *ok) && !(whole_margins && ahead) {
             return crossable(&bl, &bh).then_some((0, all));
         }
         if !ahead {
@@ -325,6 +341,22 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
             .engine
             .solve(&f, &bx, &d_ref, &mut self.warm, &mut stats);
         if outcome.is_err() {
+            // Before braking: the same passes planned with their margins whole (a pass rule 5
+            // put on the very edge of the reachable set can be out of reach of the QP, whose
+            // limits act jointly over the steps), which may mean beginning a pass by
+            // following.
+            let whole = self.choose_sides_from(&f, [None; M], true);
+            if whole != sides {
+                let bx_whole = self.engine.output_box(&f, &whole, true);
+                let retry = self
+                    .engine
+                    .solve(&f, &bx_whole, &d_ref, &mut self.warm, &mut stats);
+                if retry.is_ok() {
+                    (sides, bx, outcome) = (whole, bx_whole, retry);
+                }
+            }
+        }
+        if outcome.is_err() {
             let braking = self.engine.braking_sides(&f, &sides);
             if braking != sides.side {
                 let mut fixed = [None; M];
@@ -333,7 +365,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
                         *slot = Some(side);
                     }
                 }
-                sides = self.choose_sides_from(&f, fixed);
+                sides = self.choose_sides_from(&f, fixed, false);
                 bx = self.engine.output_box(&f, &sides, true);
                 outcome = self
                     .engine
