@@ -18,13 +18,27 @@
 //!    - `Left` / `Right` cut the lateral box at the steps where the longitudinal box meets the
 //!      tube, so the host passes on that side whatever `s` the QP picks inside its box.
 //!
-//!    Either way, at every step the box and the tube are disjoint: a collision-free plan is a
-//!    property of the constraints, not of the tuning.
+//!    Either way, at every step the box and the tube are disjoint, unless rule 5 gave up
+//!    part of the margin, and never into the hard set where footprints touch: a plan's
+//!    clearance is a property of the constraints, not of the tuning.
 //! 4. **Push.** A cut box keeps its nominal size by growing on the far side, up to the road
 //!    edge or another cut, so an obstacle pushes the box away instead of closing it.
-//! 5. **Margins are a buffer.** Laterally, where the box asks for more than the host can
-//!    reach, it asks for the most the host can reach, but never into the hard set where the
-//!    footprints touch ([`relax`]).
+//! 5. **Margins are a buffer.** Where the box asks for more than the host can reach (braking
+//!    at the comfortable deceleration along the road, within the lateral limits across it), it
+//!    asks for the most the host can reach, but never into the hard set where the footprints
+//!    touch ([`relax`]).
+//!
+//! # What is guaranteed, exactly
+//! A solved plan keeps the host's centre out of every constrained obstacle's hard set (the
+//! footprints touching) at the horizon's steps `1..=N`, for obstacles that move as predicted
+//! (constant velocity along the road, lateral motion ending at the next lane centre, a lead's
+//! shown braking for the rear of its hard set), and for a host that follows the plan. It
+//! does not cover: the instants between steps (the footprints are rectangles aligned with the
+//! road, sampled every `ts`); obstacles that move otherwise; a plant that tracks the plan
+//! imperfectly (the report measures the bicycle's per-cycle error); followers
+//! ([`Side::Followed`]), which constrain nothing because, as in RSS, they answer for the gap.
+//! (`Clear` obstacles are covered: their tubes never meet the longitudinal box, which the
+//! plan's `s` stays in.)
 //!
 //! Choosing one side per obstacle leaves one convex region, hence one QP per axis (eq. 5),
 //! where enumerated MPC solves one per combination of sides (eq. 4). How ROCMPC chooses
