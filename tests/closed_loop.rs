@@ -6,23 +6,28 @@
 use rocmpc_core::{Decision, Settings};
 use rocmpc_host::plant::PlantKind;
 use rocmpc_host::report::meets_expectations;
-use rocmpc_host::scenario;
+use rocmpc_host::scenario::{self, Scenario};
 use rocmpc_host::sim::{self, Controller, Options};
+
+/// A closed-loop run of a shipped scenario, without cross-check or kept QPs.
+fn simulate(sc: &Scenario, controller: Controller, plant: PlantKind) -> sim::Run {
+    sim::run(
+        sc,
+        Options {
+            controller,
+            plant,
+            crosscheck: false,
+            keep_qps: false,
+        },
+    )
+    .expect("runs")
+}
 
 fn check(name: &str, lane_return: bool) {
     let sc = scenario::resolve(name).expect("shipped");
     for plant in [PlantKind::Linear, PlantKind::Bicycle] {
         for controller in [Controller::Rocmpc, Controller::Mpc] {
-            let r = sim::run(
-                &sc,
-                Options {
-                    controller,
-                    plant,
-                    crosscheck: false,
-                    keep_qps: false,
-                },
-            )
-            .expect("runs");
+            let r = simulate(&sc, controller, plant);
             let s = &r.summary;
             let tag = format!("{name} {controller:?} {plant:?}");
             assert!(!s.collision, "{tag}: collision");
@@ -97,16 +102,7 @@ fn three_lanes() {
 fn both_lanes_blocked_brakes_and_stops_short() {
     check("braking-blocked", false);
     let sc = scenario::resolve("braking-blocked").expect("shipped");
-    let r = sim::run(
-        &sc,
-        Options {
-            controller: Controller::Rocmpc,
-            plant: PlantKind::Bicycle,
-            crosscheck: false,
-            keep_qps: false,
-        },
-    )
-    .expect("runs");
+    let r = simulate(&sc, Controller::Rocmpc, PlantKind::Bicycle);
     let last = r.samples.last().expect("samples");
     assert!(last.vs < 0.05, "still moving at {}", last.vs);
     // Stopped behind the vans, not beside them: the front bumper short of their rear.
@@ -121,16 +117,7 @@ fn both_lanes_blocked_brakes_and_stops_short() {
 fn curved_road_cartesian_pass() {
     let sc = scenario::resolve("curved-s2-van").expect("shipped");
     for controller in [Controller::Rocmpc, Controller::Mpc] {
-        let r = sim::run(
-            &sc,
-            Options {
-                controller,
-                plant: PlantKind::Bicycle,
-                crosscheck: false,
-                keep_qps: false,
-            },
-        )
-        .expect("runs");
+        let r = simulate(&sc, controller, PlantKind::Bicycle);
         assert!(!r.summary.collision, "{controller:?}");
         assert_eq!(r.summary.fallback_steps, 0, "{controller:?}");
         // The host really went round the curve: its heading turned by s * curvature.
@@ -149,16 +136,7 @@ fn the_side_choice_rarely_needs_the_second_chance() {
     for name in ["three-lane-straight", "staggered-parked-vans", "multi-s2"] {
         let sc = scenario::resolve(name).expect("shipped");
         for plant in [PlantKind::Linear, PlantKind::Bicycle] {
-            let r = sim::run(
-                &sc,
-                Options {
-                    controller: Controller::Rocmpc,
-                    plant,
-                    crosscheck: false,
-                    keep_qps: false,
-                },
-            )
-            .expect("runs");
+            let r = simulate(&sc, Controller::Rocmpc, plant);
             let second = r.steps.iter().filter(|s| s.qps >= 4).count();
             assert!(
                 second <= 3,
@@ -185,16 +163,7 @@ fn the_plants_track_each_plan_within_the_margin_for_one_cycle() {
     ] {
         let sc = scenario::resolve(name).expect("shipped");
         for plant in [PlantKind::Linear, PlantKind::Bicycle] {
-            let r = sim::run(
-                &sc,
-                Options {
-                    controller: Controller::Rocmpc,
-                    plant,
-                    crosscheck: false,
-                    keep_qps: false,
-                },
-            )
-            .expect("runs");
+            let r = simulate(&sc, Controller::Rocmpc, plant);
             let e = r.summary.tracking_error_d_m;
             match plant {
                 PlantKind::Linear => {
@@ -224,16 +193,7 @@ fn no_steer_brake_steer_flip_flop_after_a_cut_in() {
     for name in ["s3-cutin-car-50", "s3-cutin-sedan-50", "s3-cutin-van-50"] {
         let sc = scenario::resolve(name).expect("shipped");
         for plant in [PlantKind::Linear, PlantKind::Bicycle] {
-            let r = sim::run(
-                &sc,
-                Options {
-                    controller: Controller::Rocmpc,
-                    plant,
-                    crosscheck: false,
-                    keep_qps: false,
-                },
-            )
-            .expect("runs");
+            let r = simulate(&sc, Controller::Rocmpc, plant);
             let d: Vec<Decision> = r.steps.iter().map(|s| s.decision).collect();
             let flips: Vec<usize> = (1..d.len().saturating_sub(1))
                 .filter(|&k| {

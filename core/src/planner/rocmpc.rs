@@ -58,9 +58,9 @@ pub struct Problems<T, const N: usize, const M: usize> {
 /// whole and a tenth of a lane to spare (rule 5 may have put a bound on the very edge of the
 /// per-step reach, which the QP's limits, acting jointly over the steps, cannot meet): a pass
 /// may then begin by following. If that fails too, the braking second chance follows the
-/// obstacles ahead in the host's path and chooses the other sides anew; if that fails too, the last solved plan
-/// is continued while it stays clear ([`PlanStatus::Continued`](super::PlanStatus)), then the
-/// minimal-risk fallback.
+/// obstacles ahead in the host's path and chooses the other sides anew; if that fails too,
+/// the last solved plan is continued while it stays clear
+/// ([`PlanStatus::Continued`](super::PlanStatus)), then the minimal-risk fallback.
 #[derive(Clone, Debug)]
 pub struct Rocmpc<T: Real, const N: usize, const M: usize> {
     engine: Engine<T, N, M>,
@@ -268,8 +268,10 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
     /// reach at every step starts now (`k0 = 0`). Otherwise, for an obstacle ahead, the
     /// pass may begin later: `k0` is the step after the last meeting step at which the cut,
     /// margins whole, is out of reach; the host stays behind the obstacle until `k0` (a
-    /// pass that begins by following), provided some meeting step is left to pass at. O(N): the lateral box and its reach are
-    /// per-step conditions.
+    /// pass that begins by following), provided some meeting step is left to pass at. With
+    /// `whole_margins` an obstacle ahead gets only the latter kind (`k0` may be 0). Either
+    /// kind must also be [`traversable`] at the lateral speed bound. O(N): the lateral box
+    /// and its reach are per-step conditions.
     fn pass(
         &self,
         f: &Frame<'_, T, N, M>,
