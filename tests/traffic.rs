@@ -550,10 +550,11 @@ fn rocmpc_is_never_at_fault_in_recorded_traffic() {
             100.0 * share
         );
         // Braking harder than 3 m/s^2 that nothing ahead required: the acceptance asks for
-        // none; this is a ratchet at the level this commit reached (5-6 runs, 2.7-3.5 s, in
-        // stop-and-go with vehicles cutting in close), so that it can only go down.
+        // none; this is a ratchet at the level this commit reached (4 runs, 1.0-1.1 s, in
+        // the stop-and-go shock wave of US-101-3 and behind a lead stopping 3 m ahead in
+        // US-101-5), so that it can only go down.
         assert!(
-            t.runs_braking_unrequired <= 6 && t.hard_braking_unrequired_s <= 3.5,
+            t.runs_braking_unrequired <= 4 && t.hard_braking_unrequired_s <= 1.5,
             "{plant:?}: unrequired hard braking in {} runs, {:.2} s",
             t.runs_braking_unrequired,
             t.hard_braking_unrequired_s

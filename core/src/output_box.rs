@@ -110,6 +110,9 @@ pub struct Tube<T, const N: usize> {
     /// Extra room kept ahead of the obstacle, included in `s_hi` (the gap a host cutting in
     /// front of it must leave).
     pub room_ahead: T,
+    /// How deep the host is inside the rear margin now, m (0 to `margin_s`): the margin
+    /// it is asked to restore over `BoxSettings::margin_recovery_time`, not at once.
+    pub rear_intrusion: T,
 }
 
 /// Lateral speed below which an obstacle is predicted to keep its lateral position, m/s.
@@ -128,6 +131,11 @@ pub struct BoxSettings<T> {
     pub margin_width_factor: T,
     /// Distance the host's side keeps from a road edge, m.
     pub edge_margin: T,
+    /// Time over which a host found inside the rear margin of a vehicle ahead restores it,
+    /// s (ours: 3 s). A vehicle that cut in close or a truck whose margin (half its length)
+    /// the host is in would otherwise ask for the whole margin at the next step, which rule 5
+    /// turns into braking at `comfortable_braking` even behind a vehicle pulling away.
+    pub margin_recovery_time: T,
 }
 
 impl<T: Real, const N: usize> Tube<T, N> {
@@ -167,6 +175,10 @@ impl<T: Real, const N: usize> Tube<T, N> {
             margin_s: set.margin_length_factor * o.size.length,
             hard_s_lo: [T::zero(); N],
             room_ahead: room_ahead.max(T::zero()),
+            // `o` is in the planning frame: the host's centre is at 0.
+            rear_intrusion: (hs - o.s.p)
+                .max(T::zero())
+                .min(set.margin_length_factor * o.size.length),
         };
         let w = road.lane_width.to_f64();
         let top = f64::from(road.lanes.max(1) - 1);

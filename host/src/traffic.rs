@@ -48,6 +48,10 @@ pub const SEE_AHEAD: f64 = 150.0;
 pub const SEE_BEHIND: f64 = 60.0;
 /// Braking harder than this needs a reason ahead, m/s^2.
 pub const HARD_BRAKING: f64 = 3.0;
+/// What braking must exceed [`HARD_BRAKING`] by to count, m/s^2: the planner brakes at
+/// exactly 3 m/s^2 where a margin gives way (`comfortable_braking`), and its solver meets
+/// that bound to within 1e-9 relative, which is rounding, not harder braking.
+pub const HARD_BRAKING_ROUNDING: f64 = 1e-6;
 /// How far back a collision looks for a lane change or unjustified braking, s.
 pub const LOOK_BACK: f64 = 3.0;
 
@@ -751,7 +755,7 @@ pub fn run(
             if record || hit.is_some() {
                 let (need, headway) = demand_ahead(&o.ego, &host, &others);
                 out.min_headway_s = out.min_headway_s.min(headway);
-                let hard = o.ax < -HARD_BRAKING;
+                let hard = o.ax < -(HARD_BRAKING + HARD_BRAKING_ROUNDING);
                 let required = need >= HARD_BRAKING;
                 if hard {
                     let dt = RECORD_EVERY as f64 * DT;

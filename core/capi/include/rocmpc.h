@@ -24,13 +24,13 @@
 #if defined(ROCMPC_POINTER_64)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 25072
+#define ROCMPC_PLANNER_BYTES 25080
 #endif
 
 #if defined(ROCMPC_POINTER_32)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 25040
+#define ROCMPC_PLANNER_BYTES 25048
 #endif
 
 // Result codes. Zero is success.

@@ -30,11 +30,11 @@ type Inner = Rocmpc<f32, ROCMPC_HORIZON, ROCMPC_MAX_OBSTACLES>;
 /// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 /// width).
 #[cfg(target_pointer_width = "64")]
-pub const ROCMPC_PLANNER_BYTES: usize = 25072;
+pub const ROCMPC_PLANNER_BYTES: usize = 25080;
 /// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 /// width).
 #[cfg(target_pointer_width = "32")]
-pub const ROCMPC_PLANNER_BYTES: usize = 25040;
+pub const ROCMPC_PLANNER_BYTES: usize = 25048;
 
 const _: () = assert!(
     size_of::<Inner>() <= ROCMPC_PLANNER_BYTES,

@@ -120,6 +120,7 @@ impl<T: Real> Settings<T> {
                 margin_length_factor: l(0.5),
                 margin_width_factor: l(0.25),
                 edge_margin: l(0.3),
+                margin_recovery_time: l(3.0),
             },
             decision: DecisionSettings {
                 ttc_threshold: l(1.0),
@@ -530,6 +531,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         non_negative(b.margin_length_factor, "output_box.margin_length_factor")?;
         non_negative(b.margin_width_factor, "output_box.margin_width_factor")?;
         non_negative(b.edge_margin, "output_box.edge_margin")?;
+        positive(b.margin_recovery_time, "output_box.margin_recovery_time")?;
         non_negative(s.decision.ttc_threshold, "decision.ttc_threshold")?;
         non_negative(s.decision.overlap_threshold, "decision.overlap_threshold")?;
         if s.solver.max_iterations == 0 {
@@ -833,18 +835,22 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let mut hi = [T::zero(); N];
         let mut hard_lo = [-inf; N];
         let mut hard_hi = [inf; N];
+        // Share of a rear margin the host is in now that it may still be in at step k: the
+        // margin is restored linearly over `margin_recovery_time`.
+        let mut recovery = [T::zero(); N];
+        let t_r = self.settings.output_box.margin_recovery_time;
+        for (k, r) in recovery.iter_mut().enumerate() {
+            let t = T::lit((k + 1) as f64) * self.settings.ts;
+            *r = (T::one() - t / t_r).max(T::zero());
+        }
         for k in 0..N {
             let (mut cut_lo, mut cut_hi) = (-inf, inf);
             for ((tube, side), from) in f.tubes.iter().zip(&sides.side).zip(&sides.from) {
                 let Some(tube) = tube else { continue };
                 let behind_for_now = matches!(side, Side::Left | Side::Right) && k < *from;
                 match side {
-                    _ if behind_for_now => {
-                        cut_hi = cut_hi.min(tube.s_lo[k]);
-                        hard_hi[k] = hard_hi[k].min(tube.hard_s_lo[k]);
-                    }
-                    Side::Behind => {
-                        cut_hi = cut_hi.min(tube.s_lo[k]);
+                    _ if behind_for_now || *side == Side::Behind => {
+                        cut_hi = cut_hi.min(tube.s_lo[k] + tube.rear_intrusion * recovery[k]);
                         hard_hi[k] = hard_hi[k].min(tube.hard_s_lo[k]);
                     }
                     Side::Ahead => {

@@ -676,3 +676,75 @@ fn a_vehicle_merging_in_behind_is_followed_and_does_not_push_the_host_aside() {
         }
     }
 }
+
+#[test]
+fn a_truck_that_cut_in_close_and_pulls_away_is_not_braked_for() {
+    // One lane. A 15 m truck has cut in 2.5 m ahead of the host and pulls away at 2 m/s:
+    // the host is deep inside its rear margin (half its length, 7.5 m). A careful driver
+    // lifts off and lets the gap grow; nothing calls for braking. Asking for the whole
+    // margin at the next step made rule 5 brake at 3 m/s^2 and more (recorded US-101
+    // traffic, a truck cutting in ahead of car 464).
+    let mut p = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let ts = p.settings().ts;
+    let host = p.settings().host;
+    let truck = Dimensions {
+        length: 15.0,
+        width: 2.5,
+    };
+    let mut ego = EgoState {
+        s: AxisState { p: 0.0, v: 20.0 },
+        d: AxisState { p: 1.75, v: 0.0 },
+    };
+    let mut other = Obstacle {
+        id: 7,
+        size: truck,
+        s: AxisState {
+            p: 2.5 + 0.5 * (truck.length + host.length),
+            v: 22.0,
+        },
+        d: AxisState { p: 1.75, v: 0.0 },
+    };
+    let gap = |ego: &EgoState<f64>, o: &Obstacle<f64>| {
+        o.s.p - ego.s.p - 0.5 * (o.size.length + host.length)
+    };
+    let mut last_gap = gap(&ego, &other);
+    for step in 0..16 {
+        let obs = [other];
+        let scene = Scene {
+            time: step as f64 * ts,
+            ego,
+            road: Road {
+                lanes: 1,
+                lane_width: 3.5,
+                curvature: 0.0,
+            },
+            target: Target {
+                lane: 0,
+                speed: 25.0,
+            },
+            obstacles: &obs,
+        };
+        let plan = p.plan(&scene).unwrap();
+        assert_eq!(plan.status, PlanStatus::Solved, "step {step}");
+        assert!(
+            plan.control.a_s > -1.0,
+            "step {step}: braked at {} behind a truck pulling away",
+            plan.control.a_s
+        );
+        ego = ego.step(plan.control, ts);
+        other.s.p += other.s.v * ts;
+        let g = gap(&ego, &other);
+        // The margin is restored, never eaten further.
+        assert!(
+            g >= last_gap - 1e-9,
+            "step {step}: gap {g} after {last_gap}"
+        );
+        last_gap = g;
+    }
+    // Replanned every cycle, restoring over 3 s decays the intrusion (5 m) with a time
+    // constant of about 3 s: more than half of it is gone after 4 s.
+    assert!(
+        last_gap > 5.0,
+        "margin not being restored: gap {last_gap} m"
+    );
+}
