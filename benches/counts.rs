@@ -1,0 +1,582 @@
+//! Instructions per planning call, counted by valgrind's callgrind: the figures that do not
+//! move with the load on a shared machine. `cargo bench --bench counts [-- --check]`.
+//!
+//! The scenes ROCMPC saw in its own closed loop on the linear plant (every step of every
+//! shipped scenario, as in `benches/latency.rs`) are recorded natively and written to a file.
+//! Then this binary runs itself under callgrind once per planner (ROCMPC f64 and f32,
+//! enumerated MPC f64), with collection switched on only inside `counted_plan` (the call to
+//! `Planner::plan`) and a dump each time it returns: one count per call. A second pass per
+//! planner counts each axis QP solve on its own (`counted_solve`, the dense in-house solver
+//! on the planner's first box of every step) beside the solver's active-set iterations, and
+//! fits instructions = fixed + per-iteration x iterations, so the cost of one iteration is
+//! measured, not derived from times.
+//!
+//! Writes `benches/COUNTS.md`. With `--check`, compares against `benches/counts-reference.json`
+//! and exits non-zero when a median or a maximum grew by more than `TOLERANCE`; with
+//! `--update` it rewrites the reference from this run. Counts depend on the compiler and its
+//! flags: the reference records the `rustc` that wrote it, and `--check` says when another
+//! one runs it.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // a harness that cannot run should stop
+
+use rocmpc_core::planner::Problems;
+use rocmpc_core::solver::{SolverSettings, WorkingSet};
+use rocmpc_core::{
+    AxisState, Cast, Dimensions, EgoState, EnumeratedMpc, Obstacle, Planner, Road, Rocmpc,
+    Scene, Settings, Target,
+};
+use rocmpc_host::plant::PlantKind;
+use rocmpc_host::scenario::{self, Scenario, CAPACITY};
+use rocmpc_host::sim::{self, Controller, Options};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const N: usize = 20;
+/// Growth of a median or a maximum, against the reference, that fails `--check`.
+const TOLERANCE: f64 = 0.05;
+
+/// One recorded step: time, ego `(s, v_s, d, v_d)`, obstacles
+/// `(id, length, width, s, v_s, d, v_d)`.
+type Step = (f64, [f64; 4], Vec<(u32, f64, f64, f64, f64, f64, f64)>);
+
+#[derive(Serialize, Deserialize)]
+struct Recording {
+    /// Scenario name and its steps.
+    scenarios: Vec<(String, Vec<Step>)>,
+}
+
+/// One counted call.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Call {
+    scenario: String,
+    step: usize,
+    instructions: u64,
+    iterations: u16,
+    qps: u16,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+struct Figures {
+    calls: usize,
+    median: u64,
+    p99: u64,
+    max: u64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Reference {
+    /// `rustc -V` of the run.
+    rustc: String,
+    /// Planner name -> figures per planning call.
+    planners: BTreeMap<String, Figures>,
+}
+
+const PLANNERS: [&str; 3] = ["rocmpc-f64", "rocmpc-f32", "mpc-f64"];
+
+fn settings32(s: &Settings<f64>) -> Settings<f32> {
+    let mut o = Settings::<f32>::paper();
+    o.host = Dimensions {
+        length: s.host.length as f32,
+        width: s.host.width as f32,
+    };
+    o.lateral_limits.a_min = s.lateral_limits.a_min as f32;
+    o.lateral_limits.a_max = s.lateral_limits.a_max as f32;
+    o
+}
+
+fn record() -> Recording {
+    let mut scenarios = Vec::new();
+    for (_, sc) in scenario::shipped().expect("shipped scenarios") {
+        if sc.horizon() != N {
+            continue;
+        }
+        let run = sim::run(
+            &sc,
+            Options {
+                controller: Controller::Rocmpc,
+                plant: PlantKind::Linear,
+                crosscheck: false,
+                keep_qps: false,
+            },
+        )
+        .expect("simulates");
+        let steps = run
+            .scenes
+            .iter()
+            .map(|(t, e, obs)| {
+                (
+                    *t,
+                    [e.s.p, e.s.v, e.d.p, e.d.v],
+                    obs.iter()
+                        .map(|o| {
+                            (
+                                o.id,
+                                o.size.length,
+                                o.size.width,
+                                o.s.p,
+                                o.s.v,
+                                o.d.p,
+                                o.d.v,
+                            )
+                        })
+                        .collect(),
+                )
+            })
+            .collect();
+        scenarios.push((sc.name.clone(), steps));
+    }
+    Recording { scenarios }
+}
+
+fn ego(e: &[f64; 4]) -> EgoState<f64> {
+    EgoState {
+        s: AxisState { p: e[0], v: e[1] },
+        d: AxisState { p: e[2], v: e[3] },
+    }
+}
+
+fn obstacles(o: &[(u32, f64, f64, f64, f64, f64, f64)]) -> Vec<Obstacle<f64>> {
+    o.iter()
+        .map(|&(id, length, width, s, vs, d, vd)| Obstacle {
+            id,
+            size: Dimensions { length, width },
+            s: AxisState { p: s, v: vs },
+            d: AxisState { p: d, v: vd },
+        })
+        .collect()
+}
+
+/// The measured call: callgrind collects only inside it and dumps when it returns.
+#[inline(never)]
+fn counted_plan<T: rocmpc_core::Real, P: Planner<T, N, CAPACITY>>(
+    p: &mut P,
+    scene: &Scene<'_, T>,
+) -> rocmpc_core::Plan<T, N, CAPACITY> {
+    black_box(p.plan(black_box(scene))).expect("recorded scenes are valid")
+}
+
+/// One axis QP solved cold by the in-house solver: callgrind collects only inside it.
+#[inline(never)]
+fn counted_solve<T: rocmpc_core::Real>(
+    qp: &rocmpc_core::qp::AxisQp<T, N>,
+    data: &rocmpc_core::qp::QpData<T, N>,
+    settings: &SolverSettings<T>,
+) -> u16 {
+    let mut ws = WorkingSet::default();
+    black_box(qp.solve(black_box(data), &mut ws, settings)).iterations
+}
+
+/// Worker: replay every step through `planner`, printing per call `(iterations, qps)` (the
+/// instructions come from callgrind's dumps, in the same order).
+fn worker(planner: &str, solves: bool, recording: &Path, out: &Path) {
+    let rec: Recording =
+        serde_json::from_str(&std::fs::read_to_string(recording).unwrap()).unwrap();
+    let shipped: BTreeMap<String, Scenario> = scenario::shipped()
+        .unwrap()
+        .into_iter()
+        .map(|(_, s)| (s.name.clone(), s))
+        .collect();
+    let mut lines = String::new();
+    for (name, steps) in &rec.scenarios {
+        let sc = &shipped[name];
+        let set = sim::settings(sc);
+        let (road, target) = sim::road_and_target(sc);
+        macro_rules! run {
+            ($p:expr, $conv:expr, $t:ty) => {{
+                let mut p = $p;
+                for (k, (t, e, o)) in steps.iter().enumerate() {
+                    let (time, ego, obs, road, target): (
+                        $t,
+                        EgoState<$t>,
+                        Vec<Obstacle<$t>>,
+                        Road<$t>,
+                        Target<$t>,
+                    ) = $conv(*t, ego(e), obstacles(o), road, target);
+                    let scene = Scene {
+                        time,
+                        ego,
+                        road,
+                        target,
+                        obstacles: &obs,
+                    };
+                    if solves {
+                        let problems: Problems<$t, N, CAPACITY> = p.problems(&scene).unwrap();
+                        let (lon, lat) = p.axes();
+                        let s = SolverSettings::default();
+                        let il = counted_solve(lon, &problems.lon, &s);
+                        let id = counted_solve(lat, &problems.lat, &s);
+                        writeln!(lines, "{name} {k} {il} 1").unwrap();
+                        writeln!(lines, "{name} {k} {id} 1").unwrap();
+                        // Keep the planner's memory as in the closed loop.
+                        let _ = p.plan(&scene);
+                    } else {
+                        let plan = counted_plan(&mut p, &scene);
+                        writeln!(
+                            lines,
+                            "{name} {k} {} {}",
+                            plan.stats.max_iterations, plan.stats.qps
+                        )
+                        .unwrap();
+                    }
+                }
+            }};
+        }
+        let id64 = |t, e, o, r, g| (t, e, o, r, g);
+        let to32 = |t: f64, e: EgoState<f64>, o: Vec<Obstacle<f64>>, r: Road<f64>, g: Target<f64>| {
+            (
+                t as f32,
+                e.cast(),
+                o.iter().map(Cast::cast).collect(),
+                r.cast(),
+                g.cast(),
+            )
+        };
+        match planner {
+            "rocmpc-f64" => run!(Rocmpc::<f64, N, CAPACITY>::new(set).unwrap(), id64, f64),
+            "rocmpc-f32" => run!(
+                Rocmpc::<f32, N, CAPACITY>::new(settings32(&set)).unwrap(),
+                to32,
+                f32
+            ),
+            "mpc-f64" if !solves => {
+                let mut p = EnumeratedMpc::<f64, N, CAPACITY>::new(set).unwrap();
+                for (k, (t, e, o)) in steps.iter().enumerate() {
+                    let obs = obstacles(o);
+                    let scene = Scene {
+                        time: *t,
+                        ego: ego(e),
+                        road,
+                        target,
+                        obstacles: &obs,
+                    };
+                    let plan = counted_plan(&mut p, &scene);
+                    writeln!(
+                        lines,
+                        "{name} {k} {} {}",
+                        plan.stats.max_iterations, plan.stats.qps
+                    )
+                    .unwrap();
+                }
+            }
+            other => panic!("unknown planner {other}"),
+        }
+    }
+    std::fs::write(out, lines).unwrap();
+}
+
+/// Instructions of every dump `dir/<stem>.<n>` in order of the dump number (callgrind numbers
+/// them from 1), and each function's own instructions summed over all of them.
+fn dumps(dir: &Path, stem: &str) -> (Vec<u64>, BTreeMap<String, u64>) {
+    let mut files: Vec<(usize, PathBuf)> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| {
+            let p = e.ok()?.path();
+            let name = p.file_name()?.to_str()?.to_string();
+            let n = name.strip_prefix(&format!("{stem}."))?.parse().ok()?;
+            Some((n, p))
+        })
+        .collect();
+    files.sort();
+    let mut own: BTreeMap<String, u64> = BTreeMap::new();
+    let totals = files
+        .iter()
+        .map(|(_, p)| {
+            let text = std::fs::read_to_string(p).unwrap();
+            let _ = std::fs::remove_file(p);
+            // Callgrind's format: `fn=(id) name` opens a function (the name only the first
+            // time), cost lines are `position cost`, and the line after `calls=` is the
+            // inclusive cost of a call, not the function's own.
+            let mut names: BTreeMap<String, String> = BTreeMap::new();
+            let mut current: Option<String> = None;
+            let mut after_call = false;
+            let mut total = None;
+            for l in text.lines() {
+                if let Some(v) = l.strip_prefix("summary: ") {
+                    total = v.trim().parse::<u64>().ok();
+                } else if let Some(rest) = l.strip_prefix("fn=") {
+                    let (id, name) = rest.split_once(' ').unwrap_or((rest, ""));
+                    if !name.is_empty() {
+                        names.insert(id.to_string(), name.to_string());
+                    }
+                    current = names.get(id).cloned();
+                    after_call = false;
+                } else if let Some(rest) = l.strip_prefix("cfn=") {
+                    let (id, name) = rest.split_once(' ').unwrap_or((rest, ""));
+                    if !name.is_empty() {
+                        names.insert(id.to_string(), name.to_string());
+                    }
+                } else if l.starts_with("calls=") {
+                    after_call = true;
+                } else if l.starts_with(|c: char| c.is_ascii_digit() || "+-*".contains(c)) {
+                    if after_call {
+                        after_call = false;
+                        continue;
+                    }
+                    let cost = l.split_whitespace().nth(1).and_then(|c| c.parse::<u64>().ok());
+                    if let (Some(f), Some(c)) = (&current, cost) {
+                        *own.entry(f.clone()).or_default() += c;
+                    }
+                }
+            }
+            total.unwrap_or_else(|| panic!("{}: no summary line", p.display()))
+        })
+        .collect();
+    (totals, own)
+}
+
+/// Run the worker for `planner` under callgrind and pair its dumps with its lines.
+fn count(
+    planner: &str,
+    solves: bool,
+    recording: &Path,
+    dir: &Path,
+) -> (Vec<Call>, BTreeMap<String, u64>) {
+    let stem = format!("cg-{planner}-{}", if solves { "solve" } else { "plan" });
+    let lines = dir.join(format!("{stem}.txt"));
+    // Exact demangled names: callgrind 3.19 takes no wildcard in `--dump-after`.
+    let func = if solves {
+        "counts::counted_solve"
+    } else {
+        "counts::counted_plan"
+    };
+    let exe = std::env::current_exe().unwrap();
+    let status = Command::new("valgrind")
+        .arg("--tool=callgrind")
+        .arg(format!("--callgrind-out-file={}", dir.join(&stem).display()))
+        .arg("--collect-atstart=no")
+        .arg(format!("--toggle-collect={func}"))
+        .arg(format!("--dump-after={func}"))
+        .arg("--dump-instr=no")
+        .arg("--compress-strings=yes")
+        .arg("--quiet")
+        .arg(&exe)
+        .arg("--worker")
+        .arg(planner)
+        .arg(if solves { "solves" } else { "plans" })
+        .arg(recording)
+        .arg(&lines)
+        .status()
+        .expect("valgrind runs (apt-get install valgrind)");
+    assert!(status.success(), "callgrind run of {planner} failed");
+    let (counts, own) = dumps(dir, &stem);
+    let _ = std::fs::remove_file(dir.join(&stem));
+    let text = std::fs::read_to_string(&lines).unwrap();
+    let calls: Vec<Call> = text
+        .lines()
+        .zip(&counts)
+        .map(|(l, &instructions)| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            Call {
+                scenario: f[0].to_string(),
+                step: f[1].parse().unwrap(),
+                instructions,
+                iterations: f[2].parse().unwrap(),
+                qps: f[3].parse().unwrap(),
+            }
+        })
+        .collect();
+    assert_eq!(
+        calls.len(),
+        text.lines().count(),
+        "{planner}: {} dumps for {} calls",
+        counts.len(),
+        text.lines().count()
+    );
+    (calls, own)
+}
+
+fn pct(sorted: &[u64], p: f64) -> u64 {
+    sorted[((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1]
+}
+
+fn figures(calls: &[Call]) -> Figures {
+    let mut v: Vec<u64> = calls.iter().map(|c| c.instructions).collect();
+    v.sort_unstable();
+    Figures {
+        calls: v.len(),
+        median: pct(&v, 0.5),
+        p99: pct(&v, 0.99),
+        max: pct(&v, 1.0),
+    }
+}
+
+/// Least-squares fit `instructions = a + b iterations`: `(a, b)`.
+fn fit(calls: &[Call]) -> (f64, f64) {
+    let n = calls.len() as f64;
+    let (mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0);
+    for c in calls {
+        let (x, y) = (f64::from(c.iterations), c.instructions as f64);
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        sxy += x * y;
+    }
+    let b = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+    ((sy - b * sx) / n, b)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--worker") {
+        worker(
+            &args[i + 1],
+            args[i + 2] == "solves",
+            Path::new(&args[i + 3]),
+            Path::new(&args[i + 4]),
+        );
+        return;
+    }
+    let check = args.iter().any(|a| a == "--check");
+    let update = args.iter().any(|a| a == "--update");
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = root.join("target").join("counts");
+    std::fs::create_dir_all(&dir).unwrap();
+    eprintln!("recording scenes from the shipped scenarios (ROCMPC, linear plant)");
+    let recording = dir.join("scenes.json");
+    std::fs::write(&recording, serde_json::to_string(&record()).unwrap()).unwrap();
+
+    let mut md = String::new();
+    writeln!(
+        md,
+        "# Instruction counts\n\nWritten by `cargo bench --bench counts`: valgrind's callgrind \
+         counting the instructions of each planning call (`Planner::plan`, nothing around it) \
+         over every step of every shipped scenario (the scenes ROCMPC saw in its own closed \
+         loop on the linear plant; N = 20, capacity 8), x86-64, release profile. These do not \
+         move with the machine's load; the times beside them are in `RESULTS.md`.\n"
+    )
+    .unwrap();
+    writeln!(
+        md,
+        "| planner | calls | median | p99 | max | max iterations in a call |\n|---|---|---|---|---|---|"
+    )
+    .unwrap();
+    let rustc = Command::new(std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into()))
+        .arg("-V")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
+    let mut reference = Reference {
+        rustc,
+        planners: BTreeMap::new(),
+    };
+    let mut slow_tables = String::new();
+    for planner in PLANNERS {
+        eprintln!("counting {planner} under callgrind");
+        let (calls, own) = count(planner, false, &recording, &dir);
+        let f = figures(&calls);
+        let max_it = calls.iter().map(|c| c.iterations).max().unwrap_or(0);
+        writeln!(
+            md,
+            "| {planner} | {} | {} | {} | {} | {max_it} |",
+            f.calls, f.median, f.p99, f.max
+        )
+        .unwrap();
+        let mut slow = calls.clone();
+        slow.sort_by_key(|c| std::cmp::Reverse(c.instructions));
+        writeln!(
+            slow_tables,
+            "\n## Costliest {planner} calls\n\n| instructions | scenario | step | iterations (largest QP) | QPs |\n|---|---|---|---|---|"
+        )
+        .unwrap();
+        for c in slow.iter().take(6) {
+            writeln!(
+                slow_tables,
+                "| {} | {} | {} | {} | {} |",
+                c.instructions, c.scenario, c.step, c.iterations, c.qps
+            )
+            .unwrap();
+        }
+        let all: u64 = own.values().sum();
+        let mut by_share: Vec<(&String, &u64)> = own.iter().collect();
+        by_share.sort_by_key(|(_, c)| std::cmp::Reverse(**c));
+        writeln!(
+            slow_tables,
+            "\nWhere {planner}'s instructions go (each function's own, over all calls; inlined \
+             code counts where it was inlined):\n\n| function | share | per call |\n|---|---|---|"
+        )
+        .unwrap();
+        for (name, c) in by_share.iter().take(10) {
+            writeln!(
+                slow_tables,
+                "| `{name}` | {:.1} % | {:.0} |",
+                100.0 * **c as f64 / all as f64,
+                **c as f64 / calls.len() as f64
+            )
+            .unwrap();
+        }
+        reference.planners.insert(planner.to_string(), f);
+    }
+    md.push_str(&slow_tables);
+    writeln!(
+        md,
+        "\n## One axis QP, solved cold\n\nThe in-house solver on each step's first box (both \
+         axes, a fresh working set), counted per solve; the fit over all solves gives what an \
+         active-set iteration costs.\n\n| scalar | QPs | median | max | fixed part | per iteration | most iterations |\n|---|---|---|---|---|---|---|"
+    )
+    .unwrap();
+    for planner in ["rocmpc-f64", "rocmpc-f32"] {
+        eprintln!("counting {planner} axis solves under callgrind");
+        let (calls, _) = count(planner, true, &recording, &dir);
+        let f = figures(&calls);
+        let (a, b) = fit(&calls);
+        let most = calls.iter().map(|c| c.iterations).max().unwrap_or(0);
+        writeln!(
+            md,
+            "| {} | {} | {} | {} | {a:.0} | {b:.0} | {most} |",
+            &planner[7..],
+            f.calls,
+            f.median,
+            f.max
+        )
+        .unwrap();
+    }
+    std::fs::write(root.join("benches").join("COUNTS.md"), &md).unwrap();
+    eprintln!("wrote benches/COUNTS.md");
+    print!("{md}");
+
+    let ref_path = root.join("benches").join("counts-reference.json");
+    if update {
+        std::fs::write(
+            &ref_path,
+            serde_json::to_string_pretty(&reference).unwrap() + "\n",
+        )
+        .unwrap();
+        eprintln!("wrote {}", ref_path.display());
+    }
+    if check {
+        let old: Reference =
+            serde_json::from_str(&std::fs::read_to_string(&ref_path).unwrap()).unwrap();
+        if old.rustc != reference.rustc {
+            eprintln!(
+                "note: the reference was written by {}, this run is {}",
+                old.rustc, reference.rustc
+            );
+        }
+        let mut failures = Vec::new();
+        for (name, now) in &reference.planners {
+            let Some(was) = old.planners.get(name) else {
+                failures.push(format!("{name}: not in the reference"));
+                continue;
+            };
+            for (what, a, b) in [("median", was.median, now.median), ("max", was.max, now.max)] {
+                let growth = b as f64 / a as f64 - 1.0;
+                eprintln!("{name} {what}: {a} -> {b} ({:+.1} %)", 100.0 * growth);
+                if growth > TOLERANCE {
+                    failures.push(format!(
+                        "{name} {what}: {a} -> {b} instructions ({:+.1} %, tolerance {:.0} %)",
+                        100.0 * growth,
+                        100.0 * TOLERANCE
+                    ));
+                }
+            }
+        }
+        if !failures.is_empty() {
+            eprintln!("instruction counts grew:\n{}", failures.join("\n"));
+            std::process::exit(1);
+        }
+        eprintln!("instruction counts within {:.0} % of the reference", 100.0 * TOLERANCE);
+    }
+}
