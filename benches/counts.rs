@@ -21,8 +21,8 @@
 use rocmpc_core::planner::Problems;
 use rocmpc_core::solver::{SolverSettings, WorkingSet};
 use rocmpc_core::{
-    AxisState, Cast, Dimensions, EgoState, EnumeratedMpc, Obstacle, Planner, Road, Rocmpc,
-    Scene, Settings, Target,
+    AxisState, Cast, Dimensions, EgoState, EnumeratedMpc, Obstacle, Planner, Road, Rocmpc, Scene,
+    Settings, Target,
 };
 use rocmpc_host::plant::PlantKind;
 use rocmpc_host::scenario::{self, Scenario, CAPACITY};
@@ -225,15 +225,16 @@ fn worker(planner: &str, solves: bool, recording: &Path, out: &Path) {
             }};
         }
         let id64 = |t, e, o, r, g| (t, e, o, r, g);
-        let to32 = |t: f64, e: EgoState<f64>, o: Vec<Obstacle<f64>>, r: Road<f64>, g: Target<f64>| {
-            (
-                t as f32,
-                e.cast(),
-                o.iter().map(Cast::cast).collect(),
-                r.cast(),
-                g.cast(),
-            )
-        };
+        let to32 =
+            |t: f64, e: EgoState<f64>, o: Vec<Obstacle<f64>>, r: Road<f64>, g: Target<f64>| {
+                (
+                    t as f32,
+                    e.cast(),
+                    o.iter().map(Cast::cast).collect(),
+                    r.cast(),
+                    g.cast(),
+                )
+            };
         match planner {
             "rocmpc-f64" => run!(Rocmpc::<f64, N, CAPACITY>::new(set).unwrap(), id64, f64),
             "rocmpc-f32" => run!(
@@ -315,7 +316,10 @@ fn dumps(dir: &Path, stem: &str) -> (Vec<u64>, BTreeMap<String, u64>) {
                         after_call = false;
                         continue;
                     }
-                    let cost = l.split_whitespace().nth(1).and_then(|c| c.parse::<u64>().ok());
+                    let cost = l
+                        .split_whitespace()
+                        .nth(1)
+                        .and_then(|c| c.parse::<u64>().ok());
                     if let (Some(f), Some(c)) = (&current, cost) {
                         *own.entry(f.clone()).or_default() += c;
                     }
@@ -345,7 +349,10 @@ fn count(
     let exe = std::env::current_exe().unwrap();
     let status = Command::new("valgrind")
         .arg("--tool=callgrind")
-        .arg(format!("--callgrind-out-file={}", dir.join(&stem).display()))
+        .arg(format!(
+            "--callgrind-out-file={}",
+            dir.join(&stem).display()
+        ))
         .arg("--collect-atstart=no")
         .arg(format!("--toggle-collect={func}"))
         .arg(format!("--dump-after={func}"))
@@ -561,7 +568,10 @@ fn main() {
                 failures.push(format!("{name}: not in the reference"));
                 continue;
             };
-            for (what, a, b) in [("median", was.median, now.median), ("max", was.max, now.max)] {
+            for (what, a, b) in [
+                ("median", was.median, now.median),
+                ("max", was.max, now.max),
+            ] {
                 let growth = b as f64 / a as f64 - 1.0;
                 eprintln!("{name} {what}: {a} -> {b} ({:+.1} %)", 100.0 * growth);
                 if growth > TOLERANCE {
@@ -577,6 +587,9 @@ fn main() {
             eprintln!("instruction counts grew:\n{}", failures.join("\n"));
             std::process::exit(1);
         }
-        eprintln!("instruction counts within {:.0} % of the reference", 100.0 * TOLERANCE);
+        eprintln!(
+            "instruction counts within {:.0} % of the reference",
+            100.0 * TOLERANCE
+        );
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::model::AxisState;
 use crate::prediction::{free_response, Prediction};
-use crate::real::{dot, Real};
+use crate::real::{abs_or_one, dot, Real};
 use crate::solver::{Ldp, Rows, Solution, SolveStatus, SolverSettings, WorkingSet, BLOCKS};
 use nalgebra::SMatrix;
 
@@ -270,7 +270,7 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         let mut sol = self
             .ldp
             .solve(&self.rows, &qp.f, &qp.lo, &qp.hi, ws, settings);
-        if sol.status == SolveStatus::Solved && self.violation(qp, &sol.x) > settings.verify_tol {
+        if sol.status == SolveStatus::Solved && !self.within(qp, &sol.x, settings.verify_tol) {
             sol.status = SolveStatus::Infeasible;
             ws.clear();
         }
@@ -291,6 +291,22 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
             }
         }
         worst
+    }
+
+    /// True when `a` meets every row to within `tol` relative to `max(1, |bound|)`: the test
+    /// [`violation`](Self::violation) answers, without its divisions. O(N).
+    pub fn within(&self, qp: &QpData<T, N>, a: &[T; N], tol: T) -> bool {
+        let y = self.rows.apply(a);
+        let mut ok = true;
+        for b in 0..BLOCKS {
+            for k in 0..N {
+                let (lo, hi) = (qp.lo[b][k], qp.hi[b][k]);
+                // `&` not `&&`: no branch per row; infinite bounds pass (inf <= inf).
+                ok &= y[b][k] - hi <= tol * abs_or_one(hi);
+                ok &= lo - y[b][k] <= tol * abs_or_one(lo);
+            }
+        }
+        ok
     }
 
     fn h_times(&self, a: &[T; N]) -> [T; N] {

@@ -71,9 +71,32 @@ impl Real for f32 {
 /// Dot product of two fixed-size vectors; the inner kernel of every solver iteration.
 #[inline(always)]
 pub(crate) fn dot<T: Real, const N: usize>(a: &[T; N], b: &[T; N]) -> T {
-    let mut acc = T::zero();
-    for i in 0..N {
-        acc += a[i] * b[i];
+    // Four running sums, not one: the compiler may not reorder floating-point additions, so
+    // a single chain is scalar and latency-bound; four independent ones fill SIMD lanes.
+    let mut acc = [T::zero(); 4];
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        acc[i % 4] += *x * *y;
     }
-    acc
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// `max(1, |x|)`, the scale of a relative tolerance (plain comparisons: no NaN reaches it).
+#[inline(always)]
+pub(crate) fn abs_or_one<T: Real>(x: T) -> T {
+    let a = x.abs();
+    if a > T::one() {
+        a
+    } else {
+        T::one()
+    }
+}
+
+/// The smaller of two numbers that are not NaN (one comparison, not `min`'s NaN handling).
+#[inline(always)]
+pub(crate) fn smaller<T: Real>(a: T, b: T) -> T {
+    if a < b {
+        a
+    } else {
+        b
+    }
 }

@@ -18,7 +18,7 @@
 //! capped by [`SolverSettings::max_iterations`], so the worst case is
 //! `max_iterations * O(N^2)`: the real-time bound.
 
-use crate::real::{dot, Real};
+use crate::real::{abs_or_one, dot, smaller, Real};
 use nalgebra::SMatrix;
 
 /// Row blocks of every axis QP: input bounds (eq. 6), rate bounds (eq. 7), output box (eq. 8)
@@ -145,8 +145,8 @@ pub struct Ldp<T: Real, const N: usize> {
     /// iteration, building `u` from the active rows and the Gram column of an entering row,
     /// both walk along rows, so they read contiguous memory.
     m: [[[T; N]; N]; BLOCKS],
-    /// `1 / |m[b][i]|`, for scale-free violation tests.
-    inv_norm: [[T; N]; BLOCKS],
+    /// `|m[b][i]|`, for scale-free violation tests.
+    norm: [[T; N]; BLOCKS],
     /// `|m[b][i]|^2`.
     norm2: [[T; N]; BLOCKS],
 }
@@ -165,7 +165,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             }
         }
         let mut m = [[[T::zero(); N]; N]; BLOCKS];
-        let mut inv_norm = [[T::zero(); N]; BLOCKS];
+        let mut norm = [[T::zero(); N]; BLOCKS];
         let mut norm2 = [[T::zero(); N]; BLOCKS];
         for b in 0..BLOCKS {
             for i in 0..N {
@@ -184,15 +184,10 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 }
                 m[b][i] = mi;
                 norm2[b][i] = n2;
-                inv_norm[b][i] = T::one() / n2.sqrt();
+                norm[b][i] = n2.sqrt();
             }
         }
-        Some(Ldp {
-            r,
-            m,
-            inv_norm,
-            norm2,
-        })
+        Some(Ldp { r, m, norm, norm2 })
     }
 
     /// `R^-1 y`, back substitution.
@@ -289,6 +284,20 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             ws.lambda[k] = T::zero();
         }
 
+        // A row misses its bound when it does so by more than the tolerance both in the
+        // problem's units (relative to max(1, |bound|)) and as a distance in u (`excess /
+        // |m|`): by more than `tol * min(max(1, |bound|), |m|)`.
+        let tol = settings.primal_tol;
+        let mut miss_lo = [[T::zero(); N]; BLOCKS];
+        let mut miss_hi = [[T::zero(); N]; BLOCKS];
+        for b in 0..BLOCKS {
+            for i in 0..N {
+                let n = self.norm[b][i];
+                miss_lo[b][i] = tol * smaller(abs_or_one(lo[b][i]), n);
+                miss_hi[b][i] = tol * smaller(abs_or_one(hi[b][i]), n);
+            }
+        }
+
         let mut u = [T::zero(); N];
         let mut x = [T::zero(); N];
         let mut iterations: u16 = 0;
@@ -353,6 +362,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             // half-space in u; of those, the one farthest in u enters. Since m_i u - (hi_i + m_i v) = a_i x - hi_i,
             // both are read off `A x`, evaluated through the rows' structure
             // (`Rows::apply`), not as a dense product with M.
+            // Both tests in one threshold per bound, set once per solve (`miss_lo`, `miss_hi`).
             let ax = rows.apply(&x);
             let mut worst = T::zero();
             let mut add: Option<(RowId, bool)> = None;
@@ -360,17 +370,15 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 for i in 0..N {
                     let over = ax[b][i] - hi[b][i];
                     let under = lo[b][i] - ax[b][i];
-                    let (excess, bound, upper) = if over > under {
-                        (over, hi[b][i], true)
+                    let (excess, upper) = if over > miss_hi[b][i] {
+                        (over, true)
+                    } else if under > miss_lo[b][i] {
+                        (under, false)
                     } else {
-                        (under, lo[b][i], false)
-                    };
-                    let viol = excess * self.inv_norm[b][i];
-                    if excess <= settings.primal_tol * T::one().max(bound.abs())
-                        && viol <= settings.primal_tol
-                    {
                         continue;
-                    }
+                    };
+                    // Only a row that misses its bound gets here: the division is rare.
+                    let viol = excess / self.norm[b][i];
                     if viol > worst {
                         let id = RowId {
                             block: b as u8,

@@ -835,37 +835,41 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let mut hi = [T::zero(); N];
         let mut hard_lo = [-inf; N];
         let mut hard_hi = [inf; N];
-        // Share of a rear margin the host is in now that it may still be in at step k: the
-        // margin is restored linearly over `margin_recovery_time`.
-        let mut recovery = [T::zero(); N];
-        let t_r = self.settings.output_box.margin_recovery_time;
-        for (k, r) in recovery.iter_mut().enumerate() {
-            let t = T::lit((k + 1) as f64) * self.settings.ts;
-            *r = (T::one() - t / t_r).max(T::zero());
-        }
-        for k in 0..N {
-            let (mut cut_lo, mut cut_hi) = (-inf, inf);
-            for ((tube, side), from) in f.tubes.iter().zip(&sides.side).zip(&sides.from) {
-                let Some(tube) = tube else { continue };
-                let behind_for_now = matches!(side, Side::Left | Side::Right) && k < *from;
-                match side {
-                    _ if behind_for_now || *side == Side::Behind => {
-                        cut_hi = cut_hi.min(tube.s_lo[k] + tube.rear_intrusion * recovery[k]);
-                        hard_hi[k] = hard_hi[k].min(tube.hard_s_lo[k]);
-                    }
-                    Side::Ahead => {
-                        cut_lo = cut_lo.max(tube.s_hi[k]);
-                        hard_lo[k] = hard_lo[k].max(tube.s_hi[k] - tube.margin_s);
-                    }
-                    _ => {}
+        let mut cut_lo = [-inf; N];
+        let mut cut_hi = [inf; N];
+        // A rear margin the host is in now is restored linearly over
+        // `margin_recovery_time`: the share still given up falls by `fade` per step.
+        let fade = self.settings.ts / self.settings.output_box.margin_recovery_time;
+        // Obstacle by obstacle, each a pass over the steps (O(M N)).
+        for ((tube, side), from) in f.tubes.iter().zip(&sides.side).zip(&sides.from) {
+            let Some(tube) = tube else { continue };
+            // A pass that begins by following (`from > 0`) is behind the obstacle until then.
+            let behind_until = match side {
+                Side::Behind => N,
+                Side::Left | Side::Right => (*from).min(N),
+                _ => 0,
+            };
+            let mut share = T::one();
+            for k in 0..behind_until {
+                share = (share - fade).max(T::zero());
+                let soft = tube.s_lo[k] + tube.rear_intrusion * share;
+                cut_hi[k] = cut_hi[k].min(soft);
+                hard_hi[k] = hard_hi[k].min(tube.hard_s_lo[k]);
+            }
+            if *side == Side::Ahead {
+                for k in 0..N {
+                    cut_lo[k] = cut_lo[k].max(tube.s_hi[k]);
+                    hard_lo[k] = hard_lo[k].max(tube.s_hi[k] - tube.margin_s);
                 }
             }
+        }
+        for k in 0..N {
             let c = f.centre_s[k];
             (lo[k], hi[k]) = push(
                 c - f.half_s,
                 c + f.half_s,
-                cut_lo,
-                cut_hi,
+                cut_lo[k],
+                cut_hi[k],
                 f.half_s + f.half_s,
             );
         }
