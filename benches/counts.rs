@@ -11,22 +11,20 @@
 //! fits instructions = fixed + per-iteration x iterations, so the cost of one iteration is
 //! measured, not derived from times.
 //!
-//! Writes `benches/COUNTS.md`. With `--check`, compares against `benches/counts-reference.json`
-//! and exits non-zero when a median or a maximum grew by more than `TOLERANCE`; with
-//! `--update` it rewrites the reference from this run. Counts depend on the compiler and its
+//! Writes `benches/COUNTS.md`. With `--check` it writes nothing and compares against
+//! `benches/counts-reference.json`, exiting non-zero when a median or a maximum grew by more
+//! than `TOLERANCE`; with `--update` it rewrites the reference from this run. Counts depend on the compiler and its
 //! flags: the reference records the `rustc` that wrote it, and `--check` says when another
 //! one runs it.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // a harness that cannot run should stop
 
-use rocmpc_core::planner::Problems;
 use rocmpc_core::solver::{SolverSettings, WorkingSet};
 use rocmpc_core::{
-    AxisState, Cast, Dimensions, EgoState, EnumeratedMpc, Obstacle, Planner, Road, Rocmpc, Scene,
-    Settings, Target,
+    AxisState, Cast, EgoState, EnumeratedMpc, Obstacle, Planner, Real, Road, Rocmpc, Scene, Target,
 };
-use rocmpc_host::plant::PlantKind;
 use rocmpc_host::scenario::{self, Scenario, CAPACITY};
-use rocmpc_host::sim::{self, Controller, Options};
+use rocmpc_host::sim;
+use rocmpc_host::traffic::{obstacle_from_record, obstacle_record, ObstacleRecord};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -38,9 +36,8 @@ const N: usize = 20;
 /// Growth of a median or a maximum, against the reference, that fails `--check`.
 const TOLERANCE: f64 = 0.05;
 
-/// One recorded step: time, ego `(s, v_s, d, v_d)`, obstacles
-/// `(id, length, width, s, v_s, d, v_d)`.
-type Step = (f64, [f64; 4], Vec<(u32, f64, f64, f64, f64, f64, f64)>);
+/// One recorded step: time, ego `(s, v_s, d, v_d)`, obstacles.
+type Step = (f64, [f64; 4], Vec<ObstacleRecord>);
 
 #[derive(Serialize, Deserialize)]
 struct Recording {
@@ -76,77 +73,52 @@ struct Reference {
 
 const PLANNERS: [&str; 3] = ["rocmpc-f64", "rocmpc-f32", "mpc-f64"];
 
-fn settings32(s: &Settings<f64>) -> Settings<f32> {
-    let mut o = Settings::<f32>::paper();
-    o.host = Dimensions {
-        length: s.host.length as f32,
-        width: s.host.width as f32,
-    };
-    o.lateral_limits.a_min = s.lateral_limits.a_min as f32;
-    o.lateral_limits.a_max = s.lateral_limits.a_max as f32;
-    o
-}
-
 fn record() -> Recording {
-    let mut scenarios = Vec::new();
-    for (_, sc) in scenario::shipped().expect("shipped scenarios") {
-        if sc.horizon() != N {
-            continue;
-        }
-        let run = sim::run(
-            &sc,
-            Options {
-                controller: Controller::Rocmpc,
-                plant: PlantKind::Linear,
-                crosscheck: false,
-                keep_qps: false,
-            },
-        )
-        .expect("simulates");
-        let steps = run
-            .scenes
-            .iter()
-            .map(|(t, e, obs)| {
-                (
-                    *t,
-                    [e.s.p, e.s.v, e.d.p, e.d.v],
-                    obs.iter()
-                        .map(|o| {
-                            (
-                                o.id,
-                                o.size.length,
-                                o.size.width,
-                                o.s.p,
-                                o.s.v,
-                                o.d.p,
-                                o.d.v,
-                            )
-                        })
-                        .collect(),
-                )
-            })
-            .collect();
-        scenarios.push((sc.name.clone(), steps));
-    }
+    let shipped = scenario::shipped().expect("shipped scenarios");
+    let runs = sim::closed_loop_scenes(
+        shipped
+            .into_iter()
+            .map(|(_, sc)| sc)
+            .filter(|sc| sc.horizon() == N)
+            .collect(),
+    )
+    .expect("simulates");
+    let scenarios = runs
+        .into_iter()
+        .map(|(sc, scenes)| {
+            let steps = scenes
+                .iter()
+                .map(|(t, e, obs)| {
+                    let ego = [e.s.p, e.s.v, e.d.p, e.d.v];
+                    (*t, ego, obs.iter().map(obstacle_record).collect())
+                })
+                .collect();
+            (sc.name, steps)
+        })
+        .collect();
     Recording { scenarios }
 }
 
-fn ego(e: &[f64; 4]) -> EgoState<f64> {
-    EgoState {
-        s: AxisState { p: e[0], v: e[1] },
-        d: AxisState { p: e[2], v: e[3] },
+/// Call `visit` with each recorded step of `sc` as a scene in scalar `T`.
+fn each_scene<T: Real>(sc: &Scenario, steps: &[Step], mut visit: impl FnMut(usize, &Scene<'_, T>)) {
+    let (road, target) = sim::road_and_target(sc);
+    let (road, target): (Road<T>, Target<T>) = (road.cast(), target.cast());
+    for (k, (t, e, obs)) in steps.iter().enumerate() {
+        let ego = EgoState {
+            s: AxisState { p: e[0], v: e[1] },
+            d: AxisState { p: e[2], v: e[3] },
+        };
+        let obstacles: Vec<Obstacle<T>> =
+            obs.iter().map(|o| obstacle_from_record(o).cast()).collect();
+        let scene = Scene {
+            time: T::lit(*t),
+            ego: ego.cast(),
+            road,
+            target,
+            obstacles: &obstacles,
+        };
+        visit(k, &scene);
     }
-}
-
-fn obstacles(o: &[(u32, f64, f64, f64, f64, f64, f64)]) -> Vec<Obstacle<f64>> {
-    o.iter()
-        .map(|&(id, length, width, s, vs, d, vd)| Obstacle {
-            id,
-            size: Dimensions { length, width },
-            s: AxisState { p: s, v: vs },
-            d: AxisState { p: d, v: vd },
-        })
-        .collect()
 }
 
 /// The measured call: callgrind collects only inside it and dumps when it returns.
@@ -169,9 +141,46 @@ fn counted_solve<T: rocmpc_core::Real>(
     black_box(qp.solve(black_box(data), &mut ws, settings)).iterations
 }
 
-/// Worker: replay every step through `planner`, printing per call `(iterations, qps)` (the
-/// instructions come from callgrind's dumps, in the same order).
-fn worker(planner: &str, solves: bool, recording: &Path, out: &Path) {
+/// Replay `steps` through `p`, one counted call per step, writing `name step iterations
+/// qps` per call (the instructions come from callgrind's dumps, in the same order).
+fn plans<T: Real, P: Planner<T, N, CAPACITY>>(
+    mut p: P,
+    name: &str,
+    steps: &[Step],
+    sc: &Scenario,
+    lines: &mut String,
+) {
+    each_scene(sc, steps, |k, scene| {
+        let plan = counted_plan(&mut p, scene);
+        let (it, qps) = (plan.stats.max_iterations, plan.stats.qps);
+        writeln!(lines, "{name} {k} {it} {qps}").unwrap();
+    });
+}
+
+/// Replay `steps` through `p`, counting the cold solve of each step's first box on both
+/// axes, writing `name step iterations 1` per solve.
+fn solves<T: Real>(
+    mut p: Rocmpc<T, N, CAPACITY>,
+    name: &str,
+    steps: &[Step],
+    sc: &Scenario,
+    lines: &mut String,
+) {
+    let s = SolverSettings::default();
+    each_scene(sc, steps, |k, scene| {
+        let problems = p.problems(scene).unwrap();
+        let (lon, lat) = p.axes();
+        for (axis, data) in [(lon, &problems.lon), (lat, &problems.lat)] {
+            let it = counted_solve(axis, data, &s);
+            writeln!(lines, "{name} {k} {it} 1").unwrap();
+        }
+        // Keep the planner's memory as in the closed loop.
+        let _ = p.plan(scene);
+    });
+}
+
+/// Worker: replay every recorded scenario through `planner` (`solves`: its axis solves).
+fn worker(planner: &str, solve: bool, recording: &Path, out: &Path) {
     let rec: Recording =
         serde_json::from_str(&std::fs::read_to_string(recording).unwrap()).unwrap();
     let shipped: BTreeMap<String, Scenario> = scenario::shipped()
@@ -182,87 +191,22 @@ fn worker(planner: &str, solves: bool, recording: &Path, out: &Path) {
     let mut lines = String::new();
     for (name, steps) in &rec.scenarios {
         let sc = &shipped[name];
-        let set = sim::settings(sc);
-        let (road, target) = sim::road_and_target(sc);
-        macro_rules! run {
-            ($p:expr, $conv:expr, $t:ty) => {{
-                let mut p = $p;
-                for (k, (t, e, o)) in steps.iter().enumerate() {
-                    let (time, ego, obs, road, target): (
-                        $t,
-                        EgoState<$t>,
-                        Vec<Obstacle<$t>>,
-                        Road<$t>,
-                        Target<$t>,
-                    ) = $conv(*t, ego(e), obstacles(o), road, target);
-                    let scene = Scene {
-                        time,
-                        ego,
-                        road,
-                        target,
-                        obstacles: &obs,
-                    };
-                    if solves {
-                        let problems: Problems<$t, N, CAPACITY> = p.problems(&scene).unwrap();
-                        let (lon, lat) = p.axes();
-                        let s = SolverSettings::default();
-                        let il = counted_solve(lon, &problems.lon, &s);
-                        let id = counted_solve(lat, &problems.lat, &s);
-                        writeln!(lines, "{name} {k} {il} 1").unwrap();
-                        writeln!(lines, "{name} {k} {id} 1").unwrap();
-                        // Keep the planner's memory as in the closed loop.
-                        let _ = p.plan(&scene);
-                    } else {
-                        let plan = counted_plan(&mut p, &scene);
-                        writeln!(
-                            lines,
-                            "{name} {k} {} {}",
-                            plan.stats.max_iterations, plan.stats.qps
-                        )
-                        .unwrap();
-                    }
-                }
-            }};
-        }
-        let id64 = |t, e, o, r, g| (t, e, o, r, g);
-        let to32 =
-            |t: f64, e: EgoState<f64>, o: Vec<Obstacle<f64>>, r: Road<f64>, g: Target<f64>| {
-                (
-                    t as f32,
-                    e.cast(),
-                    o.iter().map(Cast::cast).collect(),
-                    r.cast(),
-                    g.cast(),
-                )
-            };
-        match planner {
-            "rocmpc-f64" => run!(Rocmpc::<f64, N, CAPACITY>::new(set).unwrap(), id64, f64),
-            "rocmpc-f32" => run!(
-                Rocmpc::<f32, N, CAPACITY>::new(settings32(&set)).unwrap(),
-                to32,
-                f32
+        let l = &mut lines;
+        let roc64 = || Rocmpc::<f64, N, CAPACITY>::new(sim::settings(sc)).unwrap();
+        let roc32 = || Rocmpc::<f32, N, CAPACITY>::new(sim::settings_f32(sc)).unwrap();
+        match (planner, solve) {
+            ("rocmpc-f64", false) => plans(roc64(), name, steps, sc, l),
+            ("rocmpc-f32", false) => plans(roc32(), name, steps, sc, l),
+            ("mpc-f64", false) => plans(
+                EnumeratedMpc::<f64, N, CAPACITY>::new(sim::settings(sc)).unwrap(),
+                name,
+                steps,
+                sc,
+                l,
             ),
-            "mpc-f64" if !solves => {
-                let mut p = EnumeratedMpc::<f64, N, CAPACITY>::new(set).unwrap();
-                for (k, (t, e, o)) in steps.iter().enumerate() {
-                    let obs = obstacles(o);
-                    let scene = Scene {
-                        time: *t,
-                        ego: ego(e),
-                        road,
-                        target,
-                        obstacles: &obs,
-                    };
-                    let plan = counted_plan(&mut p, &scene);
-                    writeln!(
-                        lines,
-                        "{name} {k} {} {}",
-                        plan.stats.max_iterations, plan.stats.qps
-                    )
-                    .unwrap();
-                }
-            }
-            other => panic!("unknown planner {other}"),
+            ("rocmpc-f64", true) => solves(roc64(), name, steps, sc, l),
+            ("rocmpc-f32", true) => solves(roc32(), name, steps, sc, l),
+            (other, _) => panic!("unknown planner {other}"),
         }
     }
     std::fs::write(out, lines).unwrap();
@@ -540,8 +484,11 @@ fn main() {
         )
         .unwrap();
     }
-    std::fs::write(root.join("benches").join("COUNTS.md"), &md).unwrap();
-    eprintln!("wrote benches/COUNTS.md");
+    // `--check` only compares: it leaves the committed figures alone.
+    if !check {
+        std::fs::write(root.join("benches").join("COUNTS.md"), &md).unwrap();
+        eprintln!("wrote benches/COUNTS.md");
+    }
     print!("{md}");
 
     let ref_path = root.join("benches").join("counts-reference.json");

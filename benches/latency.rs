@@ -14,13 +14,12 @@
 use plotters::prelude::*;
 use rocmpc_core::planner::Problems;
 use rocmpc_core::{
-    AxisState, Cast, Dimensions, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Road,
-    Rocmpc, Scene, Settings, Target,
+    AxisState, Cast, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene,
+    Settings, Target,
 };
 use rocmpc_host::crosscheck::{self, DenseQp, Deviation};
-use rocmpc_host::plant::PlantKind;
 use rocmpc_host::scenario::{self, Family, Scenario, CAPACITY};
-use rocmpc_host::sim::{self, Controller, Options};
+use rocmpc_host::sim;
 use serde::Serialize;
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 use std::alloc::System;
@@ -83,17 +82,6 @@ fn sorted(xs: impl Iterator<Item = f64>) -> Vec<f64> {
     let mut v: Vec<f64> = xs.collect();
     v.sort_by(f64::total_cmp);
     v
-}
-
-fn settings32(s: &Settings<f64>) -> Settings<f32> {
-    let mut o = Settings::<f32>::paper();
-    o.host = Dimensions {
-        length: s.host.length as f32,
-        width: s.host.width as f32,
-    };
-    o.lateral_limits.a_min = s.lateral_limits.a_min as f32;
-    o.lateral_limits.a_max = s.lateral_limits.a_max as f32;
-    o
 }
 
 /// What one replay of all scenarios yields per step: time, iterations, QPs, verdict.
@@ -664,29 +652,26 @@ fn main() {
     let mut failures: Vec<String> = Vec::new();
 
     eprintln!("recording scenes from the shipped scenarios (ROCMPC, linear plant)");
-    let mut rec = Vec::new();
-    for (_, sc) in scenario::shipped().expect("shipped scenarios") {
-        if sc.horizon() != N {
-            continue;
-        }
-        let run = sim::run(
-            &sc,
-            Options {
-                controller: Controller::Rocmpc,
-                plant: PlantKind::Linear,
-                crosscheck: false,
-                keep_qps: false,
-            },
-        )
-        .expect("simulates");
+    let shipped = scenario::shipped().expect("shipped scenarios");
+    let rec: Vec<Recorded> = sim::closed_loop_scenes(
+        shipped
+            .into_iter()
+            .map(|(_, sc)| sc)
+            .filter(|sc| sc.horizon() == N)
+            .collect(),
+    )
+    .expect("simulates")
+    .into_iter()
+    .map(|(sc, scenes)| {
         let (road, target) = sim::road_and_target(&sc);
-        rec.push(Recorded {
+        Recorded {
             sc,
             road,
             target,
-            scenes: run.scenes,
-        });
-    }
+            scenes,
+        }
+    })
+    .collect();
 
     eprintln!("timing");
     let (roc64, alloc64, ok64) = timed(
@@ -699,7 +684,7 @@ fn main() {
     let (roc32, alloc32, ok32) = timed(
         "rocmpc-f32",
         &rec,
-        |sc| Rocmpc::<f32, N, CAPACITY>::new(settings32(&sim::settings(sc))).unwrap(),
+        |sc| Rocmpc::<f32, N, CAPACITY>::new(sim::settings_f32(sc)).unwrap(),
         conv32,
         reps,
     );

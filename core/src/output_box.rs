@@ -164,21 +164,21 @@ impl<T: Real, const N: usize> Tube<T, N> {
         ts: T,
     ) -> Self {
         let half = T::lit(0.5);
-        let hs = half * (o.size.length + host.length) + set.margin_length_factor * o.size.length;
-        let hd = half * (o.size.width + host.width) + set.margin_width_factor * o.size.width;
+        let margin_s = set.margin_length_factor * o.size.length;
+        let margin_d = set.margin_width_factor * o.size.width;
+        let hs = half * (o.size.length + host.length) + margin_s;
+        let hd = half * (o.size.width + host.width) + margin_d;
         let mut t = Tube {
             s_lo: [T::zero(); N],
             s_hi: [T::zero(); N],
             d_lo: [T::zero(); N],
             d_hi: [T::zero(); N],
-            margin_d: set.margin_width_factor * o.size.width,
-            margin_s: set.margin_length_factor * o.size.length,
+            margin_d,
+            margin_s,
             hard_s_lo: [T::zero(); N],
             room_ahead: room_ahead.max(T::zero()),
             // `o` is in the planning frame: the host's centre is at 0.
-            rear_intrusion: (hs - o.s.p)
-                .max(T::zero())
-                .min(set.margin_length_factor * o.size.length),
+            rear_intrusion: (hs - o.s.p).max(T::zero()).min(margin_s),
         };
         let w = road.lane_width.to_f64();
         let top = f64::from(road.lanes.max(1) - 1);

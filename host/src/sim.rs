@@ -252,6 +252,43 @@ pub enum SimError {
     },
 }
 
+/// The scenes ROCMPC saw in its own closed loop on the linear plant, for each of
+/// `scenarios`: what the benchmarks (`benches/latency.rs`, `benches/counts.rs`) replay.
+///
+/// # Errors
+/// The first scenario's [`SimError`].
+pub fn closed_loop_scenes(
+    scenarios: Vec<Scenario>,
+) -> Result<Vec<(Scenario, Vec<Seen>)>, SimError> {
+    scenarios
+        .into_iter()
+        .map(|sc| {
+            let opt = Options {
+                controller: Controller::Rocmpc,
+                plant: PlantKind::Linear,
+                crosscheck: false,
+                keep_qps: false,
+            };
+            let scenes = run(&sc, opt)?.scenes;
+            Ok((sc, scenes))
+        })
+        .collect()
+}
+
+/// The f32 planner set-up for a scenario, as the benchmarks run it: the paper's, with the
+/// scenario's host footprint and lateral limits.
+pub fn settings_f32(sc: &Scenario) -> Settings<f32> {
+    let s = settings(sc);
+    let mut o = Settings::<f32>::paper();
+    o.host = rocmpc_core::Dimensions {
+        length: s.host.length as f32,
+        width: s.host.width as f32,
+    };
+    o.lateral_limits.a_min = s.lateral_limits.a_min as f32;
+    o.lateral_limits.a_max = s.lateral_limits.a_max as f32;
+    o
+}
+
 /// The planner settings a scenario asks for.
 pub fn settings(sc: &Scenario) -> Settings<f64> {
     let mut s = Settings::paper();

@@ -385,6 +385,33 @@ pub struct Collision {
     pub at_fault: bool,
 }
 
+/// An obstacle as traces store it: `(id, length, width, s, v_s, d, v_d)`.
+pub type ObstacleRecord = (u32, f64, f64, f64, f64, f64, f64);
+
+/// `o` as traces store it.
+pub fn obstacle_record(o: &Obstacle<f64>) -> ObstacleRecord {
+    (
+        o.id,
+        o.size.length,
+        o.size.width,
+        o.s.p,
+        o.s.v,
+        o.d.p,
+        o.d.v,
+    )
+}
+
+/// The obstacle a trace stored as `r`.
+pub fn obstacle_from_record(r: &ObstacleRecord) -> Obstacle<f64> {
+    let &(id, length, width, s, vs, d, vd) = r;
+    Obstacle {
+        id,
+        size: Dimensions { length, width },
+        s: AxisState { p: s, v: vs },
+        d: AxisState { p: d, v: vd },
+    }
+}
+
 /// What the planner saw at one step, for traces that reproduce a run.
 #[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct SceneRecord {
@@ -398,8 +425,8 @@ pub struct SceneRecord {
     pub road: (u8, f64, f64),
     /// Target `(lane, speed)`.
     pub target: (u8, f64),
-    /// Obstacles `(id, length, width, s, v_s, d, v_d)`.
-    pub obstacles: Vec<(u32, f64, f64, f64, f64, f64, f64)>,
+    /// Obstacles.
+    pub obstacles: Vec<ObstacleRecord>,
     /// `solved` or `fallback`.
     pub status: String,
     /// The control commanded `(a_s, a_d)`.
@@ -445,16 +472,7 @@ pub fn replay(trace: &Trace, controller: Controller) -> Result<Vec<Replayed>, Tr
     let mut p = planner(controller, settings_for(host))?;
     let mut out = Vec::with_capacity(trace.scenes.len());
     for r in &trace.scenes {
-        let obstacles: Vec<Obstacle<f64>> = r
-            .obstacles
-            .iter()
-            .map(|&(id, length, width, s, vs, d, vd)| Obstacle {
-                id,
-                size: Dimensions { length, width },
-                s: AxisState { p: s, v: vs },
-                d: AxisState { p: d, v: vd },
-            })
-            .collect();
+        let obstacles: Vec<Obstacle<f64>> = r.obstacles.iter().map(obstacle_from_record).collect();
         let scene = Scene {
             time: r.time,
             ego: EgoState {
@@ -682,20 +700,7 @@ pub fn run(
             ego: [now.ego.s.p, now.ego.s.v, now.ego.d.p, now.ego.d.v],
             road: (road.lanes, road.lane_width, road.curvature),
             target: (target.lane, target.speed),
-            obstacles: obstacles
-                .iter()
-                .map(|o| {
-                    (
-                        o.id,
-                        o.size.length,
-                        o.size.width,
-                        o.s.p,
-                        o.s.v,
-                        o.d.p,
-                        o.d.v,
-                    )
-                })
-                .collect(),
+            obstacles: obstacles.iter().map(obstacle_record).collect(),
             status: format!("{:?}", plan.status).to_lowercase(),
             control: [plan.control.a_s, plan.control.a_d],
         });
