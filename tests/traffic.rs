@@ -550,11 +550,16 @@ fn rocmpc_is_never_at_fault_in_recorded_traffic() {
             100.0 * share
         );
         // Braking harder than 3 m/s^2 that nothing ahead required: the acceptance asks for
-        // none; this is a ratchet at the level this commit reached (4 runs, 1.0-1.1 s, in
-        // the stop-and-go shock wave of US-101-3 and behind a lead stopping 3 m ahead in
-        // US-101-5), so that it can only go down.
+        // none; this is a ratchet at the level this commit reached, so that it can only go
+        // down: linear 2 runs, 0.47 s (the stop-and-go shock wave of US-101-3); bicycle 4
+        // runs, 0.88 s (the same two, and two where its tracking felt 3.0-3.07 m/s^2 of a
+        // planned 3.0).
+        let (runs, seconds) = match plant {
+            PlantKind::Linear => (2, 0.6),
+            PlantKind::Bicycle => (4, 1.0),
+        };
         assert!(
-            t.runs_braking_unrequired <= 4 && t.hard_braking_unrequired_s <= 1.5,
+            t.runs_braking_unrequired <= runs && t.hard_braking_unrequired_s <= seconds,
             "{plant:?}: unrequired hard braking in {} runs, {:.2} s",
             t.runs_braking_unrequired,
             t.hard_braking_unrequired_s

@@ -201,9 +201,11 @@ impl<T: Real, const N: usize> Tube<T, N> {
             None
         };
         let braking = braking.min(T::zero());
-        // Time at which a braking obstacle stops (it does not reverse).
-        let t_stop = if braking < T::zero() && o.s.v > T::zero() {
-            -o.s.v / braking
+        // Time at which a braking obstacle stops (it does not reverse): now, if it stands
+        // already (a stopped lead whose filtered braking has not yet decayed was predicted
+        // backwards, onto the host, and the QP declared infeasible).
+        let t_stop = if braking < T::zero() {
+            (-o.s.v / braking).max(T::zero())
         } else {
             T::one() / T::zero()
         };

@@ -30,7 +30,7 @@ use crate::decision::{must_brake, overlap, time_to_collision};
 use crate::input::{check_range, validate, Field};
 use crate::model::{AxisState, Control, Dimensions, EgoState, Obstacle, Road, Scene, VehicleClass};
 use crate::output_box::{push, reach, relax, Tube};
-use crate::qp::{AxisQp, AxisStep, QpData};
+use crate::qp::{AxisQp, AxisStep};
 use crate::real::Real;
 use crate::solver::{Solution, WorkingSet};
 use core::fmt;
@@ -885,6 +885,15 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             &f.reach_s.0,
             &f.reach_s.1,
         );
+        // Where an upper bound now rides the comfortable reach, the nominal box's lower
+        // bound (the previous plan's centre less half the box) gives way down to that reach
+        // too, so that closing the margin at the comfortable deceleration is a plan the box
+        // admits; an obstacle's cut from below stays.
+        if (0..N).any(|k| hi[k] == f.reach_s.0[k]) {
+            for k in 0..N {
+                lo[k] = lo[k].min(f.reach_s.0[k]).max(cut_lo[k]);
+            }
+        }
         (lo, hi)
     }
 
@@ -940,11 +949,24 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         warm: &mut WarmStart<T, N>,
         stats: &mut PlanStats,
     ) -> Result<Solved<T, N>, FallbackReason> {
-        let (lon_qp, lat_qp) = self.qp_data(f, bx, d_ref);
-        let lon_sol = self
+        let (mut lon_step, lat_step) = self.axis_steps(f, bx, d_ref);
+        let (mut lon_qp, lat_qp) = (self.lon.data(&lon_step), self.lat.data(&lat_step));
+        let mut lon_sol = self
             .lon
             .solve(&lon_qp, &mut warm.lon, &self.settings.solver);
         count(stats, &lon_sol);
+        let a_min = self.settings.longitudinal_limits.a_min;
+        if lon_sol.status == SolveStatus::Infeasible && lon_step.a_lo > a_min {
+            // The comfortable floor leaves the QP feasible where the greedy rollout's rate
+            // steps fit the jerk limit (the paper's settings); where they do not, the
+            // physical limit, once.
+            lon_step.a_lo = a_min;
+            lon_qp = self.lon.data(&lon_step);
+            lon_sol = self
+                .lon
+                .solve(&lon_qp, &mut warm.lon, &self.settings.solver);
+            count(stats, &lon_sol);
+        }
         check(lon_sol.status)?;
         let lat_sol = self
             .lat
@@ -983,7 +1005,11 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             v_ref,
             p_lo: bx.s_lo,
             p_hi: bx.s_hi,
-            a_lo: lim.a_min,
+            a_lo: if margin_gives(&bx.s_lo, &bx.s_hi, &f.reach_s.0) {
+                (-self.settings.comfortable_braking).max(lim.a_min)
+            } else {
+                lim.a_min
+            },
             a_hi: lim.a_max,
             v_lo: lim.v_min,
             v_hi: lim.v_max,
@@ -1003,17 +1029,6 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             first_rate: self.settings.lateral_limits.jerk * self.settings.ts * f.rate_fraction,
         };
         (lon, lat)
-    }
-
-    /// The data of both axis QPs for box `bx`. O(N).
-    pub fn qp_data(
-        &self,
-        f: &Frame<'_, T, N, M>,
-        bx: &OutputBox<T, N>,
-        d_ref: &[T; N],
-    ) -> (QpData<T, N>, QpData<T, N>) {
-        let (lon, lat) = self.axis_steps(f, bx, d_ref);
-        (self.lon.data(&lon), self.lat.data(&lat))
     }
 
     /// Sides that turn a failed plan into the braking second chance: every obstacle ahead
@@ -1287,6 +1302,17 @@ impl<T: Real, const N: usize> Cuts<T, N> {
         }
         (lo, hi)
     }
+}
+
+/// True when rule 5 put an upper bound onto the comfortable-braking reach `r_lo` (a margin
+/// gives) and the comfortable greedy rollout, which is at `r_lo`, meets every bound: no
+/// upper bound below it (the hard set asks for no more), no lower bound above it. Then the
+/// plan brakes no harder than `comfortable_braking`, and that floor leaves the QP feasible;
+/// without it the QP traded a little harder braking now for a smoother release later
+/// (-3.26 m/s^2 behind a lead stopping 3 m ahead in US-101). O(N).
+fn margin_gives<T: Real, const N: usize>(lo: &[T; N], hi: &[T; N], r_lo: &[T; N]) -> bool {
+    let meets = (0..N).all(|k| lo[k] <= r_lo[k] && hi[k] >= r_lo[k]);
+    meets && (0..N).any(|k| hi[k] == r_lo[k])
 }
 
 fn count<T: Real, const N: usize>(stats: &mut PlanStats, sol: &Solution<T, N>) {

@@ -4,8 +4,8 @@ use super::{
     Cuts, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side, Sides, WarmStart,
 };
 use crate::input::InputError;
-use crate::model::Control;
 use crate::model::Scene;
+use crate::model::{Control, Obstacle};
 use crate::output_box::{reachable_steps, traversable};
 use crate::qp::{AxisQp, AxisStep, QpData};
 use crate::real::Real;
@@ -208,8 +208,8 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     sides[j] = Side::Clear;
                     continue;
                 };
+                let obs_d = (tube.d_lo[first] + tube.d_hi[first]) * T::lit(0.5);
                 let geometric = {
-                    let obs_d = (tube.d_lo[first] + tube.d_hi[first]) * T::lit(0.5);
                     let c = f.centre_d[first];
                     if c > obs_d + lane_tenth {
                         Side::Left
@@ -234,8 +234,12 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     Side::Left
                 };
                 let ahead = obstacle.s.p > f.s0;
+                let crosses = |side: Side| ahead && self.crosses_away(f, obstacle, obs_d, side);
                 let mut chosen = None;
                 for side in [first_choice, other] {
+                    if crosses(side) {
+                        continue;
+                    }
                     if let Some((k0, trial)) =
                         self.pass(f, &cuts, tube, &meets, side, ahead, whole_margins)
                     {
@@ -261,6 +265,30 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
             break;
         }
         Sides { side: sides, from }
+    }
+
+    /// True when passing `obstacle` (ahead) on `side` takes the host across its lane and
+    /// away from the target lane: where the tube first meets the box (centre `obs_d`, at
+    /// constant velocity) the obstacle is beside the host's present path (footprints apart
+    /// across the road) and beside the target lane's centre, both on the side away from
+    /// `side`. A careful driver does not cross behind a car holding the next lane to pass
+    /// it on its far side while the target lane is on this side (in US-101 stop-and-go the
+    /// host left its lane to pass two lanes of braking cars on the left and met a
+    /// near-stopped car there). A car cutting in is not beside the path where it meets it.
+    fn crosses_away(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        obstacle: &Obstacle<T>,
+        obs_d: T,
+        side: Side,
+    ) -> bool {
+        let half = T::lit(0.5) * (obstacle.size.width + self.engine.settings.host.width);
+        let beside = |d: T| match side {
+            Side::Left => obs_d - d >= half,
+            Side::Right => d - obs_d >= half,
+            _ => false,
+        };
+        beside(f.ego.d.p) && beside(f.lane_d)
     }
 
     /// Try passing `tube` on `side`: the cuts with it added and the first step `k0` of the

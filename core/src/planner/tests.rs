@@ -748,3 +748,142 @@ fn a_truck_that_cut_in_close_and_pulls_away_is_not_braked_for() {
         "margin not being restored: gap {last_gap} m"
     );
 }
+
+#[test]
+fn a_lead_stopping_close_ahead_is_not_braked_for_harder_than_comfortably() {
+    // One lane, stop-and-go. The lead, 3.3 m ahead bumper to bumper, brakes from 3 m/s to a
+    // stop at 1.5 m/s^2; the host, at 4 m/s, is inside its rear margin. Stopping behind it
+    // needs about 1.6 m/s^2: a careful driver brakes gently, and never harder than the
+    // comfortable 3 m/s^2 that the margin is worth. Without a floor on the QP's braking
+    // where a margin gives, the QP front-loaded a little beyond it for a smoother release
+    // (-3.26 m/s^2 behind a lead stopping in recorded US-101 traffic, car 527). And once
+    // the lead stands, its shown braking must not predict it backwards onto the host (the
+    // QP was infeasible at the step the lead stopped, and the plan fell back).
+    let mut p = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let ts = p.settings().ts;
+    let host = p.settings().host;
+    let comfortable = p.settings().comfortable_braking;
+    let car = Dimensions {
+        length: 4.9,
+        width: 2.5,
+    };
+    let mut ego = EgoState {
+        s: AxisState { p: 0.0, v: 4.0 },
+        d: AxisState { p: 1.75, v: 0.0 },
+    };
+    let mut lead = Obstacle {
+        id: 3,
+        size: car,
+        s: AxisState {
+            p: 3.3 + 0.5 * (car.length + host.length),
+            v: 3.0,
+        },
+        d: AxisState { p: 1.75, v: 0.0 },
+    };
+    let mut hardest = 0.0f64;
+    for step in 0..24 {
+        let obs = [lead];
+        let scene = Scene {
+            time: step as f64 * ts,
+            ego,
+            road: Road {
+                lanes: 1,
+                lane_width: 3.5,
+                curvature: 0.0,
+            },
+            target: Target {
+                lane: 0,
+                speed: 15.0,
+            },
+            obstacles: &obs,
+        };
+        let plan = p.plan(&scene).unwrap();
+        assert_eq!(plan.status, PlanStatus::Solved, "step {step}");
+        hardest = hardest.min(plan.control.a_s);
+        ego = ego.step(plan.control, ts);
+        ego.s.v = ego.s.v.max(0.0);
+        let a = (-1.5f64).max(-lead.s.v / ts);
+        lead.s = lead.s.step(a, ts);
+        let gap = lead.s.p - ego.s.p - 0.5 * (car.length + host.length);
+        assert!(gap > 0.5, "step {step}: gap {gap} m");
+    }
+    assert!(
+        hardest >= -comfortable - 1e-9,
+        "braked at {hardest} m/s^2 behind a lead stopping at 1.5 m/s^2"
+    );
+}
+
+#[test]
+fn a_car_holding_the_next_lane_is_not_passed_on_its_far_side() {
+    // Recorded US-101 stop-and-go (USA_US101-3_3_T-1, the ego in place of car 400, t = 0):
+    // the host in lane 1 (its target) at 14.3 m/s, a slower lead (408) 13 m ahead, and
+    // beside it in lane 2 a van (401) holding its lane; lanes 3 and 4 are full of braking
+    // cars. Passing the van on its left would take the host across lane 2 into lane 3, away
+    // from its target, behind a near-stopped car: a careful driver stays right of the van
+    // (or behind it), whatever the lead does.
+    let mut set = Settings::paper();
+    set.host = Dimensions {
+        length: 5.334,
+        width: 1.7983,
+    };
+    let half_host = 0.5 * set.host.width;
+    let mut p = Rocmpc::<f64, N, 8>::new(set).unwrap();
+    let car = |id, length, width, s, vs, d, vd| Obstacle {
+        id,
+        size: Dimensions { length, width },
+        s: AxisState { p: s, v: vs },
+        d: AxisState { p: d, v: vd },
+    };
+    let obstacles = [
+        car(408, 4.7244, 2.1031, 44.4743, 12.7182, 5.7539, 0.2667),
+        car(401, 6.5532, 2.5603, 44.5213, 14.2838, 8.5425, -0.0277),
+        car(405, 5.0292, 1.4935, 50.6911, 12.5548, 12.3755, 0.1382),
+        car(399, 5.6388, 2.4079, 62.0981, 12.6243, 12.1683, -0.0379),
+        car(402, 4.2672, 1.4935, 68.9131, 17.6306, 1.5111, -0.1680),
+        car(395, 4.572, 1.9507, 70.2012, 13.3523, 12.3282, -0.1674),
+        car(376, 3.5052, 1.6764, 73.6430, 9.2808, 16.1944, 0.0550),
+        car(394, 4.2672, 2.1031, 75.0991, 15.6837, 9.5315, 0.6285),
+    ];
+    let lane_width = 3.4811;
+    let scene = Scene {
+        time: 0.0,
+        ego: EgoState {
+            s: AxisState {
+                p: 31.0869,
+                v: 14.3388,
+            },
+            d: AxisState {
+                p: 5.5206,
+                v: 0.0223,
+            },
+        },
+        road: Road {
+            lanes: 5,
+            lane_width,
+            curvature: 0.00018,
+        },
+        target: Target {
+            lane: 1,
+            speed: 14.3388,
+        },
+        obstacles: &obstacles,
+    };
+    let plan = p.plan(&scene).unwrap();
+    assert_eq!(plan.status, PlanStatus::Solved);
+    let van = plan
+        .sides
+        .iter()
+        .find(|(id, _)| *id == 401)
+        .map(|(_, s)| *s);
+    assert_ne!(van, Some(Side::Left), "sides {:?}", plan.sides);
+    // The plan stays within lanes 1 and 2.
+    let top = plan
+        .states
+        .iter()
+        .map(|x| x.d.p)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        top + half_host < 3.0 * lane_width,
+        "plan reaches d = {top} m, into lane 3"
+    );
+}
