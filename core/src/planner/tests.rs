@@ -677,6 +677,52 @@ fn a_vehicle_merging_in_behind_is_followed_and_does_not_push_the_host_aside() {
     }
 }
 
+/// The host at `v` and a vehicle of `size` and speed `v_other` whose rear bumper is `gap`
+/// ahead of the host's front, both at the centre of a 3.5 m lane.
+fn in_one_lane(
+    host: Dimensions<f64>,
+    v: f64,
+    id: u32,
+    size: Dimensions<f64>,
+    gap: f64,
+    v_other: f64,
+) -> (EgoState<f64>, Obstacle<f64>) {
+    let ego = EgoState {
+        s: AxisState { p: 0.0, v },
+        d: AxisState { p: 1.75, v: 0.0 },
+    };
+    let other = Obstacle {
+        id,
+        size,
+        s: AxisState {
+            p: gap + 0.5 * (size.length + host.length),
+            v: v_other,
+        },
+        d: AxisState { p: 1.75, v: 0.0 },
+    };
+    (ego, other)
+}
+
+/// A scene on a straight one-lane road with the target speed `speed`.
+fn one_lane<'a>(
+    time: f64,
+    ego: EgoState<f64>,
+    obstacles: &'a [Obstacle<f64>],
+    speed: f64,
+) -> Scene<'a, f64> {
+    Scene {
+        time,
+        ego,
+        road: Road {
+            lanes: 1,
+            lane_width: 3.5,
+            curvature: 0.0,
+        },
+        target: Target { lane: 0, speed },
+        obstacles,
+    }
+}
+
 #[test]
 fn a_truck_that_cut_in_close_and_pulls_away_is_not_braked_for() {
     // One lane. A 15 m truck has cut in 2.5 m ahead of the host and pulls away at 2 m/s:
@@ -691,39 +737,14 @@ fn a_truck_that_cut_in_close_and_pulls_away_is_not_braked_for() {
         length: 15.0,
         width: 2.5,
     };
-    let mut ego = EgoState {
-        s: AxisState { p: 0.0, v: 20.0 },
-        d: AxisState { p: 1.75, v: 0.0 },
-    };
-    let mut other = Obstacle {
-        id: 7,
-        size: truck,
-        s: AxisState {
-            p: 2.5 + 0.5 * (truck.length + host.length),
-            v: 22.0,
-        },
-        d: AxisState { p: 1.75, v: 0.0 },
-    };
+    let (mut ego, mut other) = in_one_lane(host, 20.0, 7, truck, 2.5, 22.0);
     let gap = |ego: &EgoState<f64>, o: &Obstacle<f64>| {
         o.s.p - ego.s.p - 0.5 * (o.size.length + host.length)
     };
     let mut last_gap = gap(&ego, &other);
     for step in 0..16 {
         let obs = [other];
-        let scene = Scene {
-            time: step as f64 * ts,
-            ego,
-            road: Road {
-                lanes: 1,
-                lane_width: 3.5,
-                curvature: 0.0,
-            },
-            target: Target {
-                lane: 0,
-                speed: 25.0,
-            },
-            obstacles: &obs,
-        };
+        let scene = one_lane(step as f64 * ts, ego, &obs, 25.0);
         let plan = p.plan(&scene).unwrap();
         assert_eq!(plan.status, PlanStatus::Solved, "step {step}");
         assert!(
@@ -767,36 +788,11 @@ fn a_lead_stopping_close_ahead_is_not_braked_for_harder_than_comfortably() {
         length: 4.9,
         width: 2.5,
     };
-    let mut ego = EgoState {
-        s: AxisState { p: 0.0, v: 4.0 },
-        d: AxisState { p: 1.75, v: 0.0 },
-    };
-    let mut lead = Obstacle {
-        id: 3,
-        size: car,
-        s: AxisState {
-            p: 3.3 + 0.5 * (car.length + host.length),
-            v: 3.0,
-        },
-        d: AxisState { p: 1.75, v: 0.0 },
-    };
+    let (mut ego, mut lead) = in_one_lane(host, 4.0, 3, car, 3.3, 3.0);
     let mut hardest = 0.0f64;
     for step in 0..24 {
         let obs = [lead];
-        let scene = Scene {
-            time: step as f64 * ts,
-            ego,
-            road: Road {
-                lanes: 1,
-                lane_width: 3.5,
-                curvature: 0.0,
-            },
-            target: Target {
-                lane: 0,
-                speed: 15.0,
-            },
-            obstacles: &obs,
-        };
+        let scene = one_lane(step as f64 * ts, ego, &obs, 15.0);
         let plan = p.plan(&scene).unwrap();
         assert_eq!(plan.status, PlanStatus::Solved, "step {step}");
         hardest = hardest.min(plan.control.a_s);
