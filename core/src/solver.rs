@@ -25,6 +25,10 @@ use nalgebra::SMatrix;
 /// and speed limits.
 pub const BLOCKS: usize = 4;
 
+/// How many primal tolerances a row may miss by and still count as met, when it is the row a
+/// dependent entry has just swapped out (a two-row cycle of degenerate rows; see `solve`).
+const NEAR_MISS: f64 = 10.0;
+
 /// The constant constraint rows `A` of a problem: what the solver needs besides the
 /// factor. The products `A x` are the inner loop of every iteration; a problem whose rows
 /// have structure (the planner's are identity, differences and running sums: O(N) instead
@@ -302,6 +306,8 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         let mut x = [T::zero(); N];
         let mut iterations: u16 = 0;
         let mut status = SolveStatus::IterationLimit;
+        // The row the last dependent entry dropped (see below).
+        let mut dropped_dependent: Option<RowId> = None;
         // Bound: every pass either returns or makes one active-set change, and
         // `iterations` counts the changes up to the cap.
         while iterations < settings.max_iterations {
@@ -366,6 +372,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             let ax = rows.apply(&x);
             let mut worst = T::zero();
             let mut add: Option<(RowId, bool)> = None;
+            let mut near = false;
             for b in 0..BLOCKS {
                 for i in 0..N {
                     let over = ax[b][i] - hi[b][i];
@@ -387,6 +394,8 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                         if !ws.contains(id) {
                             worst = viol;
                             add = Some((id, upper));
+                            let miss = if upper { miss_hi[b][i] } else { miss_lo[b][i] };
+                            near = excess <= T::lit(NEAR_MISS) * miss;
                         }
                     }
                 }
@@ -395,6 +404,18 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 status = SolveStatus::Solved;
                 break;
             };
+            // Two nearly dependent rows at one bound (a plan resting on a box edge for
+            // several steps) can each miss by a hair once the other is in, and a dependent
+            // entry swaps them for ever: in f32, `staggered-parked-vans` cycled position rows
+            // 16 and 17 of the lateral QP to the cap, 5.1e-5 over a 5e-5 tolerance. When the
+            // row to enter is the one the last dependent entry dropped and the worst miss is
+            // within `NEAR_MISS` tolerances, this point is as good as the precision allows;
+            // the KKT check (`verify_tol`) still has the last word.
+            if near && dropped_dependent == Some(id) {
+                status = SolveStatus::Solved;
+                break;
+            }
+            dropped_dependent = None;
 
             // Add it; when it depends on W, first move along the dual null-space direction
             // until a row of W leaves (or prove infeasibility: DAQP, Algorithm 1).
@@ -441,6 +462,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                     ws.lambda[k] -= t * alpha[k];
                 }
                 lam_new += t;
+                dropped_dependent = ws.id.get(kb).copied();
                 ws.remove(kb);
                 iterations = iterations.saturating_add(1);
                 // The cap counts these changes too: it is the bound, not a target.
