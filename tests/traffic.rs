@@ -550,13 +550,13 @@ fn rocmpc_is_never_at_fault_in_recorded_traffic() {
             100.0 * share
         );
         // Braking harder than 3 m/s^2 that nothing ahead required: the acceptance asks for
-        // none; this is a ratchet at the level this commit reached, so that it can only go
-        // down: linear 2 runs, 0.47 s (the stop-and-go shock wave of US-101-3); bicycle 4
-        // runs, 0.88 s (the same two, and two where its tracking felt 3.0-3.07 m/s^2 of a
-        // planned 3.0).
+        // none, which the linear plant meets; on the bicycle this is a ratchet at the level
+        // this commit reached (1 run, 0.35 s: behind a lead stopping in US-101-5, the plan
+        // brakes at exactly 3.0 and the plant's tracking feels 3.02-3.07), so that it can
+        // only go down.
         let (runs, seconds) = match plant {
-            PlantKind::Linear => (2, 0.6),
-            PlantKind::Bicycle => (4, 1.0),
+            PlantKind::Linear => (0, 0.0),
+            PlantKind::Bicycle => (1, 0.5),
         };
         assert!(
             t.runs_braking_unrequired <= runs && t.hard_braking_unrequired_s <= seconds,

@@ -53,14 +53,41 @@ pub(crate) fn minimal_risk<T: Real, const N: usize, const M: usize>(
     let ahead = (f.ego.d.p + f.ego.d.v) / w - half;
     let lane = T::lit(libm::round(ahead.to_f64())).max(T::zero()).min(top);
     let lane_d = (lane + half) * w;
+    // Keeping the footprint on the road comes before comfort: where cancelling the lateral
+    // speed within the comfort limits would take it over an edge (a plant that overshot a
+    // lane change into the edge margin), the fallback uses what the tyres can give, at once
+    // (in `s3-cutin-van-50` on the bicycle the lane hold at 1.98 m/s^2 and the comfort jerk
+    // left the road).
+    let v_d = f.ego.d.v;
+    // What the comfort limits leave to cancel the lateral speed with, > 0 (none, where a
+    // curve takes the whole comfort interval to one side).
+    let brake_d = if v_d > T::zero() {
+        -f.a_lat_lo
+    } else {
+        f.a_lat_hi
+    }
+    .max(T::lit(1e-3));
+    let stop_d = f.ego.d.p + v_d * v_d.abs() / (T::lit(2.0) * brake_d);
+    let edge = half * set.host.width;
+    let leaves = stop_d > f.d_max_hard - edge || stop_d < f.d_min_hard + edge;
+    let (lat, lat_jerk, lane_d) = if leaves {
+        // Cancel the lateral speed at the physical limit, reached within one step.
+        let phys = set.lateral_physical_limit;
+        let c = f.ego.s.v * f.ego.s.v * f.road.curvature;
+        let lat = ((-phys - c).max(-phys), (phys - c).min(phys));
+        (lat, phys / set.ts, None)
+    } else {
+        let lat = (f.a_lat_lo, f.a_lat_hi);
+        (lat, set.lateral_limits.jerk, Some(lane_d))
+    };
     stop(
         set,
         f.ego,
         f.a_prev,
         f.rate_fraction,
-        (f.a_lat_lo, f.a_lat_hi),
+        (lat, lat_jerk),
         a_target,
-        Some(lane_d),
+        lane_d,
     )
 }
 
@@ -96,7 +123,10 @@ pub fn safe_stop<T: Real, const N: usize>(
         ego,
         applied,
         fraction,
-        lateral_bounds(settings, ego.s.v, curvature),
+        (
+            lateral_bounds(settings, ego.s.v, curvature),
+            settings.lateral_limits.jerk,
+        ),
         settings.longitudinal_limits.a_min,
         None,
     )
@@ -104,20 +134,21 @@ pub fn safe_stop<T: Real, const N: usize>(
 
 /// Ramp the longitudinal acceleration to `a_target` at the jerk limit (stopping at
 /// standstill), and the lateral one towards `lane_d` (or to cancel the lateral speed) within
-/// `lat` and the lateral jerk limit. O(N).
+/// `lat.0` and the lateral jerk `lat.1`. O(N).
 fn stop<T: Real, const N: usize>(
     set: &Settings<T>,
     ego: EgoState<T>,
     a_prev: Control<T>,
     first_fraction: T,
-    lat: (T, T),
+    lat: ((T, T), T),
     a_target: T,
     lane_d: Option<T>,
 ) -> [Control<T>; N] {
     let ts = set.ts;
     let lon = &set.longitudinal_limits;
     let du_s = lon.jerk * ts;
-    let du_d = set.lateral_limits.jerk * ts;
+    let ((lat_lo, lat_hi), lat_jerk) = lat;
+    let du_d = lat_jerk * ts;
     let mut out = [Control::default(); N];
     let mut z = ego;
     let mut a = a_prev;
@@ -146,8 +177,8 @@ fn stop<T: Real, const N: usize>(
         let a_d = want_d
             .min(a.a_d + du_d)
             .max(a.a_d - du_d)
-            .min(lat.1)
-            .max(lat.0);
+            .min(lat_hi)
+            .max(lat_lo);
         a = Control { a_s, a_d };
         out[k] = a;
         z = z.step(a, ts);

@@ -1005,8 +1005,14 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             v_ref,
             p_lo: bx.s_lo,
             p_hi: bx.s_hi,
+            // The floor sits where the box rides the comfortable rollout, so the QP is
+            // feasible only to rounding; four solver tolerances below it keep it feasible in
+            // f32 (staggered-parked-vans step 2 was infeasible at exactly -3 in f32 and fell
+            // to the physical limit, planning 0.87 m apart from f64) and are 1.2e-8 m/s^2 in
+            // f64.
             a_lo: if margin_gives(&bx.s_lo, &bx.s_hi, &f.reach_s.0) {
-                (-self.settings.comfortable_braking).max(lim.a_min)
+                (-self.settings.comfortable_braking * (T::one() + T::lit(4.0) * T::PRIMAL_TOL))
+                    .max(lim.a_min)
             } else {
                 lim.a_min
             },
@@ -1044,11 +1050,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 continue;
             }
             let Some(tube) = &f.tubes[j] else { continue };
-            let first = tube.meets(&s_lo, &s_hi).iter().position(|m| *m);
-            let in_path = first.is_some_and(|k| {
-                f.ego.d.p > tube.d_lo[k] + tube.margin_d && f.ego.d.p < tube.d_hi[k] - tube.margin_d
-            });
-            if in_path {
+            if in_path(f, tube, &tube.meets(&s_lo, &s_hi)) {
                 out[j] = Side::Behind;
             }
         }
@@ -1302,6 +1304,19 @@ impl<T: Real, const N: usize> Cuts<T, N> {
         }
         (lo, hi)
     }
+}
+
+/// True when, at the first step the tube meets the longitudinal box (`meets`), the host's
+/// footprint held at its present lateral position would overlap the obstacle's: it is in the
+/// host's path, not beside it. O(N).
+pub(crate) fn in_path<T: Real, const N: usize, const M: usize>(
+    f: &Frame<'_, T, N, M>,
+    tube: &Tube<T, N>,
+    meets: &[bool; N],
+) -> bool {
+    meets.iter().position(|m| *m).is_some_and(|k| {
+        f.ego.d.p > tube.d_lo[k] + tube.margin_d && f.ego.d.p < tube.d_hi[k] - tube.margin_d
+    })
 }
 
 /// True when rule 5 put an upper bound onto the comfortable-braking reach `r_lo` (a margin

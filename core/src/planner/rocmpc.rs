@@ -1,11 +1,12 @@
 //! ROCMPC (eq. 5, 8): one side per obstacle, chosen by rule, so one convex QP per axis.
 
 use super::{
-    Cuts, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side, Sides, WarmStart,
+    in_path, Cuts, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side, Sides,
+    WarmStart,
 };
 use crate::input::InputError;
+use crate::model::Control;
 use crate::model::Scene;
-use crate::model::{Control, Obstacle};
 use crate::output_box::{reachable_steps, traversable};
 use crate::qp::{AxisQp, AxisStep, QpData};
 use crate::real::Real;
@@ -208,8 +209,8 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     sides[j] = Side::Clear;
                     continue;
                 };
-                let obs_d = (tube.d_lo[first] + tube.d_hi[first]) * T::lit(0.5);
                 let geometric = {
+                    let obs_d = (tube.d_lo[first] + tube.d_hi[first]) * T::lit(0.5);
                     let c = f.centre_d[first];
                     if c > obs_d + lane_tenth {
                         Side::Left
@@ -234,12 +235,8 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     Side::Left
                 };
                 let ahead = obstacle.s.p > f.s0;
-                let crosses = |side: Side| ahead && self.crosses_away(f, obstacle, obs_d, side);
                 let mut chosen = None;
                 for side in [first_choice, other] {
-                    if crosses(side) {
-                        continue;
-                    }
                     if let Some((k0, trial)) =
                         self.pass(f, &cuts, tube, &meets, side, ahead, whole_margins)
                     {
@@ -253,9 +250,29 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                         sides[j] = side;
                         from[j] = k0;
                     }
-                    // Neither side fits: follow it if it is ahead; if it is behind, the host
+                    // Neither side fits. A vehicle ahead beside the host's path (the next
+                    // lane) is not braked for: the passes already chosen of vehicles in the
+                    // path, which leave it no side, become following, and it is chosen anew
+                    // (in US-101 stop-and-go, a pass of the lead into the next lane left a
+                    // car two lanes over no side, and the host braked at 4 m/s^2 behind
+                    // it). Otherwise follow it if it is ahead; if it is behind, the host
                     // will be in its lane, and it answers for the gap.
                     None => {
+                        if ahead && !in_path(f, tube, &meets) {
+                            let mut changed = false;
+                            let each = sides.iter_mut().zip(from.iter_mut()).enumerate();
+                            for (i, (side, k0)) in each.take(n_obs) {
+                                let passed = matches!(side, Side::Left | Side::Right);
+                                if passed && i != j && self.passed_in_path(f, i, &s_lo, &s_hi) {
+                                    *side = Side::Behind;
+                                    *k0 = 0;
+                                    changed = true;
+                                }
+                            }
+                            if changed {
+                                continue 'pass;
+                            }
+                        }
                         sides[j] = if ahead { Side::Behind } else { Side::Followed };
                         from[j] = 0;
                         continue 'pass;
@@ -267,28 +284,20 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         Sides { side: sides, from }
     }
 
-    /// True when passing `obstacle` (ahead) on `side` takes the host across its lane and
-    /// away from the target lane: where the tube first meets the box (centre `obs_d`, at
-    /// constant velocity) the obstacle is beside the host's present path (footprints apart
-    /// across the road) and beside the target lane's centre, both on the side away from
-    /// `side`. A careful driver does not cross behind a car holding the next lane to pass
-    /// it on its far side while the target lane is on this side (in US-101 stop-and-go the
-    /// host left its lane to pass two lanes of braking cars on the left and met a
-    /// near-stopped car there). A car cutting in is not beside the path where it meets it.
-    fn crosses_away(
+    /// True when obstacle `i` is ahead and in the host's path (see [`in_path`]) on the box
+    /// `s_lo` / `s_hi`. O(N).
+    fn passed_in_path(
         &self,
         f: &Frame<'_, T, N, M>,
-        obstacle: &Obstacle<T>,
-        obs_d: T,
-        side: Side,
+        i: usize,
+        s_lo: &[T; N],
+        s_hi: &[T; N],
     ) -> bool {
-        let half = T::lit(0.5) * (obstacle.size.width + self.engine.settings.host.width);
-        let beside = |d: T| match side {
-            Side::Left => obs_d - d >= half,
-            Side::Right => d - obs_d >= half,
+        let ahead = f.obstacles.get(i).is_some_and(|o| o.s.p > f.s0);
+        match f.tubes.get(i) {
+            Some(Some(tube)) => ahead && in_path(f, tube, &tube.meets(s_lo, s_hi)),
             _ => false,
-        };
-        beside(f.ego.d.p) && beside(f.lane_d)
+        }
     }
 
     /// Try passing `tube` on `side`: the cuts with it added and the first step `k0` of the
