@@ -115,3 +115,105 @@ fn unreadable_file_names_the_file() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn a_name_must_be_a_file_stem() {
+    // The name becomes the stem of every output file: `../escaped` wrote into the parent of
+    // `--out`, `sub/dir/x` failed after running, and an empty name wrote `-rocmpc-linear.csv`.
+    for name in [
+        "../escaped",
+        "sub/dir/x",
+        "",
+        ".hidden",
+        "a\\b",
+        &"x".repeat(65),
+    ] {
+        let e = err(&GOOD.replace("name = \"t\"", &format!("name = {name:?}")));
+        assert!(
+            e.starts_with("bad.toml: field `name`: expected"),
+            "{name:?}: {e}"
+        );
+    }
+    for name in ["s1-stationary-van", "my_case.2"] {
+        let sc = Scenario::parse(
+            &GOOD.replace("name = \"t\"", &format!("name = {name:?}")),
+            "ok",
+        )
+        .expect("a file stem");
+        assert_eq!(sc.name, name);
+    }
+}
+
+/// A fresh directory for one test's files.
+fn scratch(test: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("rocmpc-{test}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+#[test]
+fn only_regular_files_of_scenario_size_are_read() {
+    // A FIFO hung the command for ever and /dev/zero was read until memory ran out.
+    let dir = scratch("nonregular");
+    let fifo = dir.join("fifo.toml");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(made.success(), "mkfifo {}", fifo.display());
+    for path in [
+        fifo.as_path(),
+        std::path::Path::new("/dev/zero"),
+        dir.as_path(),
+    ] {
+        match Scenario::load(path) {
+            Err(e @ ScenarioError::NotAFile { .. }) => {
+                assert_eq!(
+                    e.to_string(),
+                    format!("{}: not a regular file", path.display())
+                )
+            }
+            other => panic!("{}: {other:?}", path.display()),
+        }
+    }
+    let big = dir.join("big.toml");
+    let size = scenario::MAX_FILE_BYTES as usize + 1;
+    std::fs::write(&big, format!("{GOOD}{}", "#".repeat(size))).expect("write");
+    match Scenario::load(&big) {
+        Err(e @ ScenarioError::TooLarge { .. }) => {
+            assert!(e.to_string().contains("expected at most 1048576"), "{e}")
+        }
+        other => panic!("{other:?}"),
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_scenario_is_named_as_the_user_wrote_it() {
+    // `simulate missing.toml` reported `missing.toml.toml`, and a relative typo a path under
+    // the build's source tree.
+    for given in ["missing.toml", "host/scenarios/s1-stationary-vn.toml"] {
+        match scenario::resolve(given) {
+            Err(ScenarioError::Io { file, .. }) => assert_eq!(file, given),
+            other => panic!("{given}: {other:?}"),
+        }
+    }
+    let e = scenario::resolve("s1-stationary-vn").expect_err("no such scenario");
+    assert!(matches!(e, ScenarioError::Unknown { .. }), "{e:?}");
+    assert!(e.to_string().contains("rocmpc scenarios"), "{e}");
+    let sc = scenario::resolve("s1-stationary-van").expect("shipped");
+    assert_eq!(sc.name, "s1-stationary-van");
+    // A symlink loop is a loop, not a missing file.
+    let dir = scratch("symlink-loop");
+    let (a, b) = (dir.join("a.toml"), dir.join("b.toml"));
+    std::os::unix::fs::symlink(&b, &a).expect("symlink");
+    std::os::unix::fs::symlink(&a, &b).expect("symlink");
+    match scenario::resolve(a.to_str().expect("utf-8")) {
+        Err(e @ ScenarioError::Io { .. }) => {
+            assert!(!e.to_string().contains("No such file"), "{e}")
+        }
+        other => panic!("{other:?}"),
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -47,7 +47,9 @@ impl Controllers {
 enum Command {
     /// List the shipped scenarios.
     Scenarios,
-    /// Run one scenario (a shipped name or a TOML file).
+    /// Run one scenario (a shipped name or a TOML file). Exits 1 when a run collides, misses
+    /// its `[expect]` (as `report` checks) or fails the cross-check, saying which; 2 on an
+    /// error.
     Simulate {
         /// Scenario name or path.
         scenario: String,
@@ -162,6 +164,21 @@ fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
                 println!("{}", output::one_line(&r.summary));
                 if let Some(x) = &r.summary.crosscheck {
                     failed |= x.failures > 0;
+                }
+                // What `report` checks, so a script can rely on the exit status.
+                let mut problems = report::meets_expectations(&sc, &r.summary);
+                if r.summary.collision && !problems.iter().any(|p| p == "collision") {
+                    problems.push("collision".to_string());
+                }
+                if !problems.is_empty() {
+                    eprintln!(
+                        "rocmpc simulate: {} {:?} {:?}: {}",
+                        sc.name,
+                        c,
+                        plant,
+                        problems.join(", ")
+                    );
+                    failed = true;
                 }
                 if let Some(dir) = &out {
                     output::write_run(dir, &sc, &r)?;

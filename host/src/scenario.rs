@@ -6,6 +6,9 @@ use rocmpc_core::{Dimensions, VehicleClass};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
+/// The largest scenario file read, bytes (the largest shipped one is a few kB).
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+
 /// Where the shipped scenarios live.
 pub fn shipped_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios")
@@ -29,6 +32,27 @@ pub enum ScenarioError {
         file: String,
         /// Parser message with line, column, key and expectation.
         message: String,
+    },
+    /// The path is not a regular file (a directory, a FIFO, a device): it is not read, so a
+    /// FIFO cannot hang the command and `/dev/zero` cannot fill the memory.
+    #[error("{file}: not a regular file")]
+    NotAFile {
+        /// The file.
+        file: String,
+    },
+    /// The file is larger than a scenario can be.
+    #[error("{file}: {bytes} bytes, expected at most {MAX_FILE_BYTES} for a scenario file")]
+    TooLarge {
+        /// The file.
+        file: String,
+        /// Its size (at least).
+        bytes: u64,
+    },
+    /// Neither a file nor the name of a shipped scenario.
+    #[error("{name}: no such file, and no shipped scenario of that name (`rocmpc scenarios` lists them)")]
+    Unknown {
+        /// As given.
+        name: String,
     },
     /// A value is of the right type but not usable.
     #[error("{file}: field `{field}`: expected {expected}, found {found}")]
@@ -312,10 +336,35 @@ impl Scenario {
     /// # Errors
     /// [`ScenarioError`] naming the file, the field and what was expected.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        use std::io::Read;
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let io = |source| ScenarioError::Io {
             file: file.clone(),
             source,
+        };
+        let too_large = |bytes| ScenarioError::TooLarge {
+            file: file.clone(),
+            bytes,
+        };
+        // Checked before opening: opening a FIFO blocks until a writer comes.
+        let meta = std::fs::metadata(path).map_err(io)?;
+        if !meta.is_file() {
+            return Err(ScenarioError::NotAFile { file });
+        }
+        if meta.len() > MAX_FILE_BYTES {
+            return Err(too_large(meta.len()));
+        }
+        // Bounded again while reading: the file may grow after the check.
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
+            .map_err(io)?;
+        if bytes.len() as u64 > MAX_FILE_BYTES {
+            return Err(too_large(bytes.len() as u64));
+        }
+        let text = String::from_utf8(bytes).map_err(|e| ScenarioError::Parse {
+            file: file.clone(),
+            message: format!("not UTF-8 text: {e}"),
         })?;
         Self::parse(&text, &file)
     }
@@ -351,6 +400,15 @@ impl Scenario {
                 ))
             }
         };
+        // The name becomes a file stem of every output (`<name>-rocmpc-linear.csv`): a name
+        // with a path separator or a leading dot would write outside `--out`.
+        if !is_file_stem(&self.name) {
+            return Err(bad(
+                "name",
+                "1 to 64 letters, digits, '-', '_' or '.', not starting with '.'",
+                format!("{:?}", self.name),
+            ));
+        }
         if self.steps == 0 || self.steps > 100_000 {
             return Err(bad("steps", "1 ..= 100000", self.steps.to_string()));
         }
@@ -489,15 +547,36 @@ pub fn shipped() -> Result<Vec<(PathBuf, Scenario)>, ScenarioError> {
         .collect()
 }
 
-/// Find a shipped scenario by name, or load a path.
+/// True when `name` is usable as a file stem in any output directory: 1 to 64 of
+/// `[A-Za-z0-9._-]`, not starting with `.` (so neither `..` nor a hidden file).
+pub fn is_file_stem(name: &str) -> bool {
+    (1..=64).contains(&name.len())
+        && !name.starts_with('.')
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'-' | b'_' | b'.'))
+}
+
+/// Load a path, or find a shipped scenario by name. Anything that looks like a path (a
+/// separator, a `.toml` ending) or exists is loaded as given, so its errors name it as the
+/// user wrote it.
 ///
 /// # Errors
-/// [`ScenarioError`] when neither a shipped name nor a readable file.
+/// [`ScenarioError`] for a path that cannot be loaded; [`ScenarioError::Unknown`] for a
+/// name that is neither a file nor a shipped scenario.
 pub fn resolve(name_or_path: &str) -> Result<Scenario, ScenarioError> {
     let p = Path::new(name_or_path);
-    if p.exists() {
+    let path_like = name_or_path.contains('/')
+        || name_or_path.contains(std::path::MAIN_SEPARATOR)
+        || p.extension().is_some_and(|x| x == "toml");
+    if path_like || p.symlink_metadata().is_ok() {
         return Scenario::load(p);
     }
     let candidate = shipped_dir().join(format!("{name_or_path}.toml"));
-    Scenario::load(&candidate)
+    if is_file_stem(name_or_path) && candidate.is_file() {
+        return Scenario::load(&candidate);
+    }
+    Err(ScenarioError::Unknown {
+        name: name_or_path.to_string(),
+    })
 }
