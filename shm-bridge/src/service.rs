@@ -7,6 +7,7 @@
 //! files, which [`Bridge::remove_files`] deletes.
 
 use crate::frame::{HealthFrame, PlanFrame, SensorFrame};
+use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -382,6 +383,28 @@ fn collect(dir: &std::path::Path, prefix: &str, out: &mut Vec<std::path::PathBuf
             collect(&path, prefix, out);
         } else if e.file_name().to_string_lossy().starts_with(prefix) {
             out.push(path);
+        }
+    }
+}
+
+/// Sleep on `node` until `until` (monotonic ns, [`crate::clock::monotonic_ns`]'s clock) has
+/// passed, or a termination request (SIGINT or SIGTERM) comes. Any other signal that
+/// interrupts the sleep (SIGSTOP then SIGCONT, which makes `nanosleep` fail with EINTR and
+/// iceoryx2 report `Interrupt`) resumes it: a stopped and continued process is not asked to
+/// end. Bound: one resumed sleep per interrupting signal.
+///
+/// # Errors
+/// [`NodeWaitFailure::TerminationRequest`] when asked to end.
+pub fn sleep_until(node: &Node<Ipc>, until: u64) -> Result<(), NodeWaitFailure> {
+    loop {
+        let now = crate::clock::monotonic_ns();
+        if now >= until {
+            return Ok(());
+        }
+        match node.wait(Duration::from_nanos(until - now)) {
+            // iceoryx2 checks for a termination request first on the next call.
+            Err(NodeWaitFailure::Interrupt) => continue,
+            other => return other,
         }
     }
 }

@@ -639,3 +639,45 @@ fn corrupted_stale_flooded_and_late_frames_are_counted_and_answered() {
     );
     node.stop(rustix::process::Signal::TERM);
 }
+
+#[test]
+fn a_stopped_and_continued_process_carries_on() {
+    // SIGSTOP then SIGCONT interrupts a wait (EINTR); it is no request to end. Both
+    // processes ended with exit 0 and "stopped (SIGINT or SIGTERM)" on 4 of 4 and 5 of 6
+    // tries, and a supervisor restarting on failure would not have restarted them.
+    use rustix::process::Signal;
+    let scope = Scope::new("stopcont");
+    let prefix = scope.prefix();
+    let mut node = Proc::node(&prefix, &[]);
+    let mut obs = Observer::new(&scope.bridge);
+    let mut perception = Proc::perception(&prefix, &[]);
+    assert!(obs.watch_until(Duration::from_secs(10), |o| o.answers().count() >= 10));
+    for round in 0..3 {
+        for p in [&mut node, &mut perception] {
+            p.signal(Signal::STOP);
+            std::thread::sleep(Duration::from_millis(200));
+            p.signal(Signal::CONT);
+            let answered = obs.answers().count();
+            assert!(
+                obs.watch_until(Duration::from_secs(10), |o| o.answers().count()
+                    >= answered + 10),
+                "round {round}: no answers after {} was continued; stderr:\n{}",
+                p.name,
+                p.text()
+            );
+            assert!(
+                p.alive(),
+                "round {round}: {} ended; stderr:\n{}",
+                p.name,
+                p.text()
+            );
+        }
+    }
+    assert!(
+        !node.text().contains("stopped ("),
+        "the node reported a stop: {}",
+        node.text()
+    );
+    perception.stop(Signal::TERM);
+    node.stop(Signal::INT);
+}

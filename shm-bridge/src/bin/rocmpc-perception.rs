@@ -9,7 +9,7 @@ use rand::{RngExt, SeedableRng};
 use rocmpc_shm_bridge::clock::monotonic_ns;
 use rocmpc_shm_bridge::frame::SensorFrame;
 use rocmpc_shm_bridge::node::NodeSettings;
-use rocmpc_shm_bridge::service::Bridge;
+use rocmpc_shm_bridge::service::{sleep_until, Bridge};
 use rocmpc_shm_bridge::world::{corrupt, Fault, FaultKind, World, BURST};
 use std::process::ExitCode;
 use std::time::Duration;
@@ -108,7 +108,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         let due = start + frame * period_ns + jitter;
         let now = monotonic_ns();
         if due > now {
-            if let Err(e) = node.wait(Duration::from_nanos(due - now)) {
+            if let Err(e) = sleep_until(&node, due) {
                 break Err(e);
             }
         }
@@ -129,7 +129,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
                 }
                 Some(FaultKind::Stale) => {
                     // Measured now, sent 100 ms later: a perception pipeline that lagged.
-                    if let Err(e) = node.wait(Duration::from_millis(100)) {
+                    if let Err(e) = sleep_until(&node, monotonic_ns() + 100_000_000) {
                         break Err(e);
                     }
                 }
@@ -169,7 +169,8 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     );
     if outcome.is_ok() && args.stop_after.is_some() {
         eprintln!("rocmpc-perception: silent until SIGINT or SIGTERM");
-        while node.wait(Duration::from_millis(100)).is_ok() {}
+        // Returns only on a termination request.
+        let _ = sleep_until(&node, u64::MAX);
     }
     // A termination request ends the process cleanly: iceoryx2 removes its resources on drop.
     Ok(())

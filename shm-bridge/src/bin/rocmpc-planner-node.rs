@@ -100,7 +100,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         settings.budget_ns as f64 * 1e-3
     );
     let mut failure: Option<String> = None;
-    let on_event = |id: WaitSetAttachmentId<Ipc>| {
+    let mut on_event = |id: WaitSetAttachmentId<Ipc>| {
         let step = if id.has_event_from(&frames) {
             // Consume the notifications, then every frame that is there (a notification may
             // stand for several frames, or arrive before its frame is visible).
@@ -129,15 +129,24 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
             }
         }
     };
-    let result = waitset
-        .wait_and_process(on_event)
-        .map_err(|e| format!("waitset: {e:?}"))?;
+    // iceoryx2 reports any signal that interrupts the wait as `Interrupt`: SIGINT, but also
+    // the SIGCONT after a SIGSTOP (EINTR), which is no request to end. The next wait begins
+    // by checking for a termination request (SIGINT or SIGTERM), so an interrupt is waited
+    // on again and only a real request ends the loop. Bound: one more wait per interrupting
+    // signal.
+    let result = loop {
+        let r = waitset
+            .wait_and_process(&mut on_event)
+            .map_err(|e| format!("waitset: {e:?}"))?;
+        if r != WaitSetRunResult::Interrupt {
+            break r;
+        }
+    };
     if let Some(e) = failure {
         return Err(e.into());
     }
-    // iceoryx2 reports a signal that interrupts the wait as `Interrupt`, whichever it was.
     let why = match result {
-        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => "SIGINT or SIGTERM",
+        WaitSetRunResult::TerminationRequest => "SIGINT or SIGTERM",
         _ => "stop",
     };
     report(&ports, &logic.health(monotonic_ns()), why)?;
