@@ -217,3 +217,26 @@ fn a_scenario_is_named_as_the_user_wrote_it() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_start_the_planner_would_refuse_is_refused_with_the_field() {
+    // An obstacle overlapping the host at t = 0, or a host 1e9 m long, ran with exit 0 and
+    // "collision YES", though the planner refuses such a scene as an input error.
+    let e = err(&GOOD.replace("s_m = 100.0", "s_m = 2.0"));
+    assert!(
+        e.starts_with("bad.toml: field `obstacles[0].s_m`: expected a footprint clear"),
+        "{e}"
+    );
+    let e = err(&GOOD.replace("class = \"passenger_car\"", "length_m = 1e9\nwidth_m = 1.8"));
+    assert!(e.starts_with("bad.toml: field `host.length_m`"), "{e}");
+    let e = err(&GOOD.replace("class = \"passenger_car\"", "length_m = 4.5\nwidth_m = 6.5"));
+    assert!(
+        e.starts_with("bad.toml: field `host.width_m`: expected less than the road's width"),
+        "{e}"
+    );
+    // Beside the host in the next lane is a start, not a collision.
+    let beside = GOOD
+        .replace("lane = 0\nspeed_kmh = 0.0", "lane = 1\nspeed_kmh = 0.0")
+        .replace("s_m = 100.0", "s_m = 0.0");
+    Scenario::parse(&beside, "ok").expect("a van beside the host");
+}

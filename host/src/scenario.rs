@@ -431,6 +431,19 @@ impl Scenario {
                 "neither".into(),
             ));
         }
+        // The planner's physical range of a footprint (core/src/input.rs).
+        let size = |field: &str, x: Option<f64>| x.map_or(Ok(()), |x| range(field, x, 0.1, 30.0));
+        size("host.length_m", self.host.length_m)?;
+        size("host.width_m", self.host.width_m)?;
+        let road_width = f64::from(self.road.lanes) * self.road.lane_width_m;
+        let host = self.host.size();
+        if host.width >= road_width {
+            return Err(bad(
+                "host.width_m",
+                &format!("less than the road's width, {road_width} m"),
+                format!("{}", host.width),
+            ));
+        }
         range("host.speed_kmh", self.host.speed_kmh, 0.0, 200.0)?;
         if let Some(b) = self.expect.max_braking_mps2 {
             range("expect.max_braking_mps2", b, 0.0, 20.0)?;
@@ -458,7 +471,27 @@ impl Scenario {
                     "neither".into(),
                 ));
             }
+            size(&f("length_m"), o.length_m)?;
+            size(&f("width_m"), o.width_m)?;
             range(&f("s_m"), o.s_m, -1e4, 1e4)?;
+            // Footprints that already touch are a collision before the first step: the
+            // planner refuses such a scene (`ObstacleOverlapsHost`), so the file is refused.
+            let (os, apart_d) = (
+                o.size(),
+                (f64::from(o.lane) - f64::from(self.host.lane)).abs() * self.road.lane_width_m,
+            );
+            if o.s_m.abs() < 0.5 * (os.length + host.length)
+                && apart_d < 0.5 * (os.width + host.width)
+            {
+                return Err(bad(
+                    &f("s_m"),
+                    &format!(
+                        "a footprint clear of the host's at the start: |s_m| >= {} m in its lane",
+                        0.5 * (os.length + host.length)
+                    ),
+                    format!("{}", o.s_m),
+                ));
+            }
             range(&f("speed_kmh"), o.speed_kmh, 0.0, 200.0)?;
             if o.lane >= self.road.lanes {
                 return Err(bad(&f("lane"), "a lane of the road", o.lane.to_string()));
