@@ -10,7 +10,7 @@
 //! set to [`Side::Behind`](crate::output_box::Side::Behind), which closes the longitudinal box
 //! behind it.
 
-use crate::model::{Dimensions, EgoState, Obstacle};
+use crate::model::{cast_real, Cast, Dimensions, EgoState, Obstacle};
 use crate::real::Real;
 
 /// Thresholds of Table 3.
@@ -20,6 +20,15 @@ pub struct DecisionSettings<T> {
     pub ttc_threshold: T,
     /// Brake only above this overlap, as a fraction of the host width (paper: 50 %).
     pub overlap_threshold: T,
+}
+
+impl<T: Real, U: Real> Cast<DecisionSettings<U>> for DecisionSettings<T> {
+    fn cast(&self) -> DecisionSettings<U> {
+        DecisionSettings {
+            ttc_threshold: cast_real(self.ttc_threshold),
+            overlap_threshold: cast_real(self.overlap_threshold),
+        }
+    }
 }
 
 /// What the planner decided this cycle.

@@ -190,16 +190,36 @@ impl<T: Real, U: Real> Cast<EgoState<U>> for EgoState<T> {
     }
 }
 
+/// One scalar in another precision (rounded to nearest when narrowing).
+pub(crate) fn cast_real<T: Real, U: Real>(x: T) -> U {
+    U::lit(x.to_f64())
+}
+
+impl<T: Real, U: Real> Cast<Dimensions<U>> for Dimensions<T> {
+    fn cast(&self) -> Dimensions<U> {
+        Dimensions {
+            length: cast_real(self.length),
+            width: cast_real(self.width),
+        }
+    }
+}
+
 impl<T: Real, U: Real> Cast<Obstacle<U>> for Obstacle<T> {
     fn cast(&self) -> Obstacle<U> {
         Obstacle {
             id: self.id,
-            size: Dimensions {
-                length: U::lit(self.size.length.to_f64()),
-                width: U::lit(self.size.width.to_f64()),
-            },
+            size: self.size.cast(),
             s: self.s.cast(),
             d: self.d.cast(),
+        }
+    }
+}
+
+impl<T: Real, U: Real> Cast<Control<U>> for Control<T> {
+    fn cast(&self) -> Control<U> {
+        Control {
+            a_s: cast_real(self.a_s),
+            a_d: cast_real(self.a_d),
         }
     }
 }

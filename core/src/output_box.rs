@@ -45,7 +45,7 @@
 //! is in [`planner::Rocmpc`](crate::planner::Rocmpc); enumerated MPC uses the same cuts with
 //! every combination and no feedback box.
 
-use crate::model::{AxisState, Dimensions, Obstacle, Road};
+use crate::model::{cast_real, AxisState, Cast, Dimensions, Obstacle, Road};
 use crate::real::Real;
 
 /// How the host gets by an obstacle.
@@ -136,6 +136,19 @@ pub struct BoxSettings<T> {
     /// the host is in would otherwise ask for the whole margin at the next step, which rule 5
     /// turns into braking at `comfortable_braking` even behind a vehicle pulling away.
     pub margin_recovery_time: T,
+}
+
+impl<T: Real, U: Real> Cast<BoxSettings<U>> for BoxSettings<T> {
+    fn cast(&self) -> BoxSettings<U> {
+        BoxSettings {
+            length_factor: cast_real(self.length_factor),
+            width_factor: cast_real(self.width_factor),
+            margin_length_factor: cast_real(self.margin_length_factor),
+            margin_width_factor: cast_real(self.margin_width_factor),
+            edge_margin: cast_real(self.edge_margin),
+            margin_recovery_time: cast_real(self.margin_recovery_time),
+        }
+    }
 }
 
 impl<T: Real, const N: usize> Tube<T, N> {

@@ -2,7 +2,7 @@
 //! rows of eq. 6-8 plus the speed limits, all constant; only `f` and the bounds change per
 //! step.
 
-use crate::model::AxisState;
+use crate::model::{cast_real, AxisState, Cast};
 use crate::prediction::{free_response, Prediction};
 use crate::real::{abs_or_one, dot, Real};
 use crate::solver::{Ldp, Rows, Solution, SolveStatus, SolverSettings, WorkingSet, BLOCKS};
@@ -28,6 +28,29 @@ pub struct AxisWeights<T> {
     pub r: T,
     /// Input rate (jerk times `Ts`).
     pub s: T,
+}
+
+impl<T: Real, U: Real> Cast<AxisWeights<U>> for AxisWeights<T> {
+    fn cast(&self) -> AxisWeights<U> {
+        AxisWeights {
+            q: cast_real(self.q),
+            q_v: cast_real(self.q_v),
+            r: cast_real(self.r),
+            s: cast_real(self.s),
+        }
+    }
+}
+
+impl<T: Real, U: Real> Cast<AxisLimits<U>> for AxisLimits<T> {
+    fn cast(&self) -> AxisLimits<U> {
+        AxisLimits {
+            a_min: cast_real(self.a_min),
+            a_max: cast_real(self.a_max),
+            jerk: cast_real(self.jerk),
+            v_min: cast_real(self.v_min),
+            v_max: cast_real(self.v_max),
+        }
+    }
 }
 
 /// Per-axis limits: input (6), rate (7) and speed bounds.

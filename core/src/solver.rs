@@ -18,6 +18,7 @@
 //! capped by [`SolverSettings::max_iterations`], so the worst case is
 //! `max_iterations * O(N^2)`: the real-time bound.
 
+use crate::model::{cast_real, Cast};
 use crate::real::{abs_or_one, dot, smaller, Real};
 use nalgebra::SMatrix;
 
@@ -110,6 +111,21 @@ pub struct SolverSettings<T> {
     /// Largest violation of an original row, relative to `max(1, |bound|)`, that a solved
     /// point may show when checked in the problem's own units.
     pub verify_tol: T,
+}
+
+/// The iteration cap carries over; each tolerance is the larger of the cast value and the
+/// target scalar's default, since a tolerance set for f64 (1e-9) is below what f32 resolves
+/// and would make f32 solves fail for rounding.
+impl<T: Real, U: Real> Cast<SolverSettings<U>> for SolverSettings<T> {
+    fn cast(&self) -> SolverSettings<U> {
+        let floor = |x: T, d: U| cast_real::<T, U>(x).max(d);
+        SolverSettings {
+            max_iterations: self.max_iterations,
+            primal_tol: floor(self.primal_tol, U::PRIMAL_TOL),
+            pivot_tol: floor(self.pivot_tol, U::PIVOT_TOL),
+            verify_tol: floor(self.verify_tol, U::VERIFY_TOL),
+        }
+    }
 }
 
 impl<T: Real> Default for SolverSettings<T> {

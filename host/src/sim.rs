@@ -9,7 +9,7 @@ use crate::geometry::{clearance, Footprint, Frame};
 use crate::plant::{Bicycle, Linear, PlantKind, PlantOutput, Reference};
 use crate::scenario::{Behaviour, Scenario, CAPACITY};
 use rocmpc_core::planner::{Decision, OutputBox, PlanStatus, Planner, Settings};
-use rocmpc_core::{AxisState, EgoState, Obstacle, Road, Scene, Target};
+use rocmpc_core::{AxisState, Cast, EgoState, Obstacle, Road, Scene, Target};
 use rocmpc_core::{EnumeratedMpc, Rocmpc};
 use serde::Serialize;
 use std::time::Instant;
@@ -275,18 +275,9 @@ pub fn closed_loop_scenes(
         .collect()
 }
 
-/// The f32 planner set-up for a scenario, as the benchmarks run it: the paper's, with the
-/// scenario's host footprint and lateral limits.
+/// The f32 planner set-up for a scenario: [`settings`], every field cast.
 pub fn settings_f32(sc: &Scenario) -> Settings<f32> {
-    let s = settings(sc);
-    let mut o = Settings::<f32>::paper();
-    o.host = rocmpc_core::Dimensions {
-        length: s.host.length as f32,
-        width: s.host.width as f32,
-    };
-    o.lateral_limits.a_min = s.lateral_limits.a_min as f32;
-    o.lateral_limits.a_max = s.lateral_limits.a_max as f32;
-    o
+    settings(sc).cast()
 }
 
 /// The planner settings a scenario asks for.

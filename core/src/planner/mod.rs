@@ -28,7 +28,9 @@ pub use crate::solver::{SolveStatus, SolverSettings};
 
 use crate::decision::{must_brake, overlap, time_to_collision};
 use crate::input::{check_range, validate, Field};
-use crate::model::{AxisState, Control, Dimensions, EgoState, Obstacle, Road, Scene, VehicleClass};
+use crate::model::{
+    cast_real, AxisState, Cast, Control, Dimensions, EgoState, Obstacle, Road, Scene, VehicleClass,
+};
 use crate::output_box::{push, reach, relax, Tube};
 use crate::qp::{AxisQp, AxisStep};
 use crate::real::Real;
@@ -73,6 +75,29 @@ pub struct Settings<T> {
     pub decision: DecisionSettings<T>,
     /// QP solver settings.
     pub solver: SolverSettings<T>,
+}
+
+/// Every field in the other precision: what an f32 ECU runs when configured like an f64
+/// host, overrides included (`ts`, limits, thresholds). The solver's tolerances never go
+/// below the target scalar's defaults ([`SolverSettings`]'s `Cast`).
+impl<T: Real, U: Real> Cast<Settings<U>> for Settings<T> {
+    fn cast(&self) -> Settings<U> {
+        Settings {
+            ts: cast_real(self.ts),
+            host: self.host.cast(),
+            longitudinal: self.longitudinal.cast(),
+            lateral: self.lateral.cast(),
+            longitudinal_limits: self.longitudinal_limits.cast(),
+            lateral_limits: self.lateral_limits.cast(),
+            lateral_physical_limit: cast_real(self.lateral_physical_limit),
+            comfortable_braking: cast_real(self.comfortable_braking),
+            cut_in_headway: cast_real(self.cut_in_headway),
+            heading_limit: cast_real(self.heading_limit),
+            output_box: self.output_box.cast(),
+            decision: self.decision.cast(),
+            solver: self.solver.cast(),
+        }
+    }
 }
 
 impl<T: Real> Settings<T> {

@@ -979,3 +979,29 @@ fn the_minimal_risk_fallback_keeps_the_host_on_the_road() {
         );
     }
 }
+
+#[test]
+fn settings_cast_to_f32_carry_every_override() {
+    // The f32 set-ups of the harnesses copied only the host and the lateral limits: an
+    // override of `ts` or a threshold would have diverged silently between f32 and f64.
+    let mut s = Settings::<f64>::paper();
+    s.ts = 0.1;
+    s.decision.ttc_threshold = 2.5;
+    s.output_box.margin_recovery_time = 4.0;
+    s.longitudinal.q_v = 0.7;
+    s.lateral_limits.jerk = 1.5;
+    s.solver.max_iterations = 60;
+    let f: Settings<f32> = s.cast();
+    let back: Settings<f64> = f.cast();
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(1.0);
+    assert!(close(back.ts, 0.1) && close(back.decision.ttc_threshold, 2.5));
+    assert!(close(back.output_box.margin_recovery_time, 4.0));
+    assert!(close(back.longitudinal.q_v, 0.7) && close(back.lateral_limits.jerk, 1.5));
+    assert!(close(back.comfortable_braking, s.comfortable_braking));
+    assert!(close(back.host.length, s.host.length));
+    assert_eq!(f.solver.max_iterations, 60);
+    // f64's tolerances are below f32's resolution: the f32 defaults stand.
+    assert_eq!(f.solver.primal_tol, f32::PRIMAL_TOL);
+    assert_eq!(f.solver.verify_tol, f32::VERIFY_TOL);
+    Rocmpc::<f32, N, M>::new(f).expect("valid f32 settings");
+}
