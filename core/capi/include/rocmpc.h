@@ -55,6 +55,8 @@ typedef enum RocmpcError {
   RocmpcError_NotInitialised = 8,
   // The default settings were refused (should not happen).
   RocmpcError_BadSettings = 9,
+  // A pointer argument is NULL; nothing was read or written.
+  RocmpcError_NullPointer = 10,
 } RocmpcError;
 
 // Storage for one planner: declare it (static or on a large enough stack), pass it to
@@ -133,11 +135,20 @@ typedef struct RocmpcPlan {
 } RocmpcPlan;
 
 // Initialise `planner` with the paper's settings. Call once before `rocmpc_plan`; calling
-// again resets the planner.
+// again resets the planner. `RocmpcError_NullPointer` for a NULL `planner`.
+//
+// # Safety
+// `planner` is NULL or points to writable storage of type `RocmpcPlanner`, not accessed
+// by anything else during the call.
 enum RocmpcError rocmpc_init(struct RocmpcPlanner *planner);
 
 // Plan one cycle. On success `plan` holds the control and the prediction; on an error it
 // holds the failing field in `error_field` and the rest is zero.
+// `RocmpcError_NullPointer` when any pointer is NULL (then nothing is written).
+//
+// # Safety
+// Each pointer is NULL or points to a valid object of its type (`planner` and `plan`
+// writable), the three do not overlap, and nothing else accesses them during the call.
 enum RocmpcError rocmpc_plan(struct RocmpcPlanner *planner,
                              const struct RocmpcScene *scene,
                              struct RocmpcPlan *plan);

@@ -85,6 +85,8 @@ pub enum RocmpcError {
     NotInitialised = 8,
     /// The default settings were refused (should not happen).
     BadSettings = 9,
+    /// A pointer argument is NULL; nothing was read or written.
+    NullPointer = 10,
 }
 
 /// One axis of the host's state.
@@ -176,10 +178,18 @@ fn inner(p: &mut RocmpcPlanner) -> &mut Inner {
 }
 
 /// Initialise `planner` with the paper's settings. Call once before `rocmpc_plan`; calling
-/// again resets the planner.
+/// again resets the planner. `RocmpcError_NullPointer` for a NULL `planner`.
+///
+/// # Safety
+/// `planner` is NULL or points to writable storage of type `RocmpcPlanner`, not accessed
+/// by anything else during the call.
 #[allow(unsafe_code)]
 #[no_mangle]
-pub extern "C" fn rocmpc_init(planner: &mut RocmpcPlanner) -> RocmpcError {
+pub unsafe extern "C" fn rocmpc_init(planner: *mut RocmpcPlanner) -> RocmpcError {
+    // SAFETY: the caller's contract above; NULL is refused here.
+    let Some(planner) = (unsafe { planner.as_mut() }) else {
+        return RocmpcError::NullPointer;
+    };
     let Ok(p) = Inner::new(Settings::paper()) else {
         return RocmpcError::BadSettings;
     };
@@ -234,13 +244,24 @@ fn state(a: &RocmpcState) -> EgoState<f32> {
 
 /// Plan one cycle. On success `plan` holds the control and the prediction; on an error it
 /// holds the failing field in `error_field` and the rest is zero.
+/// `RocmpcError_NullPointer` when any pointer is NULL (then nothing is written).
+///
+/// # Safety
+/// Each pointer is NULL or points to a valid object of its type (`planner` and `plan`
+/// writable), the three do not overlap, and nothing else accesses them during the call.
 #[allow(unsafe_code)]
 #[no_mangle]
-pub extern "C" fn rocmpc_plan(
-    planner: &mut RocmpcPlanner,
-    scene: &RocmpcScene,
-    plan: &mut RocmpcPlan,
+pub unsafe extern "C" fn rocmpc_plan(
+    planner: *mut RocmpcPlanner,
+    scene: *const RocmpcScene,
+    plan: *mut RocmpcPlan,
 ) -> RocmpcError {
+    // SAFETY: the caller's contract above; NULL is refused here.
+    let (Some(planner), Some(scene), Some(plan)) =
+        (unsafe { (planner.as_mut(), scene.as_ref(), plan.as_mut()) })
+    else {
+        return RocmpcError::NullPointer;
+    };
     *plan = RocmpcPlan::default();
     if planner.magic != MAGIC {
         return RocmpcError::NotInitialised;

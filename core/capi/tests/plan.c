@@ -1,7 +1,7 @@
 /* A C program against the static library: plans scenario 1 (a stationary van 150 m ahead of
    a host at 80 km/h) in closed loop with the planner's own model, and checks the result:
    the host steers past the van without touching it and returns to its lane; a NaN input is
-   refused with the right code and field; uninitialised storage is refused. Exit 0 on pass. */
+   refused with the right code and field; uninitialised storage and NULL pointers are refused. Exit 0 on pass. */
 #include "rocmpc.h"
 #include <math.h>
 #include <stdio.h>
@@ -17,6 +17,13 @@ int main(void) {
   RocmpcScene scene;
   RocmpcPlan plan;
   memset(&scene, 0, sizeof scene);
+  if (rocmpc_init(NULL) != RocmpcError_NullPointer ||
+      rocmpc_plan(NULL, &scene, &plan) != RocmpcError_NullPointer ||
+      rocmpc_plan(&planner, NULL, &plan) != RocmpcError_NullPointer ||
+      rocmpc_plan(&planner, &scene, NULL) != RocmpcError_NullPointer) {
+    printf("FAIL: a NULL pointer not refused with RocmpcError_NullPointer\n");
+    return 1;
+  }
   if (rocmpc_plan(&planner, &scene, &plan) != RocmpcError_NotInitialised) {
     printf("FAIL: uninitialised storage accepted\n");
     return 1;
