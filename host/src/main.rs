@@ -134,11 +134,12 @@ fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
                     .file_stem()
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_default();
-                println!(
-                    "{stem:<26} {:<11} {}",
-                    format!("{:?}", sc.family).to_lowercase(),
-                    sc.description
-                );
+                // The family as a file writes it (`cut-in`, not `cutin`).
+                let family = serde_json::to_value(sc.family)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_string))
+                    .unwrap_or_default();
+                println!("{stem:<26} {family:<11} {}", sc.description);
             }
             Ok(ExitCode::SUCCESS)
         }

@@ -7,13 +7,21 @@ use std::path::Path;
 
 /// One line for the terminal.
 pub fn one_line(s: &Summary) -> String {
+    // No obstacle, no clearance: a dash, not NaN.
+    let clearance = if s.min_clearance_m.is_finite() {
+        format!("{:>6.2}", s.min_clearance_m)
+    } else {
+        format!("{:>6}", "-")
+    };
+    let left = s
+        .left_road_at_step
+        .map_or(String::new(), |k| format!("  LEFT THE ROAD at step {k}"));
     format!(
-        "{:<24} {:<6} {:<7} collision {:<3} clearance {:>6.2} m  comfort {:>5.2} (paper {:>5.2})  {:<6} fallback {:>3}  step p50 {:>7.1} us  max {:>8.1} us",
+        "{:<24} {:<6} {:<7} collision {:<3} clearance {clearance} m  comfort {:>5.2} (paper {:>5.2})  {:<6} fallback {:>3}  step p50 {:>7.1} us  max {:>8.1} us{left}",
         s.scenario,
         format!("{:?}", s.controller).to_lowercase(),
         format!("{:?}", s.plant).to_lowercase(),
         if s.collision { "YES" } else { "no" },
-        s.min_clearance_m,
         s.comfort_score,
         s.comfort_score_paper,
         s.decision,

@@ -30,6 +30,9 @@ pub fn meets_expectations(sc: &Scenario, s: &Summary) -> Vec<String> {
     if sc.expect.avoidable && s.collision {
         problems.push("collision".to_string());
     }
+    if let Some(k) = s.left_road_at_step {
+        problems.push(format!("left the road at step {k}"));
+    }
     let (want, overtakes) = match s.controller {
         Controller::Rocmpc => (&sc.expect.rocmpc_decision, sc.expect.rocmpc_overtakes),
         Controller::Mpc => (&sc.expect.mpc_decision, sc.expect.mpc_overtakes),

@@ -188,6 +188,8 @@ pub struct Summary {
     pub crosscheck: Option<CrossSummary>,
     /// Step at which the run ended early because the footprints overlapped.
     pub ended_at_step: Option<usize>,
+    /// Step at which the run ended early because the host's centre had left the road.
+    pub left_road_at_step: Option<usize>,
 }
 
 /// Worst deviation from Clarabel over a run.
@@ -438,6 +440,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
     let (mut steer, mut brake, mut fallbacks, mut max_it, mut qp_count) = (0, 0, 0, 0u16, 0usize);
     let mut cross: Option<CrossSummary> = None;
     let mut aborted = None;
+    let mut left_road = None;
     let mut obstacles: Vec<Obstacle<f64>> = Vec::with_capacity(sc.obstacles.len());
     let dims: Vec<_> = sc.obstacles.iter().map(|o| o.size()).collect();
 
@@ -493,6 +496,12 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
             Err(rocmpc_core::planner::InputError::ObstacleOverlapsHost { .. }) => {
                 min_clear = min_clear.min(0.0);
                 aborted = Some(step);
+                break;
+            }
+            // The plant carried the host's centre off the road: a result of the run (its
+            // CSV shows how), not an input error of the scenario.
+            Err(rocmpc_core::planner::InputError::EgoOffRoad) => {
+                left_road = Some(step);
                 break;
             }
             Err(error) => {
@@ -652,6 +661,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         tracking_error_d_m: Percentiles::of(&lateral_tracking_errors(&steps, &scenes)),
         crosscheck: cross,
         ended_at_step: aborted,
+        left_road_at_step: left_road,
     };
     Ok(Run {
         summary,

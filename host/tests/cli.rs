@@ -69,3 +69,63 @@ fn simulate_exits_two_on_an_unknown_scenario() {
         "{stderr}"
     );
 }
+
+#[test]
+fn leaving_the_road_is_a_result_with_its_csv_not_an_input_error() {
+    // A 50 m radius at 120 km/h asks for 22 m/s^2 sideways, more than the tyres give: the
+    // host leaves the road. That is what the run shows, with the CSV to see how; it was
+    // reported as an input error ("host centre is off the road") and nothing was written.
+    let dir = std::env::temp_dir().join(format!("rocmpc-cli-curve-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("tight-curve.toml");
+    std::fs::write(
+        &file,
+        UNAVOIDABLE
+            .replace("name = \"too-close\"", "name = \"tight-curve\"")
+            .replace(
+                "lane_width_m = 3.5",
+                "lane_width_m = 3.5\ncurvature_per_m = 0.02",
+            )
+            .replace("s_m = 20.0", "s_m = 900.0"),
+    )
+    .expect("write");
+    let out_dir = dir.join("out");
+    let out = Command::new(env!("CARGO_BIN_EXE_rocmpc"))
+        .args([
+            "simulate",
+            file.to_str().expect("utf-8"),
+            "--controller",
+            "rocmpc",
+        ])
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .expect("rocmpc runs");
+    let csv = out_dir.join("tight-curve-rocmpc-linear.csv").exists();
+    let _ = std::fs::remove_dir_all(&dir);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "stderr: {stderr}");
+    assert!(stderr.contains("left the road at step"), "{stderr}");
+    assert!(stdout.contains("LEFT THE ROAD"), "{stdout}");
+    assert!(csv, "no CSV written");
+}
+
+#[test]
+fn scenarios_lists_families_as_files_write_them() {
+    // Families were printed as `cutin` while a file must say `cut-in`.
+    let out = Command::new(env!("CARGO_BIN_EXE_rocmpc"))
+        .arg("scenarios")
+        .output()
+        .expect("rocmpc runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    let families: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.split_whitespace().nth(1))
+        .collect();
+    for f in ["cut-in", "cut-out", "three-lane"] {
+        assert!(families.contains(&f), "no {f}: {text}");
+    }
+    assert!(!families.iter().any(|f| f.contains("cutin")), "{text}");
+}
