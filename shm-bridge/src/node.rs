@@ -193,14 +193,15 @@ impl PlannerNode {
             return self.safe_stop(Answer::Refused, Refusal::ClockAhead, out);
         }
         self.last_timestamp = Some(frame.timestamp_ns);
-        // The core's checks before the age: a stale frame's host state is remembered for
-        // the safe stop, so it must be a valid one.
-        let set = self.planner.settings();
-        if validate(&sc, &set.host, FRAME_OBSTACLES).is_err() {
-            self.health.invalid += 1;
-            return self.safe_stop(Answer::Refused, Refusal::Input, out);
-        }
         if now_ns.saturating_sub(frame.timestamp_ns) > self.settings.max_age_ns {
+            // Not planned, so checked here: a stale frame's host state is remembered for the
+            // safe stop, so it must be a valid one. A frame that is planned is checked once,
+            // inside `plan`.
+            let set = self.planner.settings();
+            if validate(&sc, &set.host, FRAME_OBSTACLES).is_err() {
+                self.health.invalid += 1;
+                return self.safe_stop(Answer::Refused, Refusal::Input, out);
+            }
             self.health.stale += 1;
             self.remember(&sc.ego, sc.road.curvature);
             return self.safe_stop(Answer::Stale, Refusal::None, out);

@@ -681,3 +681,25 @@ fn a_stopped_and_continued_process_carries_on() {
     perception.stop(Signal::TERM);
     node.stop(Signal::INT);
 }
+
+#[test]
+fn a_period_outside_what_the_node_can_keep_is_refused_naming_the_range() {
+    // `--period-ms 0.0001` was accepted with a deadline of 0.0 ms; `1e7` was refused with a
+    // limit that was not the one checked.
+    for bad in ["0.0001", "1e7", "nan", "-25"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_rocmpc-planner-node"))
+            .args([
+                "--prefix",
+                "unused-bad-period",
+                &format!("--period-ms={bad}"),
+            ])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{bad}: {stderr}");
+        assert!(
+            stderr.contains("--period-ms") && stderr.contains("expected a time in [1, 1000] ms"),
+            "{bad}: {stderr}"
+        );
+    }
+}

@@ -53,21 +53,32 @@ fn main() -> ExitCode {
     }
 }
 
-fn positive_ms(x: f64, name: &str) -> Result<u64, String> {
-    if x.is_finite() && x > 0.0 && x < 1e6 {
-        Ok((x * 1e6) as u64)
+/// A time given in `unit` (`ns_per_unit` ns each) as ns, within `[lo, hi]` of that unit (a
+/// sub-microsecond period gave a deadline of 0.0 ms; the message names the range checked).
+fn time_in(x: f64, name: &str, (lo, hi): (f64, f64), unit: (&str, f64)) -> Result<u64, String> {
+    if x.is_finite() && (lo..=hi).contains(&x) {
+        Ok((x * unit.1).round() as u64)
     } else {
-        Err(format!("{name} {x}: expected a finite time > 0"))
+        Err(format!(
+            "{name} {x}: expected a time in [{lo}, {hi}] {}",
+            unit.0
+        ))
     }
 }
 
+const MS: (&str, f64) = ("ms", 1e6);
+const US: (&str, f64) = ("us", 1e3);
+
 fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
-    let mut settings = NodeSettings::for_period(positive_ms(args.period_ms, "--period-ms")?);
+    // Perception rates of 1 to 1000 Hz; a frame may be up to a minute old; a plan may take
+    // from 1 ns (a test that makes every plan late) to a second.
+    let period = time_in(args.period_ms, "--period-ms", (1.0, 1000.0), MS)?;
+    let mut settings = NodeSettings::for_period(period);
     if let Some(ms) = args.max_age_ms {
-        settings.max_age_ns = positive_ms(ms, "--max-age-ms")?;
+        settings.max_age_ns = time_in(ms, "--max-age-ms", (0.001, 60_000.0), MS)?;
     }
     if let Some(us) = args.budget_us {
-        settings.budget_ns = positive_ms(us * 1e-3, "--budget-us")?;
+        settings.budget_ns = time_in(us, "--budget-us", (0.001, 1e6), US)?;
     }
     if args.health_ms == 0 {
         return Err("--health-ms 0: expected >= 1".into());
