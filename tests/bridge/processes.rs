@@ -536,6 +536,8 @@ fn a_restarted_planner_node_picks_up_while_perception_keeps_publishing() {
         "perception stopped publishing when the node died"
     );
     assert!(perception.alive());
+    // Perception notices: it kept publishing into the void and said nothing before.
+    perception.wait_line("no plan for the last", Duration::from_secs(5));
     let answered = obs.answers().count();
     let mut node = Proc::node(&prefix, &[]);
     assert!(
@@ -546,6 +548,7 @@ fn a_restarted_planner_node_picks_up_while_perception_keeps_publishing() {
     let resumed: Vec<&PlanFrame> = obs.answers().skip(answered).collect();
     assert_ne!(resumed[0].flags & FLAG_FRESH, 0);
     assert!(resumed.iter().all(|p| p.answer == Answer::Solved as u32));
+    perception.wait_line("plans resumed after", Duration::from_secs(5));
     perception.stop(rustix::process::Signal::TERM);
     node.stop(rustix::process::Signal::TERM);
 }

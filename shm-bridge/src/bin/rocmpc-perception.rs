@@ -14,6 +14,11 @@ use rocmpc_shm_bridge::world::{corrupt, Fault, FaultKind, World, BURST};
 use std::process::ExitCode;
 use std::time::Duration;
 
+/// Frames sent without a plan coming back after which the planner counts as lost: the node
+/// answers every frame, and a missed deadline (1.5 periods) too, so three frames without any
+/// plan is not scheduling noise.
+const LOST_AFTER_FRAMES: u64 = 3;
+
 /// Replay a scenario as sensor frames.
 #[derive(Parser, Debug)]
 #[command(version)]
@@ -88,6 +93,9 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let start = monotonic_ns();
     let mut last_timestamp = 0;
     let (mut sent, mut dropped) = (0u64, 0u64);
+    // Plans seen, and frames sent since the last one: a planner that stops answering is
+    // reported (once per loss, and when plans resume), and the total is printed at exit.
+    let (mut plans, mut since_plan, mut lost, mut unanswered) = (0u64, 0u64, false, 0u64);
     let mut sequence = 0u64;
     let mut last_cleanup = start;
     eprintln!(
@@ -114,6 +122,22 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         }
         while let Ok(Some(plan)) = ports.plans.receive() {
             world.apply(plan.payload());
+            plans += 1;
+            if lost {
+                eprintln!("rocmpc-perception: plans resumed after {since_plan} frames without one");
+                lost = false;
+            }
+            since_plan = 0;
+        }
+        if since_plan >= LOST_AFTER_FRAMES {
+            unanswered += 1;
+            if !lost {
+                eprintln!(
+                    "rocmpc-perception: no plan for the last {since_plan} frames: is the planner node on {}/rocmpc running?",
+                    args.prefix
+                );
+                lost = true;
+            }
         }
         let fault = args.fault.iter().find(|f| f.frame == frame).map(|f| f.kind);
         let drop = args.drop_every.is_some_and(|k| (frame + 1) % k == 0);
@@ -143,6 +167,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
                 send(&ports, &world, sequence, timestamp, fault)?;
                 sent += 1;
             }
+            since_plan += 1;
             if fault != Some(FaultKind::ClockBack) {
                 last_timestamp = timestamp;
             }
@@ -164,7 +189,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         }
     };
     eprintln!(
-        "rocmpc-perception: sent {sent} frames, dropped {dropped}, last sequence {}",
+        "rocmpc-perception: sent {sent} frames, dropped {dropped}, last sequence {}, plans received {plans}, frames sent with no plan for {LOST_AFTER_FRAMES} frames {unanswered}",
         sequence.saturating_sub(1)
     );
     if outcome.is_ok() && args.stop_after.is_some() {
