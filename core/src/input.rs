@@ -176,7 +176,8 @@ pub fn validate<T: Real>(
     Ok(())
 }
 
-fn validate_obstacle<T: Real>(o: &Obstacle<T>, index: u8) -> Result<(), InputError> {
+/// The field checks of one obstacle (`index` names it in the error).
+pub(crate) fn validate_obstacle<T: Real>(o: &Obstacle<T>, index: u8) -> Result<(), InputError> {
     let f = |field| Field::Obstacle { index, field };
     // Sizes must be positive: a zero-size obstacle would vanish from the box.
     check_range(o.size.length, 0.1, MAX_SIZE, f(ObstacleField::Length))?;

@@ -235,6 +235,9 @@ impl From<FrameError> for Refusal {
 pub const FLAG_FRESH: u32 = 1;
 /// `flags` bit: planning took longer than the node's budget.
 pub const FLAG_LATE: u32 = 2;
+/// `flags` bit: an obstacle of the frame had a bad field and was planned around its last
+/// valid track (`rocmpc_core::planner::HOLD_STEPS`): degraded, not refused.
+pub const FLAG_DEGRADED: u32 = 4;
 
 /// What the planner node publishes for every sensor frame it receives, and for every
 /// deadline it misses.
@@ -257,7 +260,7 @@ pub struct PlanFrame {
     pub answer: u32,
     /// A [`Refusal`] code.
     pub reason: u32,
-    /// [`FLAG_FRESH`], [`FLAG_LATE`].
+    /// [`FLAG_FRESH`], [`FLAG_LATE`], [`FLAG_DEGRADED`].
     pub flags: u32,
     /// 0 cruise, 1 steer, 2 brake.
     pub decision: u32,

@@ -13,8 +13,8 @@
 //! Nothing here allocates; the whole answer is written into the caller's (loaned) frame.
 
 use crate::frame::{
-    scene, Answer, HealthFrame, PlanFrame, Refusal, SensorFrame, FLAG_FRESH, FLAG_LATE,
-    FRAME_HORIZON, FRAME_OBSTACLES,
+    scene, Answer, HealthFrame, PlanFrame, Refusal, SensorFrame, FLAG_DEGRADED, FLAG_FRESH,
+    FLAG_LATE, FRAME_HORIZON, FRAME_OBSTACLES,
 };
 use rocmpc_core::input::validate;
 use rocmpc_core::planner::{safe_stop, Decision, PlanStatus, Planner, Settings, SettingsError};
@@ -217,6 +217,9 @@ impl PlannerNode {
                 self.remember(&sc.ego, sc.road.curvature);
                 write_plan(&plan, out);
                 out.flags = if fresh { FLAG_FRESH } else { 0 };
+                if plan.held.iter().any(|h| *h) {
+                    out.flags |= FLAG_DEGRADED;
+                }
                 if u64::from(took) > self.settings.budget_ns {
                     self.health.late += 1;
                     out.flags |= FLAG_LATE;
@@ -424,6 +427,24 @@ mod tests {
         );
         assert_eq!(h.sources, 1);
         assert!(h.planning_max_ns >= h.planning_p50_ns && h.planning_p50_ns > 0);
+    }
+
+    #[test]
+    fn a_bad_obstacle_track_is_held_and_flagged_not_a_safe_stop() {
+        // One perception track with a NaN: the node answered with a braking safe stop and
+        // reset the side memory. Now the core plans around the track's last valid state and
+        // the plan says so.
+        let mut n = node();
+        answer(&mut n, &frame(0), on_time(0));
+        let mut f = frame(1);
+        assert!(f.obstacle_count > 0, "the test frame has an obstacle");
+        f.obstacles[0].s.v = f64::NAN;
+        let p = answer(&mut n, &f, on_time(1));
+        assert_eq!(Answer::from_code(p.answer), Some(Answer::Solved));
+        assert_ne!(p.flags & FLAG_DEGRADED, 0);
+        assert_eq!(p.flags & FLAG_FRESH, 0, "the planner's memory was kept");
+        let h = n.health(0);
+        assert_eq!((h.invalid, h.safe_stops), (0, 0));
     }
 
     #[test]

@@ -21,16 +21,19 @@
 // Obstacle capacity.
 #define ROCMPC_MAX_OBSTACLES 8
 
+// Steps for which an obstacle with a bad field is replaced by its last valid track.
+#define ROCMPC_HOLD_STEPS 2
+
 #if defined(ROCMPC_POINTER_64)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 25080
+#define ROCMPC_PLANNER_BYTES 25384
 #endif
 
 #if defined(ROCMPC_POINTER_32)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 25048
+#define ROCMPC_PLANNER_BYTES 25352
 #endif
 
 // Result codes. Zero is success.
@@ -126,6 +129,10 @@ typedef struct RocmpcPlan {
   // On an error: the field (see `rocmpc_core::input::Field`, numbered in declaration
   // order; obstacle fields 100 + 10 * index + quantity) or obstacle index.
   uint32_t error_field;
+  // Bit `i` set: obstacle `i` had a bad field (NaN, out of range) and was planned around
+  // its last valid track, at most `ROCMPC_HOLD_STEPS` steps old. Non-zero means degraded:
+  // log it. After that the scene is refused with the obstacle's error.
+  uint32_t held_obstacles;
   // Active-set changes in this call.
   uint16_t iterations;
   // Axis QPs solved in this call.

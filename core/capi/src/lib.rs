@@ -24,17 +24,20 @@ use rocmpc_core::{
 pub const ROCMPC_HORIZON: usize = 20;
 /// Obstacle capacity.
 pub const ROCMPC_MAX_OBSTACLES: usize = 8;
+/// Steps for which an obstacle with a bad field is replaced by its last valid track.
+pub const ROCMPC_HOLD_STEPS: u32 = 2;
+const _: () = assert!(ROCMPC_HOLD_STEPS == rocmpc_core::planner::HOLD_STEPS);
 
 type Inner = Rocmpc<f32, ROCMPC_HORIZON, ROCMPC_MAX_OBSTACLES>;
 
 /// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 /// width).
 #[cfg(target_pointer_width = "64")]
-pub const ROCMPC_PLANNER_BYTES: usize = 25080;
+pub const ROCMPC_PLANNER_BYTES: usize = 25384;
 /// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 /// width).
 #[cfg(target_pointer_width = "32")]
-pub const ROCMPC_PLANNER_BYTES: usize = 25048;
+pub const ROCMPC_PLANNER_BYTES: usize = 25352;
 
 const _: () = assert!(
     size_of::<Inner>() <= ROCMPC_PLANNER_BYTES,
@@ -160,6 +163,10 @@ pub struct RocmpcPlan {
     /// On an error: the field (see `rocmpc_core::input::Field`, numbered in declaration
     /// order; obstacle fields 100 + 10 * index + quantity) or obstacle index.
     pub error_field: u32,
+    /// Bit `i` set: obstacle `i` had a bad field (NaN, out of range) and was planned around
+    /// its last valid track, at most `ROCMPC_HOLD_STEPS` steps old. Non-zero means degraded:
+    /// log it. After that the scene is refused with the obstacle's error.
+    pub held_obstacles: u32,
     /// Active-set changes in this call.
     pub iterations: u16,
     /// Axis QPs solved in this call.
@@ -315,6 +322,12 @@ pub unsafe extern "C" fn rocmpc_plan(
                 Decision::Steer => 1,
                 Decision::Brake => 2,
             };
+            plan.held_obstacles = p
+                .held
+                .iter()
+                .enumerate()
+                .filter(|(_, h)| **h)
+                .fold(0, |bits, (i, _)| bits | (1 << i));
             plan.iterations = p.stats.iterations;
             plan.qps = p.stats.qps;
             for (o, z) in plan.states.iter_mut().zip(&p.states) {

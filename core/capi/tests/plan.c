@@ -67,10 +67,19 @@ int main(void) {
     printf("FAIL: closed loop\n");
     return 1;
   }
-  scene.time += ts;
+  /* One bad track does not stop the car: for ROCMPC_HOLD_STEPS steps the obstacle is
+     planned around its last valid track, flagged; then the scene is refused naming it. */
   scene.obstacles[0].state.vs = NAN;
+  for (unsigned k = 1; k <= ROCMPC_HOLD_STEPS; ++k) {
+    scene.time += ts;
+    if (rocmpc_plan(&planner, &scene, &plan) != RocmpcError_Ok || plan.held_obstacles != 1u) {
+      printf("FAIL: bad obstacle %u step(s) after its last valid track not held (held %u)\n", k, plan.held_obstacles);
+      return 1;
+    }
+  }
+  scene.time += ts;
   if (rocmpc_plan(&planner, &scene, &plan) != RocmpcError_NonFinite || plan.error_field != 103) {
-    printf("FAIL: NaN obstacle speed not refused as field 103 (got field %u)\n", plan.error_field);
+    printf("FAIL: NaN obstacle speed past the hold not refused as field 103 (got field %u)\n", plan.error_field);
     return 1;
   }
   printf("PASS\n");

@@ -3,8 +3,8 @@
 
 use super::{Engine, Plan, PlanStats, Planner, Settings, SettingsError, Side, Sides, WarmStart};
 use crate::input::InputError;
-use crate::model::Control;
 use crate::model::Scene;
+use crate::model::{Control, Obstacle};
 use crate::real::Real;
 
 /// The best path so far: its solution, sides, box and final working sets.
@@ -57,8 +57,10 @@ impl<T: Real, const N: usize, const M: usize> EnumeratedMpc<T, N, M> {
 
 impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc<T, N, M> {
     fn plan(&mut self, scene: &Scene<'_, T>) -> Result<Plan<T, N, M>, InputError> {
+        let mut buf = [Obstacle::default(); M];
+        let (held_scene, f) = self.engine.accept(scene, &mut buf)?;
+        let scene = &held_scene;
         let e = &self.engine;
-        let f = e.frame(scene)?;
         let mut base = [Side::Clear; M];
         // `.min(M)`, `get` and clamps restate what validation guarantees so that no bounds
         // check (and no panic path) is left.

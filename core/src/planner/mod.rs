@@ -27,7 +27,7 @@ pub use crate::qp::{AxisLimits, AxisWeights};
 pub use crate::solver::{SolveStatus, SolverSettings};
 
 use crate::decision::{must_brake, overlap, time_to_collision};
-use crate::input::{check_range, validate, Field};
+use crate::input::{check_range, validate, validate_obstacle, Field};
 use crate::model::{
     cast_real, AxisState, Cast, Control, Dimensions, EgoState, Obstacle, Road, Scene, VehicleClass,
 };
@@ -261,6 +261,10 @@ pub struct Plan<T, const N: usize, const M: usize> {
     pub cost: T,
     /// Solver effort.
     pub stats: PlanStats,
+    /// For each obstacle in slice order: its fields were bad in this scene, and it was
+    /// planned around its last valid track ([`HOLD_STEPS`]). A plan with any is degraded:
+    /// the caller should log it and the perception that sent it should be looked at.
+    pub held: [bool; M],
 }
 
 /// A planner: one call per cycle.
@@ -269,7 +273,9 @@ pub trait Planner<T: Real, const N: usize, const M: usize> {
     ///
     /// # Errors
     /// An [`InputError`] naming the field when the scene is invalid; the planner's memory is
-    /// then left as it was.
+    /// then left as it was. An obstacle with a bad field whose last valid track is at most
+    /// [`HOLD_STEPS`] steps old is not an error: it is planned around that track and
+    /// flagged in [`Plan::held`].
     fn plan(&mut self, scene: &Scene<'_, T>) -> Result<Plan<T, N, M>, InputError>;
 
     /// Forget the previous plan, the sides chosen and the warm start.
@@ -350,7 +356,19 @@ struct Memory<T, const N: usize, const M: usize> {
     /// Per obstacle id: longitudinal speed last cycle and the filtered deceleration it has
     /// shown, for the tubes of braking leads.
     speeds: heapless::Vec<(u32, T, T), M>,
+    /// Per obstacle id of the last scene: its last valid track and when it was measured,
+    /// for an obstacle whose fields are bad in a later frame ([`HOLD_STEPS`]).
+    tracks: heapless::Vec<(u32, Obstacle<T>, T), M>,
+    /// Which obstacles of the last scene were replaced by their held track.
+    held: [bool; M],
 }
+
+/// Steps (of `Settings::ts`) for which an obstacle with a bad field (NaN, out of range) is
+/// replaced by its last valid track, predicted at constant velocity, instead of refusing
+/// the whole scene: one bad track must not stop the car (a refused scene is a safe stop at
+/// the braking limit). After that, or for an obstacle never seen valid, the scene is refused
+/// with the obstacle's error.
+pub const HOLD_STEPS: u32 = 2;
 
 impl<T: Real, const N: usize, const M: usize> Memory<T, N, M> {
     /// The previous plan's centre (s, d) `tau` steps after it was made (`tau >= 0`). At a
@@ -588,8 +606,91 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 solved_at: None,
                 continued: 0,
                 speeds: heapless::Vec::new(),
+                tracks: heapless::Vec::new(),
+                held: [false; M],
             },
         })
+    }
+
+    /// `scene` with each obstacle whose fields are bad replaced, in `buf`, by its last valid
+    /// track predicted at constant velocity to the scene's time, when that track is at most
+    /// [`HOLD_STEPS`] steps old; the tracks to keep and which obstacles were held. Memory is
+    /// left alone ([`Engine::accept`] keeps them once the scene is accepted). O(M^2).
+    ///
+    /// # Errors
+    /// [`InputError::TooManyObstacles`]; the obstacle's own error when it has no usable
+    /// track.
+    #[allow(clippy::type_complexity)]
+    pub fn hold(
+        &self,
+        scene: &Scene<'_, T>,
+        buf: &mut [Obstacle<T>; M],
+    ) -> Result<(usize, [bool; M], heapless::Vec<(u32, Obstacle<T>, T), M>), InputError> {
+        let n = scene.obstacles.len();
+        if n > M {
+            return Err(InputError::TooManyObstacles {
+                given: n,
+                capacity: M,
+            });
+        }
+        let max_age = self.settings.ts * T::lit(f64::from(HOLD_STEPS)) * T::lit(1.0 + 1e-6);
+        let mut held = [false; M];
+        let mut tracks = heapless::Vec::new();
+        for (i, (o, slot)) in scene.obstacles.iter().zip(buf.iter_mut()).enumerate() {
+            let index = i.min(usize::from(u8::MAX)) as u8;
+            let kept = match validate_obstacle(o, index) {
+                Ok(()) => {
+                    *slot = *o;
+                    (o.id, *o, scene.time)
+                }
+                Err(e) => {
+                    let last = self.memory.tracks.iter().find(|(id, _, _)| *id == o.id);
+                    let Some(&(id, mut track, at)) = last else {
+                        return Err(e);
+                    };
+                    let age = scene.time - at;
+                    if !(age > T::zero() && age <= max_age) {
+                        return Err(e);
+                    }
+                    track.s.p += track.s.v * age;
+                    track.d.p += track.d.v * age;
+                    *slot = track;
+                    if let Some(h) = held.get_mut(i) {
+                        *h = true;
+                    }
+                    // Aged from its measurement, not from this frame.
+                    (id, track, at)
+                }
+            };
+            // At most M obstacles, checked above: the push cannot fail.
+            let _ = tracks.push(kept);
+        }
+        Ok((n, held, tracks))
+    }
+
+    /// The scene as planned (bad tracks held in `buf`, [`Engine::hold`]) and its frame; the
+    /// tracks are kept only when the scene is accepted. O(M^2 + N M).
+    ///
+    /// # Errors
+    /// As [`Engine::hold`] and [`Engine::frame`].
+    pub fn accept<'b>(
+        &mut self,
+        scene: &Scene<'_, T>,
+        buf: &'b mut [Obstacle<T>; M],
+    ) -> Result<(Scene<'b, T>, Frame<'b, T, N, M>), InputError> {
+        let (n, held, tracks) = self.hold(scene, buf)?;
+        let buf: &'b [Obstacle<T>; M] = buf;
+        let held_scene = Scene {
+            time: scene.time,
+            ego: scene.ego,
+            road: scene.road,
+            target: scene.target,
+            obstacles: buf.get(..n).unwrap_or(&[]),
+        };
+        let f = self.frame(&held_scene)?;
+        self.memory.tracks = tracks;
+        self.memory.held = held;
+        Ok((held_scene, f))
     }
 
     pub fn reset(&mut self) {
@@ -601,6 +702,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         self.memory.solved_at = None;
         self.memory.continued = 0;
         self.memory.speeds.clear();
+        self.memory.tracks.clear();
+        self.memory.held = [false; M];
     }
 
     pub fn reset_from(&mut self, applied: Control<T>, since: T) -> Result<(), InputError> {
@@ -1240,6 +1343,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             status,
             cost,
             stats,
+            held: self.memory.held,
         }
     }
 }

@@ -5,8 +5,8 @@ use super::{
     WarmStart,
 };
 use crate::input::InputError;
-use crate::model::Control;
 use crate::model::Scene;
+use crate::model::{Control, Obstacle};
 use crate::output_box::{reachable_steps, traversable};
 use crate::qp::{AxisQp, AxisStep, QpData};
 use crate::real::Real;
@@ -371,7 +371,9 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
 
 impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, M> {
     fn plan(&mut self, scene: &Scene<'_, T>) -> Result<Plan<T, N, M>, InputError> {
-        let f = self.engine.frame(scene)?;
+        let mut buf = [Obstacle::default(); M];
+        let (held_scene, f) = self.engine.accept(scene, &mut buf)?;
+        let scene = &held_scene;
         let mut sides = self.choose_sides(&f);
         let mut stats = PlanStats::default();
         let d_ref = [f.lane_d; N];

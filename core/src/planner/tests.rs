@@ -443,7 +443,9 @@ fn invalid_scenes_get_typed_errors_and_leave_memory_alone() {
         p.plan(&scene_with(1.25, e, &good)),
         Err(InputError::EgoOffRoad)
     );
+    // A track never seen valid cannot be held: the scene is refused naming it.
     let mut bad = good;
+    bad[0].id = 8;
     bad[0].size.width = 0.0;
     assert_eq!(
         p.plan(&scene_with(1.25, ego(22.0), &bad)),
@@ -1004,4 +1006,57 @@ fn settings_cast_to_f32_carry_every_override() {
     assert_eq!(f.solver.primal_tol, f32::PRIMAL_TOL);
     assert_eq!(f.solver.verify_tol, f32::VERIFY_TOL);
     Rocmpc::<f32, N, M>::new(f).expect("valid f32 settings");
+}
+
+#[test]
+fn one_bad_track_does_not_stop_the_car() {
+    // A refused scene is a safe stop at the braking limit: one perception track with a NaN
+    // must not do that while the last valid track of it is fresh. For HOLD_STEPS steps the
+    // obstacle is planned around its last track at constant velocity and the plan says so;
+    // then the scene is refused, naming the obstacle. The other obstacle's track is used as
+    // measured throughout.
+    use crate::input::{Field, ObstacleField};
+    let mut p = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let ts = p.settings().ts;
+    let van = obstacle(60.0, 10.0, VehicleClass::Van);
+    let mut other = obstacle(-40.0, 22.0, VehicleClass::Sedan);
+    other.id = 9;
+    other.d.p = 4.5;
+    let mut e = ego(22.0);
+    let first = p.plan(&scene_with(0.0, e, &[van, other])).unwrap();
+    assert_eq!(first.held, [false; M]);
+    e = e.step(first.control, ts);
+    for k in 1..=HOLD_STEPS + 1 {
+        let t = f64::from(k) * ts;
+        let mut seen = van;
+        seen.s.p = f64::NAN;
+        let mut o = other;
+        o.s.p += 22.0 * t;
+        let result = p.plan(&scene_with(t, e, &[seen, o]));
+        if k <= HOLD_STEPS {
+            let plan = result.unwrap_or_else(|err| panic!("step {k}: {err:?}"));
+            assert_eq!(plan.status, PlanStatus::Solved, "step {k}");
+            assert!(
+                plan.held[0] && !plan.held[1],
+                "step {k}: held {:?}",
+                plan.held
+            );
+            // The van is where its last track puts it: the host still keeps clear of it.
+            assert_ne!(
+                plan.decision,
+                Decision::Cruise,
+                "step {k}: the van was forgotten"
+            );
+            e = e.step(plan.control, ts);
+        } else {
+            assert_eq!(
+                result,
+                Err(InputError::NonFinite(Field::Obstacle {
+                    index: 0,
+                    field: ObstacleField::S
+                })),
+                "step {k}: a track older than HOLD_STEPS is not held"
+            );
+        }
+    }
 }
