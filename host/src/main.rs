@@ -104,7 +104,8 @@ enum Command {
     /// Solve QPs from the shipped scenarios and perturbations with both solvers; non-zero
     /// exit when any case is outside tolerance.
     Crosscheck {
-        /// Number of cases.
+        /// Random perturbation cases, solved after every QP of every shipped scenario (those
+        /// are always solved, so `--cases 0` still checks them).
         #[arg(long, default_value_t = 2000)]
         cases: usize,
         /// Seed of the perturbations.
@@ -264,6 +265,9 @@ fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Crosscheck { cases, seed, dump } => {
+            eprintln!(
+                "crosscheck: every QP of the shipped scenarios (ROCMPC, both plants), then {cases} random cases"
+            );
             let ok = xcheck::run(cases, seed, dump.as_deref())?;
             Ok(if ok {
                 ExitCode::SUCCESS

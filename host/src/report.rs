@@ -112,8 +112,14 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} {msg}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
+    // Off a terminal the bar is hidden: a line per scenario says how far the report is.
+    let lines = !std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let total = shipped.len();
     let mut entries = Vec::new();
-    for (_, sc) in shipped {
+    for (i, (_, sc)) in shipped.into_iter().enumerate() {
+        if lines {
+            eprintln!("report: scenario {}/{total}: {}", i + 1, sc.name);
+        }
         let mut runs = Vec::new();
         for (controller, plant) in combos {
             bar.set_message(format!("{} {controller:?} {plant:?}", sc.name));

@@ -129,3 +129,25 @@ fn scenarios_lists_families_as_files_write_them() {
     }
     assert!(!families.iter().any(|f| f.contains("cutin")), "{text}");
 }
+
+#[test]
+fn report_off_a_terminal_says_how_far_it_is() {
+    // The progress bar is hidden when stderr is not a terminal (CI, a log file), and the
+    // report said nothing for its whole run.
+    let dir = std::env::temp_dir().join(format!("rocmpc-cli-report-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_rocmpc"))
+        .arg("report")
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .expect("rocmpc runs");
+    let _ = std::fs::remove_dir_all(&dir);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let n = rocmpc_host::scenario::shipped().expect("shipped").len();
+    assert!(stderr.contains("report: scenario 1/"), "{stderr}");
+    assert!(
+        stderr.contains(&format!("report: scenario {n}/{n}")),
+        "{stderr}"
+    );
+}
