@@ -352,6 +352,29 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         j
     }
 
+    /// Eq. 5's cost of an input sequence from step `st`, summed stage by stage from the
+    /// predicted states: every term is a weighted square, so nothing cancels. The same
+    /// value as [`AxisQp::cost`] (`1/2 a'Ha + f'a + c`, the solver's objective plus `c`), whose
+    /// terms cancel to the size of the cost itself and leave f32 with a few digits of a
+    /// cost that enumerated MPC ranks its combinations by. O(N).
+    pub fn stage_cost(&self, st: &AxisStep<T, N>, a: &[T; N]) -> T {
+        let w = &self.weights;
+        let ts = self.ts;
+        let half = T::lit(0.5);
+        let mut z = st.z0;
+        let mut prev = st.a_prev;
+        let mut j = T::zero();
+        for k in 0..N {
+            let u = a[k];
+            z.p += ts * z.v + half * ts * ts * u;
+            z.v += ts * u;
+            let (ep, ev, du) = (z.p - st.p_ref[k], z.v - st.v_ref[k], u - prev);
+            j += half * (w.q * ep * ep + w.q_v * ev * ev + w.r * u * u + w.s * du * du);
+            prev = u;
+        }
+        j
+    }
+
     /// KKT residuals of a solution, in the original variables, with the working set's
     /// multipliers (QP-STRUCTURE.md: every result is checkable).
     pub fn kkt(&self, qp: &QpData<T, N>, a: &[T; N], ws: &WorkingSet<T, N>) -> Kkt<T> {
@@ -483,6 +506,26 @@ mod tests {
         st
     }
 
+    fn back(st: &AxisStep<f32, N>) -> AxisStep<f64, N> {
+        let c = |a: &[f32; N]| a.map(f64::from);
+        AxisStep {
+            z0: AxisState {
+                p: f64::from(st.z0.p),
+                v: f64::from(st.z0.v),
+            },
+            a_prev: f64::from(st.a_prev),
+            p_ref: c(&st.p_ref),
+            v_ref: c(&st.v_ref),
+            p_lo: c(&st.p_lo),
+            p_hi: c(&st.p_hi),
+            a_lo: f64::from(st.a_lo),
+            a_hi: f64::from(st.a_hi),
+            v_lo: f64::from(st.v_lo),
+            v_hi: f64::from(st.v_hi),
+            first_rate: f64::from(st.first_rate),
+        }
+    }
+
     fn convert(st: &AxisStep<f64, N>) -> AxisStep<f32, N> {
         let c = |a: &[f64; N]| a.map(|x| x as f32);
         AxisStep {
@@ -501,6 +544,57 @@ mod tests {
             v_hi: st.v_hi as f32,
             first_rate: st.first_rate as f32,
         }
+    }
+
+    #[test]
+    fn the_stage_cost_is_eq_5_without_cancellation() {
+        // The same cost as 1/2 a'Ha + f'a + c in f64; in f32 closer to the f64 value than
+        // that form, whose terms cancel.
+        let qp64 = lateral_qp::<f64>();
+        let qp32 = lateral_qp::<f32>();
+        let mut rng = Rng(0x2545F4914F6CDD1D);
+        let (mut err_stage, mut err_quadratic) = (0.0f64, 0.0f64);
+        for case in 0..2000 {
+            let st = random_step(&mut rng);
+            // Half the cases at the optimum, where the cost is smallest against its terms
+            // (a lane change far from the reference: 5 m at 3 m/s), half at random inputs.
+            let mut st = st;
+            if case % 2 == 0 {
+                st.z0 = AxisState { p: 6.5, v: -3.0 };
+                st.p_lo = [-10.0; N];
+                st.p_hi = [10.0; N];
+            }
+            let data = qp64.data(&st);
+            let mut a = [0.0f64; N];
+            let sol = qp64.solve(
+                &data,
+                &mut WorkingSet::default(),
+                &SolverSettings::default(),
+            );
+            if case % 2 == 0 && sol.status == SolveStatus::Solved {
+                a = sol.x;
+            } else {
+                for x in a.iter_mut() {
+                    *x = rng.range(-2.0, 2.0);
+                }
+            }
+            let (j, q) = (qp64.stage_cost(&st, &a), qp64.cost(&data, &a));
+            assert!(j >= 0.0, "case {case}: {j}");
+            assert!(
+                (j - q).abs() <= 1e-9 * j.max(1.0),
+                "case {case}: {j} vs {q}"
+            );
+            let st32 = convert(&st);
+            let a32 = a.map(|x| x as f32);
+            // The f64 cost of exactly the f32 inputs and data, as the reference.
+            let exact = qp64.stage_cost(&back(&st32), &a32.map(f64::from));
+            let rel = |x: f32| (f64::from(x) - exact).abs() / exact.max(1.0);
+            err_stage = err_stage.max(rel(qp32.stage_cost(&st32, &a32)));
+            err_quadratic = err_quadratic.max(rel(qp32.cost(&qp32.data(&st32), &a32)));
+        }
+        std::println!("f32 relative cost error: stage sum {err_stage:.1e}, 1/2 a'Ha + f'a + c {err_quadratic:.1e}");
+        assert!(err_stage < 1e-5, "stage sum {err_stage}");
+        assert!(err_stage < err_quadratic, "{err_stage} vs {err_quadratic}");
     }
 
     #[test]

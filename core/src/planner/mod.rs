@@ -1109,6 +1109,22 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         })
     }
 
+    /// Eq. 5's cost of `sol`, solved in box `bx`, summed stage by stage
+    /// ([`AxisQp::stage_cost`]): what enumerated MPC ranks its combinations by. The cost
+    /// [`Engine::solve`] reports, the solver's objective plus the constant, cancels to the
+    /// size of the cost and leaves f32 few digits to rank by; ROCMPC, which ranks nothing,
+    /// does not pay for this. O(N).
+    pub fn ranked_cost(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        bx: &OutputBox<T, N>,
+        d_ref: &[T; N],
+        sol: &Solved<T, N>,
+    ) -> T {
+        let (lon, lat) = self.axis_steps(f, bx, d_ref);
+        self.lon.stage_cost(&lon, &sol.lon.x) + self.lat.stage_cost(&lat, &sol.lat.x)
+    }
+
     /// The per-axis problems (state, references, box, limits) for box `bx`. O(N).
     pub fn axis_steps(
         &self,
