@@ -645,21 +645,23 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 }
                 Err(e) => {
                     let last = self.memory.tracks.iter().find(|(id, _, _)| *id == o.id);
-                    let Some(&(id, mut track, at)) = last else {
+                    let Some(&(id, measured, at)) = last else {
                         return Err(e);
                     };
                     let age = scene.time - at;
                     if !(age > T::zero() && age <= max_age) {
                         return Err(e);
                     }
+                    let mut track = measured;
                     track.s.p += track.s.v * age;
                     track.d.p += track.d.v * age;
                     *slot = track;
                     if let Some(h) = held.get_mut(i) {
                         *h = true;
                     }
-                    // Aged from its measurement, not from this frame.
-                    (id, track, at)
+                    // Kept as measured and aged from its measurement, so a track held twice
+                    // is predicted once from where it was seen, not twice.
+                    (id, measured, at)
                 }
             };
             // At most M obstacles, checked above: the push cannot fail.

@@ -1022,6 +1022,28 @@ fn one_bad_track_does_not_stop_the_car() {
     let mut other = obstacle(-40.0, 22.0, VehicleClass::Sedan);
     other.id = 9;
     other.d.p = 4.5;
+    // Held, the van is where its last valid track puts it at constant velocity, however
+    // many frames it has been held for.
+    let mut engine = Engine::<f64, N, M>::new(Settings::paper()).unwrap();
+    let mut buf = [Obstacle::default(); M];
+    engine
+        .accept(&scene_with(0.0, ego(22.0), &[van]), &mut buf)
+        .unwrap();
+    for k in 1..=HOLD_STEPS {
+        let t = f64::from(k) * ts;
+        let mut seen = van;
+        seen.d.v = f64::INFINITY;
+        let mut buf = [Obstacle::default(); M];
+        let (held, _) = engine
+            .accept(&scene_with(t, ego(22.0), &[seen]), &mut buf)
+            .unwrap();
+        let expected = van.s.p + van.s.v * t;
+        assert!(
+            (held.obstacles[0].s.p - expected).abs() < 1e-9,
+            "held {k}: {:?}",
+            held.obstacles[0]
+        );
+    }
     let mut e = ego(22.0);
     let first = p.plan(&scene_with(0.0, e, &[van, other])).unwrap();
     assert_eq!(first.held, [false; M]);
