@@ -550,16 +550,9 @@ fn rocmpc_is_never_at_fault_in_recorded_traffic() {
             100.0 * share
         );
         // Braking harder than 3 m/s^2 that nothing ahead required: the acceptance asks for
-        // none, which the linear plant meets; on the bicycle this is a ratchet at the level
-        // this commit reached (1 run, 0.35 s: behind a lead stopping in US-101-5, the plan
-        // brakes at exactly 3.0 and the plant's tracking feels 3.02-3.07), so that it can
-        // only go down.
-        let (runs, seconds) = match plant {
-            PlantKind::Linear => (0, 0.0),
-            PlantKind::Bicycle => (1, 0.5),
-        };
+        // none, on both plants.
         assert!(
-            t.runs_braking_unrequired <= runs && t.hard_braking_unrequired_s <= seconds,
+            t.runs_braking_unrequired == 0 && t.hard_braking_unrequired_s == 0.0,
             "{plant:?}: unrequired hard braking in {} runs, {:.2} s",
             t.runs_braking_unrequired,
             t.hard_braking_unrequired_s

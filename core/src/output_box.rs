@@ -10,9 +10,9 @@
 //!    (section 2.4).
 //! 2. **Road.** Laterally it is clipped to the road edges, less half the host width and an
 //!    edge margin.
-//! 3. **Obstacles.** Each obstacle is predicted at constant velocity (section 2.3) and grown
-//!    by the host's half size plus a safety margin proportional to its own size (Fig. 5): its
-//!    *tube*. The obstacle is assigned one [`Side`]:
+//! 3. **Obstacles.** Each obstacle is predicted at constant velocity (section 2.3), queued
+//!    behind the vehicles ahead of it in its lane ([`queue_limit`]), and grown by the host's
+//!    half size plus a safety margin proportional to its own size (Fig. 5): its *tube*. The obstacle is assigned one [`Side`]:
 //!    - `Behind` / `Ahead` cut the longitudinal box at every step, so the host follows
 //!      (brakes) or stays in front;
 //!    - `Left` / `Right` cut the lateral box at the steps where the longitudinal box meets the
@@ -31,8 +31,8 @@
 //! # What is guaranteed, exactly
 //! A solved plan keeps the host's centre out of every constrained obstacle's hard set (the
 //! footprints touching) at the horizon's steps `1..=N`, for obstacles that move as predicted
-//! (constant velocity along the road, lateral motion ending at the next lane centre, a lead's
-//! shown braking for the rear of its hard set), and for a host that follows the plan. It
+//! (constant velocity along the road up to the vehicle queued ahead of it, lateral motion
+//! ending at the next lane centre, a lead's shown braking for the rear of its hard set), and for a host that follows the plan. It
 //! does not cover: the instants between steps (the footprints are rectangles aligned with the
 //! road, sampled every `ts`); obstacles that move otherwise; a plant that tracks the plan
 //! imperfectly (the report measures the bicycle's per-cycle error); followers
@@ -154,7 +154,8 @@ impl<T: Real, U: Real> Cast<BoxSettings<U>> for BoxSettings<T> {
 impl<T: Real, const N: usize> Tube<T, N> {
     /// Predict `o` at steps 1..=N and grow it. O(N).
     ///
-    /// Longitudinally the prediction is the paper's constant velocity (section 2.3).
+    /// Longitudinally the prediction is the paper's constant velocity (section 2.3), up to the
+    /// vehicle ahead of it in its lane (`queue`).
     /// Laterally it is constant velocity *until the centre of the next lane in the direction of
     /// motion*, where it stops: a vehicle changing lanes ends in a lane, it does not cross the
     /// road. Pure constant velocity would sweep a cut-in or cut-out across every lane within
@@ -165,11 +166,14 @@ impl<T: Real, const N: usize> Tube<T, N> {
     /// (`hard_s_lo`) assumes it goes on braking until it stops, so a host already inside the
     /// margin of a braking lead is not let onto where the lead will be.
     ///
+    /// `queue[k]` caps the centre's constant-velocity position at step `k`: a vehicle does not
+    /// drive through the one ahead of it in its lane ([`queue_limit`]).
+    ///
     /// `room_ahead` (>= 0, m) grows the tube's front: the gap a host that moves in front of
     /// the obstacle must leave it (see `Frame`'s cut-in room).
     pub fn new(
         o: &Obstacle<T>,
-        braking: T,
+        (braking, queue): (T, &[T; N]),
         room_ahead: T,
         host: &Dimensions<T>,
         set: &BoxSettings<T>,
@@ -225,6 +229,7 @@ impl<T: Real, const N: usize> Tube<T, N> {
         for k in 0..N {
             let t_k = T::lit((k + 1) as f64) * ts;
             let (s, mut d) = o.predict(t_k);
+            let s = s.min(queue[k]);
             let mut s_braking = s;
             if braking < T::zero() {
                 let tb = t_k.min(t_stop);
@@ -261,6 +266,48 @@ impl<T: Real, const N: usize> Tube<T, N> {
         }
         m
     }
+}
+
+/// The furthest the centre of `obstacles[j]` can get at each step of the horizon when it does
+/// not drive through the vehicles queued ahead of it in its lane: each of them at constant
+/// velocity (never reversing), bumper to bumper, the chain followed to its head. A lead
+/// predicted at constant velocity otherwise passes through a stopped car beyond it, and the
+/// host is asked to pass that car on a side or brakes for the lead only when it stops.
+/// Only a lane-keeping vehicle ([`LANE_KEEPING`]) queues, behind one whose footprint overlaps
+/// its own across the road now; the limit is never behind where it is now, so a vehicle that
+/// already overlaps the next (recorded tracks do) is not predicted backwards. `+inf` where
+/// nothing is ahead. O(M^2 + M N): the chain has at most `M - 1` links, each strictly ahead.
+pub fn queue_limit<T: Real, const N: usize>(obstacles: &[Obstacle<T>], j: usize, ts: T) -> [T; N] {
+    let half = T::lit(0.5);
+    let mut limit = [T::one() / T::zero(); N];
+    let Some(o) = obstacles.get(j) else {
+        return limit;
+    };
+    if o.d.v.abs() >= T::lit(LANE_KEEPING) {
+        return limit;
+    }
+    let mut last = *o;
+    let mut gap = T::zero();
+    for _ in 1..obstacles.len() {
+        let mut next: Option<&Obstacle<T>> = None;
+        for q in obstacles {
+            let in_lane = (q.d.p - last.d.p).abs() < half * (q.size.width + last.size.width);
+            if q.s.p > last.s.p && in_lane && next.is_none_or(|n| q.s.p < n.s.p) {
+                next = Some(q);
+            }
+        }
+        let Some(q) = next else { break };
+        gap += half * (q.size.length + last.size.length);
+        for (k, l) in limit.iter_mut().enumerate() {
+            let t = T::lit((k + 1) as f64) * ts;
+            *l = l.min(q.s.p + q.s.v.max(T::zero()) * t - gap);
+        }
+        last = *q;
+    }
+    for l in &mut limit {
+        *l = l.max(o.s.p);
+    }
+    limit
 }
 
 /// Intersect the nominal interval `[lo, hi]` with the cuts `[cut_lo, cut_hi]` and push it
@@ -450,5 +497,46 @@ mod tests {
             z = z.step(a, 0.25);
             assert!(lo[k] <= z.p + 1e-12 && z.p <= hi[k] + 1e-12, "step {k}");
         }
+    }
+
+    #[test]
+    fn a_vehicle_queues_behind_the_chain_ahead_of_it_in_its_lane() {
+        let car = |s: f64, v: f64, d: f64, length: f64| Obstacle {
+            id: 0,
+            size: Dimensions { length, width: 2.0 },
+            s: AxisState { p: s, v },
+            d: AxisState { p: d, v: 0.0 },
+        };
+        // 0 follows 1 (4 m long, 1 m/s) which follows 2 (standing, 6 m long, 0.5 m to the
+        // side: the footprints still overlap). 3 is in the next lane.
+        let cars = [
+            car(0.0, 10.0, 1.75, 4.0),
+            car(20.0, 1.0, 1.75, 4.0),
+            car(30.0, 0.0, 2.25, 6.0),
+            car(5.0, 0.0, 5.25, 4.0),
+        ];
+        let ts = 0.5;
+        let l: [f64; 4] = queue_limit(&cars, 0, ts);
+        // Behind 1 at its constant velocity, bumper to bumper (4 m): 20 + t - 4; behind 2
+        // (standing) through 1: 30 - 5 - 4 = 21.
+        assert_eq!(l, [16.5, 17.0, 17.5, 18.0]);
+        let l: [f64; 4] = queue_limit(&cars, 1, ts);
+        assert_eq!(l, [25.0; 4]);
+        // Nothing ahead in its lane, or not lane keeping: unlimited.
+        assert!(queue_limit::<f64, 4>(&cars, 2, ts)
+            .iter()
+            .all(|x| x.is_infinite()));
+        assert!(queue_limit::<f64, 4>(&cars, 3, ts)
+            .iter()
+            .all(|x| x.is_infinite()));
+        let mut changing = cars;
+        changing[0].d.v = -0.6;
+        assert!(queue_limit::<f64, 4>(&changing, 0, ts)
+            .iter()
+            .all(|x| x.is_infinite()));
+        // Already overlapping the one ahead (recorded tracks do): held where it is, never
+        // predicted backwards.
+        let close = [car(0.0, 10.0, 1.75, 4.0), car(3.0, 0.0, 1.75, 4.0)];
+        assert_eq!(queue_limit::<f64, 2>(&close, 0, ts), [0.0; 2]);
     }
 }

@@ -31,7 +31,7 @@ use crate::input::{check_range, validate, validate_obstacle, Field};
 use crate::model::{
     cast_real, AxisState, Cast, Control, Dimensions, EgoState, Obstacle, Road, Scene, VehicleClass,
 };
-use crate::output_box::{push, reach, relax, Tube};
+use crate::output_box::{push, queue_limit, reach, relax, Tube};
 use crate::qp::{AxisQp, AxisStep};
 use crate::real::Real;
 use crate::solver::{Solution, WorkingSet};
@@ -831,9 +831,13 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 o.s.v.max(T::zero()) * set.cut_in_headway
                     + closing * closing / (T::lit(2.0) * set.comfortable_braking)
             };
+            let mut queue = queue_limit::<T, N>(scene.obstacles, j, ts);
+            for q in &mut queue {
+                *q -= s0;
+            }
             let tube = Tube::new(
                 &rel,
-                predicted,
+                (predicted, &queue),
                 room,
                 &set.host,
                 &set.output_box,

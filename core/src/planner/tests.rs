@@ -1082,3 +1082,87 @@ fn one_bad_track_does_not_stop_the_car() {
         }
     }
 }
+
+/// USA_US101-5_1_T-1 at t = 4.75 s, the ego in place of car 527 (5.64 x 2.41 m) at
+/// s 102.89, v_s 4.21, d 15.70, v_d 0.03, wanting lane 4 at 9.08 m/s; five lanes 3.498 m wide,
+/// curvature 7.1e-4: the cars it saw (id, length, width, s, v_s, d, v_d).
+const US101_5_AT_4_75: [(u32, [f64; 6]); 8] = [
+    (456, [4.4196, 1.6459, 101.8669, 9.3628, 12.4310, -0.0061]),
+    (447, [4.2672, 1.4935, 102.0305, 10.3488, 8.2785, -0.0575]),
+    (523, [4.8768, 2.5603, 112.6255, 2.9370, 15.7943, -0.0953]),
+    (450, [4.2672, 1.6459, 113.0287, 8.9167, 11.7853, 0.0435]),
+    (445, [4.7244, 1.6459, 117.4548, 9.1639, 5.0514, -0.1019]),
+    (449, [14.6304, 2.5908, 88.9191, 12.1279, 1.8974, -0.6358]),
+    (507, [5.1816, 2.4079, 123.2825, 0.0, 16.2977, 0.0]),
+    (462, [4.4196, 1.6459, 83.3168, 9.8017, 5.4915, 0.2130]),
+];
+
+#[test]
+fn a_lead_closing_on_a_standing_car_is_followed_as_a_queue() {
+    // Recorded stop-and-go (US-101-5, car 527). The lead (523, 2.9 m/s) is 4.5 m ahead; 5.6 m
+    // beyond it car 507 stands in the same lane, 0.5 m towards the left. The next lane flows
+    // at 9 m/s. A careful driver sees a queue: the lead will stop behind the standing car, and
+    // the host brakes for the pair, keeping its lane. Predicted at constant velocity the lead
+    // drove through 507, whose tube then met the box beyond the lead: the host was told to
+    // pass 507 on its right (a_d -0.32 m/s^2 at 4 m/s), the next cycle's QP was infeasible
+    // and the comfortable braking came late (-3.07 m/s^2 on the bicycle plant).
+    let mut settings = Settings::paper();
+    settings.host = Dimensions {
+        length: 5.6388,
+        width: 2.4079,
+    };
+    let mut p = Rocmpc::<f64, N, 8>::new(settings).unwrap();
+    let obstacles: heapless::Vec<Obstacle<f64>, 8> = US101_5_AT_4_75
+        .iter()
+        .map(|&(id, [length, width, s, vs, d, vd])| Obstacle {
+            id,
+            size: Dimensions { length, width },
+            s: AxisState { p: s, v: vs },
+            d: AxisState { p: d, v: vd },
+        })
+        .collect();
+    let scene = Scene {
+        time: 4.75,
+        ego: EgoState {
+            s: AxisState {
+                p: 102.8931,
+                v: 4.2085,
+            },
+            d: AxisState {
+                p: 15.6959,
+                v: 0.0309,
+            },
+        },
+        road: Road {
+            lanes: 5,
+            lane_width: 3.4979,
+            curvature: 7.0787e-4,
+        },
+        target: Target {
+            lane: 4,
+            speed: 9.0772,
+        },
+        obstacles: &obstacles,
+    };
+    let plan = p.plan(&scene).unwrap();
+    assert_eq!(plan.status, PlanStatus::Solved);
+    assert_eq!(side_of(&plan, 523), Some(Side::Behind), "{:?}", plan.sides);
+    assert!(
+        matches!(side_of(&plan, 507), Some(Side::Clear | Side::Behind)),
+        "asked to get by the standing car beyond the lead: {:?}",
+        plan.sides
+    );
+    assert!(
+        plan.control.a_d.abs() < 0.1,
+        "steered at {} m/s^2 in a queue",
+        plan.control.a_d
+    );
+    // Stopping 2.4 m (its margin) behind where the lead will stand, 5.6 m behind 507's rear,
+    // asks for about 2 m/s^2 now: within comfort.
+    let comfortable = p.settings().comfortable_braking;
+    assert!(
+        plan.control.a_s < -1.0 && plan.control.a_s > -comfortable,
+        "a_s {}",
+        plan.control.a_s
+    );
+}
