@@ -139,6 +139,22 @@ pub fn validate<T: Real>(
     host: &Dimensions<T>,
     capacity: usize,
 ) -> Result<(), InputError> {
+    validate_scene(scene, host, capacity)?;
+    for (i, o) in scene.obstacles.iter().enumerate() {
+        validate_obstacle(o, i as u8)?;
+        check_clear_of_host(scene, host, o, i as u8)?;
+    }
+    Ok(())
+}
+
+/// Everything [`validate`] checks but the obstacles' own fields and placement: time, ego,
+/// road, target and the obstacle count. A scene failing these is refused whatever its
+/// obstacles (one bad track is held; a bad ego state or road is not).
+pub(crate) fn validate_scene<T: Real>(
+    scene: &Scene<'_, T>,
+    host: &Dimensions<T>,
+    capacity: usize,
+) -> Result<(), InputError> {
     check_range(scene.time, -1e9, 1e9, Field::Time)?;
     check_range(scene.ego.s.p, -MAX_POSITION, MAX_POSITION, Field::EgoS)?;
     // A stopped car's measured speed jitters about zero; only clear reversing is refused.
@@ -167,12 +183,6 @@ pub fn validate<T: Real>(
             capacity,
         });
     }
-    for (i, o) in scene.obstacles.iter().enumerate() {
-        validate_obstacle(o, i as u8)?;
-        if overlaps(scene, host, o) {
-            return Err(InputError::ObstacleOverlapsHost { index: i as u8 });
-        }
-    }
     Ok(())
 }
 
@@ -188,9 +198,19 @@ pub(crate) fn validate_obstacle<T: Real>(o: &Obstacle<T>, index: u8) -> Result<(
     check_range(o.d.v, -20.0, 20.0, f(ObstacleField::Vd))
 }
 
-fn overlaps<T: Real>(scene: &Scene<'_, T>, host: &Dimensions<T>, o: &Obstacle<T>) -> bool {
+/// [`InputError::ObstacleOverlapsHost`] when obstacle `index`, `o`, overlaps the host's
+/// footprint now.
+pub(crate) fn check_clear_of_host<T: Real>(
+    scene: &Scene<'_, T>,
+    host: &Dimensions<T>,
+    o: &Obstacle<T>,
+    index: u8,
+) -> Result<(), InputError> {
     let half = T::lit(0.5);
     let ds = (o.s.p - scene.ego.s.p).abs();
     let dd = (o.d.p - scene.ego.d.p).abs();
-    ds < half * (o.size.length + host.length) && dd < half * (o.size.width + host.width)
+    if ds < half * (o.size.length + host.length) && dd < half * (o.size.width + host.width) {
+        return Err(InputError::ObstacleOverlapsHost { index });
+    }
+    Ok(())
 }

@@ -27,7 +27,9 @@ pub use crate::qp::{AxisLimits, AxisWeights};
 pub use crate::solver::{SolveStatus, SolverSettings};
 
 use crate::decision::{must_brake, overlap, time_to_collision};
-use crate::input::{check_range, validate, validate_obstacle, Field};
+use crate::input::{
+    check_clear_of_host, check_range, validate, validate_obstacle, validate_scene, Field,
+};
 use crate::model::{
     cast_real, AxisState, Cast, Control, Dimensions, EgoState, Obstacle, Road, Scene, VehicleClass,
 };
@@ -671,7 +673,11 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 
     /// The scene as planned (bad tracks held in `buf`, [`Engine::hold`]) and its frame; the
-    /// tracks are kept only when the scene is accepted. O(M^2 + N M).
+    /// tracks are kept only when the scene is accepted. Each field is checked once: the ego,
+    /// road and target first (their errors come first: a bad one refuses the scene whatever
+    /// the obstacles), each obstacle's fields while holding, then where the obstacles are
+    /// (a held track, predicted on, must still be in range and clear of the host).
+    /// O(M^2 + N M).
     ///
     /// # Errors
     /// As [`Engine::hold`] and [`Engine::frame`].
@@ -680,6 +686,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         scene: &Scene<'_, T>,
         buf: &'b mut [Obstacle<T>; M],
     ) -> Result<(Scene<'b, T>, Frame<'b, T, N, M>), InputError> {
+        let host = self.settings.host;
+        validate_scene(scene, &host, M)?;
         let (n, held, tracks) = self.hold(scene, buf)?;
         let buf: &'b [Obstacle<T>; M] = buf;
         let held_scene = Scene {
@@ -689,7 +697,14 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             target: scene.target,
             obstacles: buf.get(..n).unwrap_or(&[]),
         };
-        let f = self.frame(&held_scene)?;
+        for (i, (o, h)) in held_scene.obstacles.iter().zip(&held).enumerate() {
+            let index = i.min(usize::from(u8::MAX)) as u8;
+            if *h {
+                validate_obstacle(o, index)?;
+            }
+            check_clear_of_host(&held_scene, &host, o, index)?;
+        }
+        let f = self.frame_of_valid(&held_scene)?;
         self.memory.tracks = tracks;
         self.memory.held = held;
         Ok((held_scene, f))
@@ -746,9 +761,17 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 
     /// Validate the scene and prepare the cycle's frame. O(M N).
+    ///
+    /// # Errors
+    /// The scene's first [`InputError`] ([`validate`]), or `TimeNotIncreasing`.
     pub fn frame<'a>(&self, scene: &Scene<'a, T>) -> Result<Frame<'a, T, N, M>, InputError> {
+        validate(scene, &self.settings.host, M)?;
+        self.frame_of_valid(scene)
+    }
+
+    /// The frame of a scene whose fields were validated. O(M^2 + M N).
+    fn frame_of_valid<'a>(&self, scene: &Scene<'a, T>) -> Result<Frame<'a, T, N, M>, InputError> {
         let set = &self.settings;
-        validate(scene, &set.host, M)?;
         if let Some(t) = self.memory.time {
             if scene.time <= t {
                 return Err(InputError::TimeNotIncreasing);

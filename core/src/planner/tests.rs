@@ -1166,3 +1166,42 @@ fn a_lead_closing_on_a_standing_car_is_followed_as_a_queue() {
         plan.control.a_s
     );
 }
+
+#[test]
+fn a_bad_ego_state_is_named_before_a_bad_track() {
+    // A bad ego state refuses the scene whatever the obstacles, and the error says so: it is
+    // the host's estimate that the integrator must look at, not a track that would be held.
+    use crate::input::{Field, ObstacleField};
+    let mut p = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let van = obstacle(60.0, 10.0, VehicleClass::Van);
+    p.plan(&scene_with(0.0, ego(22.0), &[van])).unwrap();
+    let mut bad_track = van;
+    bad_track.s.v = f64::NAN;
+    let mut bad_ego = ego(22.0);
+    bad_ego.d.v = f64::NAN;
+    let ts = p.settings().ts;
+    let mut stranger = bad_track;
+    stranger.id = 99;
+    for obstacles in [[bad_track], [stranger]] {
+        assert_eq!(
+            p.plan(&scene_with(ts, bad_ego, &obstacles)),
+            Err(InputError::NonFinite(Field::EgoVd))
+        );
+    }
+    // A track never seen valid is refused naming it, once the ego and road checks pass.
+    assert_eq!(
+        p.plan(&scene_with(ts, ego(22.0), &[stranger])),
+        Err(InputError::NonFinite(Field::Obstacle {
+            index: 0,
+            field: ObstacleField::Vs
+        }))
+    );
+    // A held track is checked where it is predicted to be: one that would now overlap the
+    // host is refused as such, not planned around.
+    let mut host_there = ego(22.0);
+    host_there.s.p = van.s.p + van.s.v * ts;
+    assert_eq!(
+        p.plan(&scene_with(ts, host_there, &[bad_track])),
+        Err(InputError::ObstacleOverlapsHost { index: 0 })
+    );
+}
