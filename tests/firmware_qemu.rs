@@ -3,8 +3,9 @@
 //! prints is compared with the host's f32 planner on the same closed loop. Both compute in
 //! IEEE single precision with the same operations in the same order (Rust does not fuse
 //! multiply-adds on its own), so the controls must be bit-identical. Also bounds the
-//! planner state and the stack of one planning call. Skips, saying why, when QEMU or the
-//! target is missing (`.ci/run` installs both).
+//! planner state and the stack of one planning call. Fails, saying what to install, when
+//! QEMU or the target is missing (the README's test command, `bash tests/run`, installs both):
+//! a test that cannot run does not pass.
 
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
@@ -39,8 +40,7 @@ fn missing() -> Option<String> {
 #[test]
 fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
     if let Some(why) = missing() {
-        println!("SKIPPED firmware_on_qemu: {why}");
-        return;
+        panic!("firmware_on_qemu cannot run: {why}");
     }
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/firmware");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
