@@ -111,7 +111,7 @@ fn each_scene<T: Real>(sc: &Scenario, steps: &[Step], mut visit: impl FnMut(usiz
         let obstacles: Vec<Obstacle<T>> =
             obs.iter().map(|o| obstacle_from_record(o).cast()).collect();
         let scene = Scene {
-            time: T::lit(*t),
+            time_ns: rocmpc_core::nanoseconds(*t),
             ego: ego.cast(),
             road,
             target,

@@ -14,8 +14,8 @@
 use plotters::prelude::*;
 use rocmpc_core::planner::Problems;
 use rocmpc_core::{
-    AxisState, Cast, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene,
-    Settings, Target,
+    nanoseconds, AxisState, Cast, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Road,
+    Rocmpc, Scene, Settings, Target,
 };
 use rocmpc_host::crosscheck::{self, DenseQp, Deviation};
 use rocmpc_host::scenario::{self, Family, Scenario, CAPACITY};
@@ -40,7 +40,7 @@ struct Recorded {
 }
 
 /// One step's planner input, in scalar `T`.
-type Input<T> = (T, EgoState<T>, Vec<Obstacle<T>>, Road<T>, Target<T>);
+type Input<T> = (u64, EgoState<T>, Vec<Obstacle<T>>, Road<T>, Target<T>);
 /// Scaling row: horizon, obstacles, (ROCMPC p50, p99, MPC p50, p99).
 type ScalingRow = (usize, usize, (f64, f64, f64, f64));
 
@@ -112,9 +112,9 @@ where
     for (si, r) in rec.iter().enumerate() {
         let mut planner = make(&r.sc);
         for step in 0..r.scenes.len() {
-            let (time, ego, obstacles, road, target) = convert(r, step);
+            let (time_ns, ego, obstacles, road, target) = convert(r, step);
             let scene = Scene {
-                time,
+                time_ns,
                 ego,
                 road,
                 target,
@@ -155,13 +155,13 @@ where
 
 fn conv64(r: &Recorded, k: usize) -> Input<f64> {
     let (t, e, o) = &r.scenes[k];
-    (*t, *e, o.clone(), r.road, r.target)
+    (nanoseconds(*t), *e, o.clone(), r.road, r.target)
 }
 
 fn conv32(r: &Recorded, k: usize) -> Input<f32> {
     let (t, e, o) = &r.scenes[k];
     (
-        *t as f32,
+        nanoseconds(*t),
         e.cast(),
         o.iter().map(Cast::cast).collect(),
         r.road.cast(),
@@ -288,9 +288,9 @@ fn replay_qps(rec: &[Recorded], quick: bool, mut visit: impl FnMut(&QpStep<'_>))
     for (si, r) in rec.iter().enumerate() {
         let mut planner = Rocmpc::<f64, N, CAPACITY>::new(sim::settings(&r.sc)).unwrap();
         for step in 0..r.scenes.len() {
-            let (time, ego, obstacles, road, target) = conv64(r, step);
+            let (time_ns, ego, obstacles, road, target) = conv64(r, step);
             let scene = Scene {
-                time,
+                time_ns,
                 ego,
                 road,
                 target,
@@ -601,7 +601,7 @@ fn scaling_run<const H: usize, P: Planner<f64, H, 8>>(
     let mut out = Vec::with_capacity(steps);
     for step in 0..steps {
         let scene = Scene {
-            time: step as f64 * ts,
+            time_ns: nanoseconds(step as f64 * ts),
             ego,
             road,
             target,

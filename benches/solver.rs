@@ -33,7 +33,7 @@ fn benches(c: &mut Criterion) {
         for (t, ego, obs) in &run.scenes[..k] {
             planner
                 .plan(&rocmpc_core::Scene {
-                    time: *t,
+                    time_ns: rocmpc_core::nanoseconds(*t),
                     ego: *ego,
                     road,
                     target,
@@ -47,7 +47,7 @@ fn benches(c: &mut Criterion) {
                 || planner.clone(),
                 |mut p| {
                     p.plan(&rocmpc_core::Scene {
-                        time: t,
+                        time_ns: rocmpc_core::nanoseconds(t),
                         ego,
                         road,
                         target,
@@ -62,7 +62,7 @@ fn benches(c: &mut Criterion) {
         if sc.family == scenario::Family::Stationary {
             let pr = planner
                 .problems(&rocmpc_core::Scene {
-                    time: t,
+                    time_ns: rocmpc_core::nanoseconds(t),
                     ego,
                     road,
                     target,

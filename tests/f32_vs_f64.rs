@@ -8,7 +8,9 @@
 
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
-use rocmpc_core::{AxisState, Cast, EgoState, PlanStatus, Planner, Road, Rocmpc, Scene, Target};
+use rocmpc_core::{
+    nanoseconds, AxisState, Cast, EgoState, PlanStatus, Planner, Road, Rocmpc, Scene, Target,
+};
 use rocmpc_host::scenario::{self, CAPACITY};
 use rocmpc_host::sim;
 
@@ -47,7 +49,7 @@ fn f32_verdicts_and_plans_match_f64_on_every_shipped_scenario() {
                 .collect();
             let obs32: Vec<_> = obs.iter().map(Cast::cast).collect();
             let scene = Scene {
-                time: t,
+                time_ns: nanoseconds(t),
                 ego,
                 road,
                 target: Target {
@@ -61,7 +63,7 @@ fn f32_verdicts_and_plans_match_f64_on_every_shipped_scenario() {
             let ego32: EgoState<f32> = ego.cast();
             let plan32 = p32
                 .plan(&Scene {
-                    time: t as f32,
+                    time_ns: nanoseconds(t),
                     ego: ego32,
                     road: road32,
                     target: Target {
@@ -158,7 +160,7 @@ fn f32_drives_every_shipped_scenario_as_f64_does_closed_loop() {
             let obs32: Vec<_> = obs.iter().map(Cast::cast).collect();
             let plan64 = p64
                 .plan(&Scene {
-                    time: t,
+                    time_ns: nanoseconds(t),
                     ego: a,
                     road,
                     target,
@@ -167,7 +169,7 @@ fn f32_drives_every_shipped_scenario_as_f64_does_closed_loop() {
                 .expect("valid");
             let plan32 = p32
                 .plan(&Scene {
-                    time: t as f32,
+                    time_ns: nanoseconds(t),
                     ego: b.cast(),
                     road: road.cast(),
                     target: target.cast(),

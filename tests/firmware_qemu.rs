@@ -124,7 +124,7 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
         let f: Vec<&str> = line.split_whitespace().collect();
         let plan = planner
             .plan(&Scene {
-                time: step as f32 * settings.ts,
+                time_ns: step as u64 * 250_000_000,
                 ego,
                 road,
                 target,

@@ -7,8 +7,8 @@
 use proptest::prelude::*;
 use rocmpc_core::planner::{Decision, FallbackReason, Side};
 use rocmpc_core::{
-    AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Plan, PlanStatus, Planner, Road,
-    Rocmpc, Scene, Settings, Target, VehicleClass,
+    nanoseconds, AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Plan, PlanStatus,
+    Planner, Road, Rocmpc, Scene, Settings, Target, VehicleClass,
 };
 use rocmpc_host::traffic;
 
@@ -102,7 +102,7 @@ fn both(scene: &Scene<'_, f64>) -> [Plan<f64, N, M>; 2] {
 
 fn scene<'a>(e: EgoState<f64>, lanes: u8, obstacles: &'a [Obstacle<f64>]) -> Scene<'a, f64> {
     Scene {
-        time: 0.0,
+        time_ns: 0,
         ego: e,
         road: road(lanes),
         target: Target {
@@ -287,7 +287,7 @@ proptest! {
         let mut t = 0.0;
         for dt in dts {
             t += dt;
-            let sc = Scene { time: t, ego: ego(0.0, v, d), road: r, target: Target { lane: 0, speed: 25.0 }, obstacles: &obstacles };
+            let sc = Scene { time_ns: nanoseconds(t), ego: ego(0.0, v, d), road: r, target: Target { lane: 0, speed: 25.0 }, obstacles: &obstacles };
             for plan in [planners.0.plan(&sc), planners.1.plan(&sc)].into_iter().flatten() {
                 check_plan(&plan, &Settings::paper(), &r, v);
             }
@@ -406,7 +406,7 @@ fn randomized_closed_loop_traffic() {
                     })
                     .collect();
                 let sc = Scene {
-                    time: t,
+                    time_ns: nanoseconds(t),
                     ego: e,
                     road: r,
                     target: Target { lane, speed },

@@ -27,8 +27,6 @@ pub enum ObstacleField {
 /// The input field an error is about.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Field {
-    /// `Scene::time`.
-    Time,
     /// `Scene::ego.s.p`.
     EgoS,
     /// `Scene::ego.s.v`.
@@ -51,8 +49,6 @@ pub enum Field {
     AppliedAs,
     /// `applied.a_d` of [`Planner::reset_from`](crate::planner::Planner::reset_from).
     AppliedAd,
-    /// `since` of [`Planner::reset_from`](crate::planner::Planner::reset_from).
-    AppliedSince,
     /// A field of `Scene::obstacles[index]`.
     Obstacle {
         /// Position in the slice.
@@ -147,15 +143,14 @@ pub fn validate<T: Real>(
     Ok(())
 }
 
-/// Everything [`validate`] checks but the obstacles' own fields and placement: time, ego,
-/// road, target and the obstacle count. A scene failing these is refused whatever its
+/// Everything [`validate`] checks but the obstacles' own fields and placement: ego, road,
+/// target and the obstacle count. A scene failing these is refused whatever its
 /// obstacles (one bad track is held; a bad ego state or road is not).
 pub(crate) fn validate_scene<T: Real>(
     scene: &Scene<'_, T>,
     host: &Dimensions<T>,
     capacity: usize,
 ) -> Result<(), InputError> {
-    check_range(scene.time, -1e9, 1e9, Field::Time)?;
     check_range(scene.ego.s.p, -MAX_POSITION, MAX_POSITION, Field::EgoS)?;
     // A stopped car's measured speed jitters about zero; only clear reversing is refused.
     check_range(scene.ego.s.v, -1.0, MAX_SPEED, Field::EgoVs)?;

@@ -154,8 +154,10 @@ pub struct Target<T> {
 /// Everything one planning cycle sees.
 #[derive(Clone, Copy, Debug)]
 pub struct Scene<'a, T> {
-    /// Monotonic time of the measurement, s. Must increase from call to call.
-    pub time: T,
+    /// Monotonic time of the measurement, ns (any epoch: uptime, say). Must increase from call
+    /// to call. An integer so that it keeps its resolution however long the clock has run
+    /// (584 years); the planner computes only differences of it in `T`.
+    pub time_ns: u64,
     /// Host state.
     pub ego: EgoState<T>,
     /// Road geometry.
@@ -164,6 +166,13 @@ pub struct Scene<'a, T> {
     pub target: Target<T>,
     /// Obstacles present, at most the planner's capacity `M`.
     pub obstacles: &'a [Obstacle<T>],
+}
+
+/// `seconds` as nanoseconds of [`Scene::time_ns`], rounded to nearest, for a caller whose
+/// clock counts seconds (a simulation, a log). Saturates: negative and NaN give 0. Not for
+/// the planning path of f32 firmware (it computes in `f64`).
+pub fn nanoseconds(seconds: f64) -> u64 {
+    libm::round(seconds * 1e9) as u64
 }
 
 /// Conversion between scalars: perception often runs in f64, an ECU's planner in f32.

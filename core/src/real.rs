@@ -16,6 +16,9 @@ pub trait Real: RealField + Copy + Default {
     const VERIFY_TOL: Self;
     /// Convert a literal or a setting given in `f64`.
     fn lit(x: f64) -> Self;
+    /// Convert an integer (one conversion instruction on an FPU; no double precision on
+    /// the way, so f32 firmware calls no software `f64` helper).
+    fn from_int(x: u32) -> Self;
     /// Widen to `f64` (for reporting and cross-checks).
     fn to_f64(self) -> f64;
     /// True when neither NaN nor infinite.
@@ -31,6 +34,10 @@ impl Real for f64 {
     #[inline(always)]
     fn lit(x: f64) -> Self {
         x
+    }
+    #[inline(always)]
+    fn from_int(x: u32) -> Self {
+        f64::from(x)
     }
     #[inline(always)]
     fn to_f64(self) -> f64 {
@@ -55,6 +62,10 @@ impl Real for f32 {
         x as f32
     }
     #[inline(always)]
+    fn from_int(x: u32) -> Self {
+        x as f32
+    }
+    #[inline(always)]
     fn to_f64(self) -> f64 {
         self as f64
     }
@@ -66,6 +77,18 @@ impl Real for f32 {
     fn nan(self) -> bool {
         self.is_nan()
     }
+}
+
+/// Seconds from `earlier` to `later` (nanoseconds of [`Scene::time_ns`](crate::Scene)'s
+/// clock), or `None` when `later` is not after `earlier` or more than `u32::MAX` ns (4.29 s)
+/// later: for the planner's memory that is long ago. Integer time keeps its resolution
+/// however long the clock has run; only the difference, which is small, becomes `T` (an
+/// f32 time of day lost a 25 ms step to rounding after 11 days).
+#[inline]
+pub fn seconds_between<T: Real>(later: u64, earlier: u64) -> Option<T> {
+    let ns = later.checked_sub(earlier).filter(|&d| d > 0)?;
+    let ns = u32::try_from(ns).ok()?;
+    Some(T::from_int(ns) * T::lit(1e-9))
 }
 
 /// Dot product of two fixed-size vectors; the inner kernel of every solver iteration.

@@ -9,7 +9,7 @@ use crate::geometry::{clearance, Footprint, Frame};
 use crate::plant::{Bicycle, Linear, PlantKind, PlantOutput, Reference};
 use crate::scenario::{Behaviour, Scenario, CAPACITY};
 use rocmpc_core::planner::{Decision, OutputBox, PlanStatus, Planner, Settings};
-use rocmpc_core::{AxisState, Cast, EgoState, Obstacle, Road, Scene, Target};
+use rocmpc_core::{nanoseconds, AxisState, Cast, EgoState, Obstacle, Road, Scene, Target};
 use rocmpc_core::{EnumeratedMpc, Rocmpc};
 use serde::Serialize;
 use std::time::Instant;
@@ -450,7 +450,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         obstacles.clear();
         obstacles.extend((0..sc.obstacles.len()).map(|i| obstacle_at(sc, i, t)));
         let scene = Scene {
-            time: t,
+            time_ns: nanoseconds(t),
             ego: now.ego,
             road,
             target,

@@ -34,7 +34,8 @@ use crate::scenario::CAPACITY;
 use crate::sim::{Controller, Percentiles, DT, RECORD_EVERY};
 use rocmpc_core::planner::{PlanStatus, Planner, Settings};
 use rocmpc_core::{
-    AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Road, Rocmpc, Scene, Target,
+    nanoseconds, AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Road, Rocmpc, Scene,
+    Target,
 };
 use serde::Serialize;
 use std::path::Path;
@@ -474,7 +475,7 @@ pub fn replay(trace: &Trace, controller: Controller) -> Result<Vec<Replayed>, Tr
     for r in &trace.scenes {
         let obstacles: Vec<Obstacle<f64>> = r.obstacles.iter().map(obstacle_from_record).collect();
         let scene = Scene {
-            time: r.time,
+            time_ns: nanoseconds(r.time),
             ego: EgoState {
                 s: AxisState {
                     p: r.ego[0],
@@ -672,7 +673,7 @@ pub fn run(
         let obstacles = visible(rec, car, &now.ego, t);
         let road = rec.road_at(now.ego.s.p);
         let scene = Scene {
-            time: t,
+            time_ns: nanoseconds(t),
             ego: now.ego,
             road,
             target,

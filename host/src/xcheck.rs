@@ -137,7 +137,7 @@ pub fn perturbed(cases: usize, seed: u64) -> Result<Vec<Case>, Box<dyn std::erro
             })
             .collect();
         let scene = Scene {
-            time: 0.0,
+            time_ns: 0,
             ego,
             road,
             target: Target {

@@ -117,7 +117,7 @@ pub fn scene<'a>(
         };
     }
     Ok(Scene {
-        time: f.timestamp_ns as f64 * 1e-9,
+        time_ns: f.timestamp_ns,
         ego: EgoState {
             s: AxisState {
                 p: f.ego_s.p,
@@ -349,7 +349,7 @@ mod tests {
         let mut buf = [Obstacle::default(); FRAME_OBSTACLES];
         let f = frame();
         let sc = scene(&f, &mut buf).expect("valid");
-        assert_eq!(sc.time, 2.5);
+        assert_eq!(sc.time_ns, 2_500_000_000);
         assert_eq!(sc.obstacles.len(), 1);
         assert_eq!(sc.obstacles[0].id, 3);
         assert_eq!(sc.road.lanes, 2);

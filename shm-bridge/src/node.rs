@@ -234,7 +234,7 @@ impl PlannerNode {
                     self.health.safe_stops += 1;
                     // In force from this frame's time. The core made it, so it is in range;
                     // were it not, the planner would start from zero, which is safe too.
-                    let _ = self.planner.reset_from(plan.control, sc.time);
+                    let _ = self.planner.reset_from(plan.control, sc.time_ns);
                     self.fresh = true;
                 }
             }
@@ -315,7 +315,7 @@ impl PlannerNode {
         // the jerk of the time since, not of a whole step. The stop is the core's and `now`
         // is the node's monotonic clock, both in range; were they not, the planner would
         // start from zero, which is safe too.
-        let _ = self.planner.reset_from(inputs[0], now as f64 * 1e-9);
+        let _ = self.planner.reset_from(inputs[0], now);
         self.fresh = true;
         self.health.safe_stops += 1;
         self.health.published += 1;

@@ -27,13 +27,13 @@
 #if defined(ROCMPC_POINTER_64)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 25384
+#define ROCMPC_PLANNER_BYTES 25440
 #endif
 
 #if defined(ROCMPC_POINTER_32)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 25352
+#define ROCMPC_PLANNER_BYTES 25416
 #endif
 
 // Result codes. Zero is success.
@@ -92,8 +92,10 @@ typedef struct RocmpcObstacle {
 
 // One cycle's input.
 typedef struct RocmpcScene {
-  // Monotonic time, s.
-  float time;
+  // Monotonic time, ns (any epoch: uptime, say). Must increase from call to call. An
+  // integer, so that it keeps its resolution however long the ECU runs: an f32 time in
+  // seconds lost a 25 ms frame to rounding after 11 days of uptime.
+  uint64_t time_ns;
   // Host state.
   struct RocmpcState ego;
   // Lanes, counted from the right edge.
@@ -126,8 +128,11 @@ typedef struct RocmpcPlan {
   uint8_t fallback_reason;
   // 0 cruise, 1 steer, 2 brake.
   uint8_t decision;
-  // On an error: the field (see `rocmpc_core::input::Field`, numbered in declaration
-  // order; obstacle fields 100 + 10 * index + quantity) or obstacle index.
+  // On an error: the field (2 ego s, 3 ego v_s, 4 ego d, 5 ego v_d, 6 lanes, 7 lane
+  // width, 8 curvature, 9 target lane, 10 target speed, 11 and 12 the applied a_s and a_d;
+  // obstacle fields 100 + 10 * index + quantity, in `rocmpc_core::input::ObstacleField`'s
+  // order) or obstacle index. 1 and 13 named the f32 times of earlier versions: time is an
+  // integer now and cannot be bad.
   uint32_t error_field;
   // Bit `i` set: obstacle `i` had a bad field (NaN, out of range) and was planned around
   // its last valid track, at most `ROCMPC_HOLD_STEPS` steps old. Non-zero means degraded:

@@ -33,11 +33,11 @@ type Inner = Rocmpc<f32, ROCMPC_HORIZON, ROCMPC_MAX_OBSTACLES>;
 /// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 /// width).
 #[cfg(target_pointer_width = "64")]
-pub const ROCMPC_PLANNER_BYTES: usize = 25384;
+pub const ROCMPC_PLANNER_BYTES: usize = 25440;
 /// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 /// width).
 #[cfg(target_pointer_width = "32")]
-pub const ROCMPC_PLANNER_BYTES: usize = 25352;
+pub const ROCMPC_PLANNER_BYTES: usize = 25416;
 
 const _: () = assert!(
     size_of::<Inner>() <= ROCMPC_PLANNER_BYTES,
@@ -124,8 +124,10 @@ pub struct RocmpcObstacle {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default)]
 pub struct RocmpcScene {
-    /// Monotonic time, s.
-    pub time: f32,
+    /// Monotonic time, ns (any epoch: uptime, say). Must increase from call to call. An
+    /// integer, so that it keeps its resolution however long the ECU runs: an f32 time in
+    /// seconds lost a 25 ms frame to rounding after 11 days of uptime.
+    pub time_ns: u64,
     /// Host state.
     pub ego: RocmpcState,
     /// Lanes, counted from the right edge.
@@ -160,8 +162,11 @@ pub struct RocmpcPlan {
     pub fallback_reason: u8,
     /// 0 cruise, 1 steer, 2 brake.
     pub decision: u8,
-    /// On an error: the field (see `rocmpc_core::input::Field`, numbered in declaration
-    /// order; obstacle fields 100 + 10 * index + quantity) or obstacle index.
+    /// On an error: the field (2 ego s, 3 ego v_s, 4 ego d, 5 ego v_d, 6 lanes, 7 lane
+    /// width, 8 curvature, 9 target lane, 10 target speed, 11 and 12 the applied a_s and a_d;
+    /// obstacle fields 100 + 10 * index + quantity, in `rocmpc_core::input::ObstacleField`'s
+    /// order) or obstacle index. 1 and 13 named the f32 times of earlier versions: time is an
+    /// integer now and cannot be bad.
     pub error_field: u32,
     /// Bit `i` set: obstacle `i` had a bad field (NaN, out of range) and was planned around
     /// its last valid track, at most `ROCMPC_HOLD_STEPS` steps old. Non-zero means degraded:
@@ -215,7 +220,6 @@ fn field_code(e: &InputError) -> u32 {
         _ => return 0,
     };
     match f {
-        Field::Time => 1,
         Field::EgoS => 2,
         Field::EgoVs => 3,
         Field::EgoD => 4,
@@ -227,7 +231,6 @@ fn field_code(e: &InputError) -> u32 {
         Field::TargetSpeed => 10,
         Field::AppliedAs => 11,
         Field::AppliedAd => 12,
-        Field::AppliedSince => 13,
         Field::Obstacle { index, field } => {
             100 + 10 * u32::from(index)
                 + match field {
@@ -291,7 +294,7 @@ pub unsafe extern "C" fn rocmpc_plan(
         };
     }
     let s = Scene {
-        time: scene.time,
+        time_ns: scene.time_ns,
         ego: state(&scene.ego),
         road: Road {
             lanes: scene.lanes,

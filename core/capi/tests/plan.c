@@ -33,6 +33,7 @@ int main(void) {
     return 1;
   }
   const float ts = 0.25f, v0 = 80.0f / 3.6f;
+  const uint64_t ts_ns = 250000000u;
   scene.lanes = 2;
   scene.lane_width = 3.0f;
   scene.target_lane = 0;
@@ -43,7 +44,7 @@ int main(void) {
   float max_d = 0.0f, min_gap = 1e9f;
   int steered = 0, fallbacks = 0;
   for (int k = 0; k < 120; ++k) {
-    scene.time = (float)k * ts;
+    scene.time_ns = (uint64_t)k * ts_ns;
     RocmpcError e = rocmpc_plan(&planner, &scene, &plan);
     if (e != RocmpcError_Ok) {
       printf("FAIL: step %d error %d field %u\n", k, (int)e, plan.error_field);
@@ -71,13 +72,13 @@ int main(void) {
      planned around its last valid track, flagged; then the scene is refused naming it. */
   scene.obstacles[0].state.vs = NAN;
   for (unsigned k = 1; k <= ROCMPC_HOLD_STEPS; ++k) {
-    scene.time += ts;
+    scene.time_ns += ts_ns;
     if (rocmpc_plan(&planner, &scene, &plan) != RocmpcError_Ok || plan.held_obstacles != 1u) {
       printf("FAIL: bad obstacle %u step(s) after its last valid track not held (held %u)\n", k, plan.held_obstacles);
       return 1;
     }
   }
-  scene.time += ts;
+  scene.time_ns += ts_ns;
   if (rocmpc_plan(&planner, &scene, &plan) != RocmpcError_NonFinite || plan.error_field != 103) {
     printf("FAIL: NaN obstacle speed past the hold not refused as field 103 (got field %u)\n", plan.error_field);
     return 1;

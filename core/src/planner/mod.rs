@@ -35,7 +35,7 @@ use crate::model::{
 };
 use crate::output_box::{push, queue_limit, reach, relax, Tube};
 use crate::qp::{AxisQp, AxisStep};
-use crate::real::Real;
+use crate::real::{seconds_between, Real};
 use crate::solver::{Solution, WorkingSet};
 use core::fmt;
 
@@ -237,8 +237,8 @@ pub struct PlanStats {
 /// One cycle's answer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plan<T, const N: usize, const M: usize> {
-    /// The scene time it answers.
-    pub time: T,
+    /// The scene time it answers, ns ([`Scene::time_ns`]).
+    pub time_ns: u64,
     /// Predicted host states at steps 1..=N (absolute road frame).
     pub states: [EgoState<T>; N],
     /// Planned inputs of steps 0..N-1.
@@ -284,17 +284,16 @@ pub trait Planner<T: Real, const N: usize, const M: usize> {
     fn reset(&mut self);
 
     /// As [`reset`](Planner::reset), but with `applied` as the control in force since time
-    /// `since` (the clock of [`Scene::time`]): the first plan afterwards ramps from it,
+    /// `since_ns` (the clock of [`Scene::time_ns`]): the first plan afterwards ramps from it,
     /// within the jerk budget of the time elapsed since then (at most one step), instead of
     /// jumping from zero. For a caller that commanded something else meanwhile, e.g. a safe
-    /// stop. A first plan timed at or before `since` keeps `applied` for its first input.
+    /// stop. A first plan timed at or before `since_ns` keeps `applied` for its first input.
     ///
     /// # Errors
     /// [`InputError::NonFinite`] or [`InputError::OutOfRange`] naming
-    /// [`Field::AppliedAs`], `AppliedAd` (beyond 20 m/s^2)
-    /// or `AppliedSince` (beyond 1e9 s, the range of `Scene::time`). The planner is then
-    /// reset as by [`reset`](Planner::reset).
-    fn reset_from(&mut self, applied: Control<T>, since: T) -> Result<(), InputError>;
+    /// [`Field::AppliedAs`] or `AppliedAd` (beyond 20 m/s^2). The planner is then reset as by
+    /// [`reset`](Planner::reset).
+    fn reset_from(&mut self, applied: Control<T>, since_ns: u64) -> Result<(), InputError>;
 
     /// The settings the planner was built with.
     fn settings(&self) -> &Settings<T>;
@@ -339,11 +338,12 @@ const MAX_APPLIED: f64 = 20.0;
 /// What a planner remembers between cycles.
 #[derive(Clone, Debug)]
 struct Memory<T, const N: usize, const M: usize> {
-    time: Option<T>,
+    /// The last accepted scene's time, ns.
+    time: Option<u64>,
     /// Since when `last` has been in force: the time of the plan that commanded it, or the
     /// `since` of `reset_from`. The first rate row of eq. 7 allows the jerk of the time
     /// elapsed from it.
-    applied_at: Option<T>,
+    applied_at: Option<u64>,
     /// Previous plan's predicted centres (absolute), for the box of rule 1.
     plan_s: [AxisState<T>; N],
     plan_d: [AxisState<T>; N],
@@ -352,7 +352,7 @@ struct Memory<T, const N: usize, const M: usize> {
     sides: heapless::Vec<(u32, Side), M>,
     /// The inputs of the last solved plan and its time, for [`PlanStatus::Continued`].
     solved_inputs: [Control<T>; N],
-    solved_at: Option<T>,
+    solved_at: Option<u64>,
     /// Cycles in a row that continued it.
     continued: u8,
     /// Per obstacle id: longitudinal speed last cycle and the filtered deceleration it has
@@ -360,7 +360,7 @@ struct Memory<T, const N: usize, const M: usize> {
     speeds: heapless::Vec<(u32, T, T), M>,
     /// Per obstacle id of the last scene: its last valid track and when it was measured,
     /// for an obstacle whose fields are bad in a later frame ([`HOLD_STEPS`]).
-    tracks: heapless::Vec<(u32, Obstacle<T>, T), M>,
+    tracks: heapless::Vec<(u32, Obstacle<T>, u64), M>,
     /// Which obstacles of the last scene were replaced by their held track.
     held: [bool; M],
 }
@@ -627,7 +627,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         &self,
         scene: &Scene<'_, T>,
         buf: &mut [Obstacle<T>; M],
-    ) -> Result<(usize, [bool; M], heapless::Vec<(u32, Obstacle<T>, T), M>), InputError> {
+    ) -> Result<(usize, [bool; M], heapless::Vec<(u32, Obstacle<T>, u64), M>), InputError> {
         let n = scene.obstacles.len();
         if n > M {
             return Err(InputError::TooManyObstacles {
@@ -643,15 +643,17 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             let kept = match validate_obstacle(o, index) {
                 Ok(()) => {
                     *slot = *o;
-                    (o.id, *o, scene.time)
+                    (o.id, *o, scene.time_ns)
                 }
                 Err(e) => {
                     let last = self.memory.tracks.iter().find(|(id, _, _)| *id == o.id);
                     let Some(&(id, measured, at)) = last else {
                         return Err(e);
                     };
-                    let age = scene.time - at;
-                    if !(age > T::zero() && age <= max_age) {
+                    let Some(age) = seconds_between::<T>(scene.time_ns, at) else {
+                        return Err(e);
+                    };
+                    if age > max_age {
                         return Err(e);
                     }
                     let mut track = measured;
@@ -691,7 +693,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let (n, held, tracks) = self.hold(scene, buf)?;
         let buf: &'b [Obstacle<T>; M] = buf;
         let held_scene = Scene {
-            time: scene.time,
+            time_ns: scene.time_ns,
             ego: scene.ego,
             road: scene.road,
             target: scene.target,
@@ -723,13 +725,12 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         self.memory.held = [false; M];
     }
 
-    pub fn reset_from(&mut self, applied: Control<T>, since: T) -> Result<(), InputError> {
+    pub fn reset_from(&mut self, applied: Control<T>, since_ns: u64) -> Result<(), InputError> {
         self.reset();
         check_range(applied.a_s, -MAX_APPLIED, MAX_APPLIED, Field::AppliedAs)?;
         check_range(applied.a_d, -MAX_APPLIED, MAX_APPLIED, Field::AppliedAd)?;
-        check_range(since, -1e9, 1e9, Field::AppliedSince)?;
         self.memory.last = applied;
-        self.memory.applied_at = Some(since);
+        self.memory.applied_at = Some(since_ns);
         Ok(())
     }
 
@@ -745,15 +746,17 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     /// The deceleration obstacle `o` has shown, filtered over the cycles it was seen (half
     /// the last estimate, half the new one); 0 for one first seen or seen more than a second
     /// ago. O(M).
-    fn braking_filtered(&self, o: &Obstacle<T>, time: T) -> T {
+    fn braking_filtered(&self, o: &Obstacle<T>, time_ns: u64) -> T {
         let (Some(t), Some(&(_, v, a))) = (
             self.memory.time,
             self.memory.speeds.iter().find(|(id, _, _)| *id == o.id),
         ) else {
             return T::zero();
         };
-        let dt = time - t;
-        if !(dt > T::zero() && dt <= T::one()) {
+        let Some(dt) = seconds_between::<T>(time_ns, t) else {
+            return T::zero();
+        };
+        if dt > T::one() {
             return T::zero();
         }
         let raw = ((o.s.v - v) / dt).max(self.settings.longitudinal_limits.a_min);
@@ -773,7 +776,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     fn frame_of_valid<'a>(&self, scene: &Scene<'a, T>) -> Result<Frame<'a, T, N, M>, InputError> {
         let set = &self.settings;
         if let Some(t) = self.memory.time {
-            if scene.time <= t {
+            if scene.time_ns <= t {
                 return Err(InputError::TimeNotIncreasing);
             }
         }
@@ -796,9 +799,10 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let mut centre_s = [T::zero(); N];
         let mut centre_d = [T::zero(); N];
         let mut from_plan = false;
-        if let (Some(t), true) = (self.memory.time, self.memory.has_plan) {
-            let elapsed = (scene.time - t) / ts;
-            if elapsed > T::zero() && elapsed.to_f64() <= N as f64 {
+        let since_plan = self.memory.time.filter(|_| self.memory.has_plan);
+        if let Some(elapsed) = since_plan.and_then(|t| seconds_between::<T>(scene.time_ns, t)) {
+            let elapsed = elapsed / ts;
+            if elapsed <= T::from_int(N as u32) {
                 let (ps, pd) = self.memory.plan_at(elapsed, ts);
                 // Usable only if it predicted the host's present position to within the box.
                 if (ps - s0).abs() < half_s && (pd - scene.ego.d.p).abs() < half_d {
@@ -837,7 +841,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             let mut rel = *o;
             rel.s.p -= s0;
             let beside = (o.d.p - ego.d.p).abs() < half * (o.size.width + set.host.width);
-            shown[j] = self.braking_filtered(o, scene.time);
+            shown[j] = self.braking_filtered(o, scene.time_ns);
             // Only braking beyond BRAKING_SHOWN is predicted: recorded speeds jitter by that.
             let predicted = if shown[j] < -T::lit(BRAKING_SHOWN) {
                 shown[j]
@@ -914,14 +918,17 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         // `a_prev`; the first rate row shrinks with it (snapped to 1 near a whole step so a
         // planner called every `ts` is unchanged).
         let rate_fraction = match self.memory.applied_at {
-            Some(t) => {
-                let r = ((scene.time - t) / ts).min(T::one()).max(T::zero());
+            // Timed at or before it: the control has not yet been in force at all.
+            Some(t) if scene.time_ns <= t => T::zero(),
+            // More than 4.29 s ago (`seconds_between`'s None) is a whole step and more.
+            Some(t) => seconds_between::<T>(scene.time_ns, t).map_or(T::one(), |e| {
+                let r = (e / ts).min(T::one());
                 if r > T::one() - T::lit(1e-6) {
                     T::one()
                 } else {
                     r
                 }
-            }
+            }),
             None => T::one(),
         };
         let du_d = ll.jerk * ts;
@@ -1235,7 +1242,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     /// continued it and, rolled out from the present state, it keeps within this cycle's
     /// input and first-rate bounds, on the road, at a non-negative speed, and clear of the
     /// footprint of every obstacle but followers at every step. O(M N).
-    fn continuation(&self, f: &Frame<'_, T, N, M>, time: T) -> Option<[Control<T>; N]> {
+    fn continuation(&self, f: &Frame<'_, T, N, M>, time_ns: u64) -> Option<[Control<T>; N]> {
         let m = &self.memory;
         let at = m.solved_at?;
         if m.continued >= CONTINUE_CYCLES {
@@ -1243,7 +1250,12 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         }
         let set = &self.settings;
         let ts = set.ts;
-        let shift = libm::floor(((time - at) / ts).to_f64() + 1e-6).max(0.0) as usize;
+        // Whole steps since it was solved (1e-6: a planner called every `ts` on a clock of
+        // whole nanoseconds); at most N, so the count is bounded.
+        let steps = seconds_between::<T>(time_ns, at)? / ts + T::lit(1e-6);
+        let shift = (0..N)
+            .take_while(|k| T::from_int(*k as u32 + 1) <= steps)
+            .count();
         if shift >= N {
             return None;
         }
@@ -1303,7 +1315,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         }
         let ts = self.settings.ts;
         let (inputs, status, cost) = match outcome {
-            Err(reason) => match self.continuation(f, scene.time) {
+            Err(reason) => match self.continuation(f, scene.time_ns) {
                 Some(u) => (u, PlanStatus::Continued(reason), T::zero()),
                 None => (
                     fallback::minimal_risk(&self.settings, f),
@@ -1356,8 +1368,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             let _ = speeds.push((o.id, o.s.v, *a));
         }
         let m = &mut self.memory;
-        m.time = Some(scene.time);
-        m.applied_at = Some(scene.time);
+        m.time = Some(scene.time_ns);
+        m.applied_at = Some(scene.time_ns);
         for k in 0..N {
             m.plan_s[k] = states[k].s;
             m.plan_d[k] = states[k].d;
@@ -1369,14 +1381,14 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         match status {
             PlanStatus::Solved => {
                 m.solved_inputs = inputs;
-                m.solved_at = Some(scene.time);
+                m.solved_at = Some(scene.time_ns);
                 m.continued = 0;
             }
             PlanStatus::Continued(_) => m.continued = m.continued.saturating_add(1),
             PlanStatus::Fallback(_) => m.solved_at = None,
         }
         Plan {
-            time: scene.time,
+            time_ns: scene.time_ns,
             states,
             inputs,
             control: inputs[0],

@@ -424,9 +424,9 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
         self.warm.clear();
     }
 
-    fn reset_from(&mut self, applied: Control<T>, since: T) -> Result<(), InputError> {
+    fn reset_from(&mut self, applied: Control<T>, since_ns: u64) -> Result<(), InputError> {
         self.warm.clear();
-        self.engine.reset_from(applied, since)
+        self.engine.reset_from(applied, since_ns)
     }
 
     fn settings(&self) -> &Settings<T> {

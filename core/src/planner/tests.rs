@@ -2,7 +2,7 @@
 //! obstacle and a slower vehicle without collision and return to their lane.
 
 use super::*;
-use crate::model::{Cast, Road, Target};
+use crate::model::{nanoseconds, Cast, Road, Target};
 
 const N: usize = 20;
 const M: usize = 4;
@@ -76,7 +76,7 @@ fn run_every<P: Planner<f64, N, M>>(
     let mut last = Control::<f64>::default();
     for step in 0..steps {
         let scene = Scene {
-            time: step as f64 * ts,
+            time_ns: nanoseconds(step as f64 * ts),
             ego,
             road,
             target,
@@ -327,17 +327,22 @@ fn both_lanes_blocked_brakes_to_a_stop_behind() {
 }
 
 fn scene_with<'a>(time: f64, ego: EgoState<f64>, obstacles: &'a [Obstacle<f64>]) -> Scene<'a, f64> {
+    scene_at(nanoseconds(time), ego, obstacles)
+}
+
+/// Two 3 m lanes, straight, cruising at 22 m/s in lane 0, at `time_ns`.
+fn scene_at<T: Real>(time_ns: u64, ego: EgoState<T>, obstacles: &[Obstacle<T>]) -> Scene<'_, T> {
     Scene {
-        time,
+        time_ns,
         ego,
         road: Road {
             lanes: 2,
-            lane_width: 3.0,
-            curvature: 0.0,
+            lane_width: T::lit(3.0),
+            curvature: T::zero(),
         },
         target: Target {
             lane: 0,
-            speed: 22.0,
+            speed: T::lit(22.0),
         },
         obstacles,
     }
@@ -358,7 +363,7 @@ fn f32_planner_follows_the_f64_planner_closely() {
         // The f32 planner sees the same state, rounded.
         let obs32: [Obstacle<f32>; 1] = [obs64[0].cast()];
         let scene32 = Scene {
-            time: t as f32,
+            time_ns: nanoseconds(t),
             ego: ego64.cast(),
             road: scene64.road.cast(),
             target: scene64.target.cast(),
@@ -559,7 +564,7 @@ fn reset_from_ramps_within_the_jerk_of_the_time_since() {
     };
     let mut p = Rocmpc::<f64, N, M>::new(set).unwrap();
     for dt in [0.025, 0.1, 0.25, 1.0] {
-        p.reset_from(stop, 10.0).unwrap();
+        p.reset_from(stop, nanoseconds(10.0)).unwrap();
         let plan = p.plan(&scene_with(10.0 + dt, ego(22.0), &[])).unwrap();
         assert_eq!(plan.status, PlanStatus::Solved);
         let budget = dt.min(set.ts);
@@ -587,36 +592,26 @@ fn reset_from_ramps_within_the_jerk_of_the_time_since() {
         }
     }
     // Timed at or before `since`, the stop stays in force for the first input.
-    p.reset_from(stop, 10.0).unwrap();
+    p.reset_from(stop, nanoseconds(10.0)).unwrap();
     let plan = p.plan(&scene_with(9.99, ego(22.0), &[])).unwrap();
     assert!(
         (plan.control.a_s - stop.a_s).abs() < 1e-9 && (plan.control.a_d - stop.a_d).abs() < 1e-9
     );
 
     use crate::input::Field;
-    let bad = |a_s, a_d, since| {
+    let bad = |a_s, a_d| {
         let mut q = Rocmpc::<f64, N, M>::new(set).unwrap();
-        q.reset_from(Control { a_s, a_d }, since).unwrap_err()
+        q.reset_from(Control { a_s, a_d }, 0).unwrap_err()
     };
-    assert_eq!(
-        bad(f64::NAN, 0.0, 0.0),
-        InputError::NonFinite(Field::AppliedAs)
-    );
-    assert_eq!(
-        bad(0.0, 25.0, 0.0),
-        InputError::OutOfRange(Field::AppliedAd)
-    );
-    assert_eq!(
-        bad(0.0, 0.0, f64::INFINITY),
-        InputError::NonFinite(Field::AppliedSince)
-    );
+    assert_eq!(bad(f64::NAN, 0.0), InputError::NonFinite(Field::AppliedAs));
+    assert_eq!(bad(0.0, 25.0), InputError::OutOfRange(Field::AppliedAd));
     // Refused, the planner starts from zero as after `reset`.
     let _ = p.reset_from(
         Control {
             a_s: f64::NAN,
             a_d: 0.0,
         },
-        0.0,
+        0,
     );
     let plan = p.plan(&scene_with(1.0, ego(22.0), &[])).unwrap();
     assert!(plan.control.a_s.is_finite() && plan.control.a_s.abs() <= jerk_s * set.ts + 1e-9);
@@ -644,7 +639,7 @@ fn a_vehicle_merging_in_behind_is_followed_and_does_not_push_the_host_aside() {
     for step in 0..12 {
         let obs = [other];
         let scene = Scene {
-            time: step as f64 * ts,
+            time_ns: nanoseconds(step as f64 * ts),
             ego,
             road: Road {
                 lanes: 3,
@@ -713,7 +708,7 @@ fn one_lane<'a>(
     speed: f64,
 ) -> Scene<'a, f64> {
     Scene {
-        time,
+        time_ns: nanoseconds(time),
         ego,
         road: Road {
             lanes: 1,
@@ -865,7 +860,7 @@ fn us101_3_first_plan(ego: u32, lane: u8) -> (Plan<f64, N, 8>, Dimensions<f64>) 
     set.host = host;
     let mut p = Rocmpc::<f64, N, 8>::new(set).unwrap();
     let scene = Scene {
-        time: 0.0,
+        time_ns: 0,
         ego: state,
         road: Road {
             lanes: 5,
@@ -1122,7 +1117,7 @@ fn a_lead_closing_on_a_standing_car_is_followed_as_a_queue() {
         })
         .collect();
     let scene = Scene {
-        time: 4.75,
+        time_ns: nanoseconds(4.75),
         ego: EgoState {
             s: AxisState {
                 p: 102.8931,
@@ -1203,5 +1198,46 @@ fn a_bad_ego_state_is_named_before_a_bad_track() {
     assert_eq!(
         p.plan(&scene_with(ts, host_there, &[bad_track])),
         Err(InputError::ObstacleOverlapsHost { index: 0 })
+    );
+}
+
+#[test]
+fn a_planner_up_for_a_month_plans_as_one_just_started() {
+    // The clock is the ECU's uptime. In f32 seconds a 25 ms frame was 7.8 ms of rounding after
+    // 28 h and vanished after 11 days (consecutive frames refused as TimeNotIncreasing). In
+    // integer nanoseconds only differences reach the scalar: an f32 planner at 40 Hz plans
+    // bit for bit the same after a month, or a century, of uptime as after a second.
+    const FRAME_NS: u64 = 25_000_000;
+    let run = |epoch_ns: u64| {
+        let mut p = Rocmpc::<f32, N, M>::new(Settings::paper()).unwrap();
+        let obs = [obstacle(60.0, 5.0, VehicleClass::Van).cast()];
+        let mut ego: EgoState<f32> = ego(22.0).cast();
+        let mut controls = std::vec::Vec::new();
+        for frame in 0..160u64 {
+            let scene = scene_at(epoch_ns + frame * FRAME_NS, ego, &obs);
+            let plan = p
+                .plan(&scene)
+                .unwrap_or_else(|e| panic!("epoch {epoch_ns} ns, frame {frame}: {e:?}"));
+            assert_eq!(plan.time_ns, scene.time_ns);
+            controls.push((plan.control.a_s.to_bits(), plan.control.a_d.to_bits()));
+            ego = ego.step(plan.control, 0.025);
+        }
+        controls
+    };
+    let fresh = run(1_000_000_000);
+    let steered = fresh
+        .iter()
+        .filter(|(_, a_d)| f32::from_bits(*a_d) != 0.0)
+        .count();
+    assert!(
+        steered > 10,
+        "the closed loop never steered: the test shows nothing"
+    );
+    let month = 30 * 86_400 * 1_000_000_000u64;
+    assert_eq!(run(month), fresh, "after a month of uptime");
+    assert_eq!(
+        run(100 * 365 * 86_400 * 1_000_000_000),
+        fresh,
+        "after a century"
     );
 }

@@ -121,7 +121,8 @@ fn main() -> ! {
     let mut deepest = 0usize;
     for step in 0..STEPS {
         let scene = Scene {
-            time: step as f32 * settings.ts,
+            // The model's 250 ms step, on an integer clock.
+            time_ns: step as u64 * 250_000_000,
             ego,
             road,
             target,

@@ -49,7 +49,7 @@ fn main() -> ! {
         slot.as_mut()
     };
     let Some(double) = double else { halt() };
-    let mut t = 0.0f32;
+    let mut t = 0u64;
     loop {
         // SAFETY: volatile reads of a static array, in bounds.
         let x = |i: usize| unsafe {
@@ -62,7 +62,7 @@ fn main() -> ! {
             d: AxisState { p: x(6), v: x(7) },
         }];
         let scene = Scene {
-            time: t,
+            time_ns: t,
             ego: EgoState {
                 s: AxisState { p: x(0), v: x(1) },
                 d: AxisState { p: x(2), v: x(3) },
@@ -91,7 +91,7 @@ fn main() -> ! {
             },
         }];
         let scene64 = Scene {
-            time: f64::from(t),
+            time_ns: t,
             ego: EgoState {
                 s: AxisState {
                     p: f64::from(x(0)),
@@ -144,6 +144,6 @@ fn main() -> ! {
                 );
             }
         }
-        t += 0.25;
+        t += 250_000_000;
     }
 }

@@ -133,8 +133,10 @@ fuzz_target!(|data: &[u8]| {
                 },
             })
             .collect();
+        // Negative times saturate to 0 ns: a clock that does not increase.
+        let time_ns = rocmpc_core::nanoseconds(time);
         let scene = Scene {
-            time,
+            time_ns,
             ego,
             road,
             target,
@@ -158,7 +160,7 @@ fuzz_target!(|data: &[u8]| {
         let o32: Vec<Obstacle<f32>> = obstacles.iter().map(Cast::cast).collect();
         let road32: Road<f32> = road.cast();
         let scene32 = Scene {
-            time: time as f32,
+            time_ns,
             ego: ego.cast(),
             road: road32,
             target: target.cast(),
