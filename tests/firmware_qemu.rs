@@ -9,6 +9,7 @@
 
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
+use object::{Object, ObjectSymbol};
 use rocmpc_core::{
     AxisState, EgoState, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene, Settings, Target,
     VehicleClass,
@@ -34,6 +35,45 @@ fn missing() -> Option<String> {
     match targets {
         Ok(o) if String::from_utf8_lossy(&o.stdout).contains("thumbv7em-none-eabihf") => None,
         _ => Some("the thumbv7em-none-eabihf target is not installed (rustup target add thumbv7em-none-eabihf)".into()),
+    }
+}
+
+/// A routine of the ARM run-time ABI or of compiler-builtins that computes in double
+/// precision (`__aeabi_dadd`, `__aeabi_f2d`, `__adddf3`, `__truncdfsf2`, ...).
+fn is_double_helper(name: &str) -> bool {
+    let aeabi = name
+        .strip_prefix("__aeabi_")
+        .is_some_and(|r| r.starts_with('d') || r.ends_with("2d"));
+    let builtin = [
+        "df3", "dfsf", "sfdf", "sidf", "didf", "tidf", "dfsi", "dfdi", "dfti",
+    ]
+    .iter()
+    .any(|p| name.contains(p));
+    aeabi || builtin
+}
+
+#[test]
+fn the_double_helper_names_are_recognised() {
+    for n in [
+        "__aeabi_dadd",
+        "__aeabi_dcmplt",
+        "__aeabi_d2f",
+        "__aeabi_f2d",
+        "__aeabi_ui2d",
+        "_RNvNtNtCs7NhdfSRABLd_17compiler_builtins5float3add8___adddf3",
+        "__truncdfsf2",
+        "__floatunsidf",
+    ] {
+        assert!(is_double_helper(n), "{n}");
+    }
+    for n in [
+        "__aeabi_memcpy",
+        "__aeabi_fadd",
+        "__aeabi_uidiv",
+        "__aeabi_ldivmod",
+        "main",
+    ] {
+        assert!(!is_double_helper(n), "{n}");
     }
 }
 
@@ -65,6 +105,22 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
         "firmware: panic-check linked with panic-never: no reachable panic in the planning calls"
     );
     let elf = dir.join("target/thumbv7em-none-eabihf/release/rocmpc-firmware");
+    // The Cortex-M4F's FPU is single precision: a double on the planning path is a software
+    // routine of tens of cycles per operation. The image plans in f32 and nothing else, so
+    // any such routine linked into it comes from the planner.
+    let image = std::fs::read(&elf).expect("firmware image");
+    let file = object::File::parse(&*image).expect("an ELF image");
+    let doubles: Vec<String> = file
+        .symbols()
+        .filter_map(|s| s.name().ok())
+        .filter(|n| is_double_helper(n))
+        .map(String::from)
+        .collect();
+    assert!(
+        doubles.is_empty(),
+        "the f32 firmware links software double precision: {doubles:?}"
+    );
+    println!("firmware: no software double-precision routine linked (f32 planning path)");
     let out = Command::new("timeout")
         .arg("120")
         .arg("qemu-system-arm")

@@ -132,13 +132,13 @@ impl<T: Real> Road<T> {
     /// Total width between the edges.
     #[inline]
     pub fn width(&self) -> T {
-        T::lit(self.lanes as f64) * self.lane_width
+        T::from_int(u32::from(self.lanes)) * self.lane_width
     }
 
     /// Lateral position of the centre of `lane`.
     #[inline]
     pub fn lane_centre(&self, lane: u8) -> T {
-        (T::lit(lane as f64) + T::lit(0.5)) * self.lane_width
+        (T::from_int(u32::from(lane)) + T::lit(0.5)) * self.lane_width
     }
 }
 

@@ -197,23 +197,20 @@ impl<T: Real, const N: usize> Tube<T, N> {
             // `o` is in the planning frame: the host's centre is at 0.
             rear_intrusion: (hs - o.s.p).max(T::zero()).min(margin_s),
         };
-        let w = road.lane_width.to_f64();
-        let top = f64::from(road.lanes.max(1) - 1);
-        let rel = o.d.p.to_f64() / w - 0.5;
+        let w = road.lane_width;
+        let top = T::from_int(u32::from(road.lanes.max(1) - 1));
+        let rel = o.d.p / w - half;
         // Below LANE_KEEPING a lateral speed is a vehicle wandering in its lane (recorded
         // tracks wander by a few tenths of a m/s), not a lane change: predicted in place.
         let mut o = *o;
         if o.d.v.abs() < T::lit(LANE_KEEPING) {
             o.d.v = T::zero();
         }
+        let lane_centre = |lane: T| (lane.max(T::zero()).min(top) + half) * w;
         let stop = if o.d.v > T::zero() {
-            Some(T::lit(
-                (libm::floor(rel) + 1.0).clamp(0.0, top) * w + 0.5 * w,
-            ))
+            Some(lane_centre(rel.floor() + T::one()))
         } else if o.d.v < T::zero() {
-            Some(T::lit(
-                (libm::ceil(rel) - 1.0).clamp(0.0, top) * w + 0.5 * w,
-            ))
+            Some(lane_centre(rel.ceil() - T::one()))
         } else {
             None
         };
@@ -227,7 +224,7 @@ impl<T: Real, const N: usize> Tube<T, N> {
             T::one() / T::zero()
         };
         for k in 0..N {
-            let t_k = T::lit((k + 1) as f64) * ts;
+            let t_k = T::from_int(k as u32 + 1) * ts;
             let (s, mut d) = o.predict(t_k);
             let s = s.min(queue[k]);
             let mut s_braking = s;
@@ -299,7 +296,7 @@ pub fn queue_limit<T: Real, const N: usize>(obstacles: &[Obstacle<T>], j: usize,
         let Some(q) = next else { break };
         gap += half * (q.size.length + last.size.length);
         for (k, l) in limit.iter_mut().enumerate() {
-            let t = T::lit((k + 1) as f64) * ts;
+            let t = T::from_int(k as u32 + 1) * ts;
             *l = l.min(q.s.p + q.s.v.max(T::zero()) * t - gap);
         }
         last = *q;

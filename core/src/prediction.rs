@@ -28,7 +28,7 @@ impl<T: Real, const N: usize> Prediction<T, N> {
         let mut g_v = SMatrix::<T, N, N>::zeros();
         for k in 0..N {
             for j in 0..=k {
-                g_p[(k, j)] = ts * ts * (T::lit((k - j) as f64) + T::lit(0.5));
+                g_p[(k, j)] = ts * ts * (T::from_int((k - j) as u32) + T::lit(0.5));
                 g_v[(k, j)] = ts;
             }
         }
@@ -58,7 +58,7 @@ pub fn free_response<T: Real, const N: usize>(z0: AxisState<T>, ts: T) -> ([T; N
     let mut p = [T::zero(); N];
     let v = [z0.v; N];
     for k in 0..N {
-        p[k] = z0.p + T::lit((k + 1) as f64) * ts * z0.v;
+        p[k] = z0.p + T::from_int(k as u32 + 1) * ts * z0.v;
     }
     (p, v)
 }

@@ -211,11 +211,11 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         let mut out = [T::zero(); N];
         for j in 0..=i.min(N - 1) {
             out[j] = match b {
-                INPUT => T::lit(f64::from(u8::from(j == i))),
+                INPUT => T::from_int(u32::from(j == i)),
                 RATE if j == i => T::one(),
                 RATE if j + 1 == i => -T::one(),
                 RATE => T::zero(),
-                POSITION => ts * ts * (T::lit((i - j) as f64) + T::lit(0.5)),
+                POSITION => ts * ts * (T::from_int((i - j) as u32) + T::lit(0.5)),
                 _ => ts,
             };
         }

@@ -19,6 +19,9 @@ pub trait Real: RealField + Copy + Default {
     /// Convert an integer (one conversion instruction on an FPU; no double precision on
     /// the way, so f32 firmware calls no software `f64` helper).
     fn from_int(x: u32) -> Self;
+    /// The integer part, saturating: negative values and NaN give 0 (one conversion
+    /// instruction, no `f64` on the way).
+    fn whole(self) -> u32;
     /// Widen to `f64` (for reporting and cross-checks).
     fn to_f64(self) -> f64;
     /// True when neither NaN nor infinite.
@@ -38,6 +41,10 @@ impl Real for f64 {
     #[inline(always)]
     fn from_int(x: u32) -> Self {
         f64::from(x)
+    }
+    #[inline(always)]
+    fn whole(self) -> u32 {
+        self as u32
     }
     #[inline(always)]
     fn to_f64(self) -> f64 {
@@ -64,6 +71,10 @@ impl Real for f32 {
     #[inline(always)]
     fn from_int(x: u32) -> Self {
         x as f32
+    }
+    #[inline(always)]
+    fn whole(self) -> u32 {
+        self as u32
     }
     #[inline(always)]
     fn to_f64(self) -> f64 {

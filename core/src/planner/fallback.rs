@@ -48,10 +48,10 @@ pub(crate) fn minimal_risk<T: Real, const N: usize, const M: usize>(
     let lon = &set.longitudinal_limits;
     let a_target = (-need).max(lon.a_min);
     let w = f.road.lane_width;
-    let top = T::lit(f64::from(f.road.lanes.max(1) - 1));
+    let top = T::from_int(u32::from(f.road.lanes.max(1) - 1));
     // The lane the host is in, or mostly in after a second more of its lateral motion.
     let ahead = (f.ego.d.p + f.ego.d.v) / w - half;
-    let lane = T::lit(libm::round(ahead.to_f64())).max(T::zero()).min(top);
+    let lane = ahead.round().max(T::zero()).min(top);
     let lane_d = (lane + half) * w;
     // Keeping the footprint on the road comes before comfort: where cancelling the lateral
     // speed within the comfort limits would take it over an edge (a plant that overshot a

@@ -379,27 +379,27 @@ impl<T: Real, const N: usize, const M: usize> Memory<T, N, M> {
     /// last velocity continues. O(1).
     fn plan_at(&self, tau: T, ts: T) -> (T, T) {
         let (ps, pd) = (&self.plan_s, &self.plan_d);
-        let t = tau.to_f64();
         let last = N - 1;
-        if t >= N as f64 {
-            let extra = (tau - T::lit(N as f64)) * ts;
+        let horizon = T::from_int(N as u32);
+        if tau >= horizon {
+            let extra = (tau - horizon) * ts;
             return (
                 ps[last].p + ps[last].v * extra,
                 pd[last].p + pd[last].v * extra,
             );
         }
-        let whole = libm::round(t);
+        let whole = tau.round();
         // Snapped so that a planner called every `ts` reads exactly the plan's points.
-        if whole >= 1.0 && (t - whole).abs() < 1e-6 {
-            let i = (whole as usize - 1).min(last);
+        if whole >= T::one() && (tau - whole).abs() < T::lit(1e-6) {
+            let i = (whole.whole() as usize).saturating_sub(1).min(last);
             return (ps[i].p, pd[i].p);
         }
-        let j = (libm::floor(t).max(0.0) as usize).min(last);
+        let j = (tau.floor().whole() as usize).min(last);
         let (a_s, a_d) = match j.checked_sub(1) {
             Some(i) => ((ps[j].v - ps[i].v) / ts, (pd[j].v - pd[i].v) / ts),
             None => (self.last.a_s, self.last.a_d),
         };
-        let back = (T::lit((j + 1) as f64) - tau) * ts;
+        let back = (T::from_int(j as u32 + 1) - tau) * ts;
         let arc = |end: AxisState<T>, a: T| end.p - end.v * back + T::lit(0.5) * a * back * back;
         (arc(ps[j], a_s), arc(pd[j], a_d))
     }
@@ -477,6 +477,9 @@ pub(crate) struct Engine<T: Real, const N: usize, const M: usize> {
     pub settings: Settings<T>,
     pub lon: AxisQp<T, N>,
     pub lat: AxisQp<T, N>,
+    /// `tan(settings.heading_limit)`, once: a tangent per cycle was the f32 firmware's last
+    /// use of double precision (libm's `tanf` computes in `f64`).
+    heading_slope: T,
     memory: Memory<T, N, M>,
 }
 
@@ -593,6 +596,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             AxisQp::new(s.ts, s.longitudinal, s.longitudinal_limits).ok_or(invalid_weights)?;
         let lat = AxisQp::new(s.ts, s.lateral, s.lateral_limits).ok_or(invalid_weights)?;
         Ok(Engine {
+            heading_slope: settings.heading_limit.tan(),
             settings,
             lon,
             lat,
@@ -635,7 +639,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 capacity: M,
             });
         }
-        let max_age = self.settings.ts * T::lit(f64::from(HOLD_STEPS)) * T::lit(1.0 + 1e-6);
+        let max_age = self.settings.ts * T::from_int(HOLD_STEPS) * T::lit(1.0 + 1e-6);
         let mut held = [false; M];
         let mut tracks = heapless::Vec::new();
         for (i, (o, slot)) in scene.obstacles.iter().zip(buf.iter_mut()).enumerate() {
@@ -807,7 +811,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 // Usable only if it predicted the host's present position to within the box.
                 if (ps - s0).abs() < half_s && (pd - scene.ego.d.p).abs() < half_d {
                     for k in 0..N {
-                        let (s, d) = self.memory.plan_at(elapsed + T::lit((k + 1) as f64), ts);
+                        let (s, d) = self.memory.plan_at(elapsed + T::from_int(k as u32 + 1), ts);
                         centre_s[k] = s - s0;
                         centre_d[k] = d;
                     }
@@ -817,7 +821,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         }
         if !from_plan {
             for k in 0..N {
-                let t = T::lit((k + 1) as f64) * ts;
+                let t = T::from_int(k as u32 + 1) * ts;
                 centre_s[k] = ego.s.v * t;
                 centre_d[k] = ego.d.p;
             }
@@ -934,7 +938,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let du_d = ll.jerk * ts;
         // A car moves across the road only as it moves along it: |v_d| <= v_s tan(psi_max),
         // with a floor for what a plant's tracking error leaves at a standstill.
-        let v_lat = (scene.ego.s.v.max(T::zero()) * set.heading_limit.tan())
+        let v_lat = (scene.ego.s.v.max(T::zero()) * self.heading_slope)
             .max(T::lit(LATERAL_CREEP))
             .min(ll.v_max.min(-ll.v_min));
         // Never tighter than the lateral speed the host already has: it cannot be cancelled
@@ -1175,7 +1179,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         if f.speed < f.ego.s.v {
             let ramp = T::lit(0.5) * self.settings.comfortable_braking * self.settings.ts;
             for (k, v) in v_ref.iter_mut().enumerate() {
-                *v = (f.ego.s.v - ramp * T::lit((k + 1) as f64)).max(f.speed);
+                *v = (f.ego.s.v - ramp * T::from_int(k as u32 + 1)).max(f.speed);
             }
         }
         let lon = AxisStep {
