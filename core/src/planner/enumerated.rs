@@ -106,8 +106,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
                 }
             }
             let mut warm = self.warm.clone();
-            if let Ok(mut sol) = e.solve(&f, &bx, &d_ref, &mut warm, &mut stats) {
-                sol.cost = e.ranked_cost(&f, &bx, &d_ref, &sol);
+            if let Ok(sol) = e.solve(&f, &bx, &d_ref, &mut warm, &mut stats) {
                 if best.as_ref().is_none_or(|b| sol.cost < b.0.cost) {
                     best = Some((sol, sides, bx, warm));
                 }

@@ -1141,28 +1141,16 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             .solve(&lat_qp, &mut warm.lat, &self.settings.solver);
         count(stats, &lat_sol);
         check(lat_sol.status)?;
-        let cost = lon_sol.objective + lon_qp.c + lat_sol.objective + lat_qp.c;
+        // Summed stage by stage: the solver's objective plus the constant is the same value,
+        // but its terms cancel to the size of the cost and leave f32 few digits of it (the
+        // plan's cost, and what enumerated MPC ranks its combinations by). O(N).
+        let cost =
+            self.lon.stage_cost(&lon_step, &lon_sol.x) + self.lat.stage_cost(&lat_step, &lat_sol.x);
         Ok(Solved {
             lon: lon_sol,
             lat: lat_sol,
             cost,
         })
-    }
-
-    /// Eq. 5's cost of `sol`, solved in box `bx`, summed stage by stage
-    /// ([`AxisQp::stage_cost`]): what enumerated MPC ranks its combinations by. The cost
-    /// [`Engine::solve`] reports, the solver's objective plus the constant, cancels to the
-    /// size of the cost and leaves f32 few digits to rank by; ROCMPC, which ranks nothing,
-    /// does not pay for this. O(N).
-    pub fn ranked_cost(
-        &self,
-        f: &Frame<'_, T, N, M>,
-        bx: &OutputBox<T, N>,
-        d_ref: &[T; N],
-        sol: &Solved<T, N>,
-    ) -> T {
-        let (lon, lat) = self.axis_steps(f, bx, d_ref);
-        self.lon.stage_cost(&lon, &sol.lon.x) + self.lat.stage_cost(&lat, &sol.lat.x)
     }
 
     /// The per-axis problems (state, references, box, limits) for box `bx`. O(N).

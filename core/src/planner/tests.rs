@@ -1241,3 +1241,29 @@ fn a_planner_up_for_a_month_plans_as_one_just_started() {
         "after a century"
     );
 }
+
+#[test]
+fn an_f32_plan_reports_its_cost_to_f32_precision() {
+    // Plan::cost is eq. 5 of the plan. Computed as the solver's 1/2 a'Ha + f'a plus the
+    // constant, its terms cancel to the size of the cost, and f32 kept few of its digits;
+    // summed stage by stage, every term is a weighted square.
+    let mut p64 = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let mut p32 = Rocmpc::<f32, N, M>::new(Settings::paper()).unwrap();
+    let mut worst = 0.0f64;
+    for (k, gap) in [40.0, 60.0, 90.0, 130.0].into_iter().enumerate() {
+        let mut e = ego(26.0);
+        e.d.p = 1.2 + 0.1 * k as f64;
+        let obs = [obstacle(gap, 8.0, VehicleClass::Sedan)];
+        let plan64 = p64.plan(&scene_with(k as f64, e, &obs)).unwrap();
+        let obs32: [Obstacle<f32>; 1] = [obs[0].cast()];
+        let plan32 = p32
+            .plan(&scene_at(nanoseconds(k as f64), e.cast(), &obs32))
+            .unwrap();
+        assert_eq!(plan64.status, PlanStatus::Solved);
+        assert_eq!(plan32.status, PlanStatus::Solved);
+        assert!(plan64.cost > 1.0, "cost {}", plan64.cost);
+        worst = worst.max((f64::from(plan32.cost) - plan64.cost).abs() / plan64.cost);
+    }
+    std::println!("worst relative cost difference f32 vs f64: {worst:.2e}");
+    assert!(worst < 1e-3, "f32 cost off by {worst:.2e} relative");
+}
