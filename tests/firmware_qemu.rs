@@ -3,7 +3,8 @@
 //! prints is compared with the host's f32 planner on the same closed loop. Both compute in
 //! IEEE single precision with the same operations in the same order (Rust does not fuse
 //! multiply-adds on its own), so the controls must be bit-identical. Also bounds the
-//! planner state and the stack of one planning call. Fails, saying what to install, when
+//! planner state and the stack of one planning call, and counts the instructions of each
+//! call under QEMU's `-icount` against a committed reference (issue 17). Fails, saying what to install, when
 //! QEMU or the target is missing (the README's test command, `bash tests/run`, installs both):
 //! a test that cannot run does not pass.
 
@@ -50,6 +51,68 @@ fn is_double_helper(name: &str) -> bool {
     .iter()
     .any(|p| name.contains(p));
     aeabi || builtin
+}
+
+/// Instructions per planning call of the canned closed loop on the Cortex-M4 image
+/// (`rustc 1.95.0`, release, fat LTO), the reference the test holds the image to: it fails
+/// when the median or the maximum grows by more than [`COUNT_TOLERANCE`]. QEMU's `-icount`
+/// makes them deterministic, so they hold on a loaded machine; a new compiler may move them
+/// (then update them with the commit that says so).
+const REFERENCE_MEDIAN: u64 = 60_920;
+const REFERENCE_MAX: u64 = 86_600;
+const COUNT_TOLERANCE: f64 = 0.05;
+/// The Cortex-M4F's clock on the parts this is for (STM32F4), Hz.
+const CLOCK_HZ: f64 = 168e6;
+
+/// The calibration line gives instructions per SysTick tick; turn the per-call ticks into
+/// instructions, report them with what they are at 168 MHz, and hold them to the reference.
+fn instructions_per_call(text: &str, ticks: &[u64]) {
+    let cal = text
+        .lines()
+        .find_map(|l| l.strip_prefix("calibration "))
+        .expect("a calibration line");
+    let f: Vec<&str> = cal.split_whitespace().collect();
+    let (known, cal_ticks): (u64, u64) = (f[0].parse().unwrap(), f[2].parse().unwrap());
+    assert!(cal_ticks > 0, "SysTick did not count: {cal}");
+    let per_tick = known as f64 / cal_ticks as f64;
+    // One tick is a whole number of instructions under -icount (40 on mps2-an386's 25 MHz
+    // SysTick clock at 1 ns per instruction): anything else means icount is off.
+    assert!(
+        (per_tick - per_tick.round()).abs() < 1e-3,
+        "{per_tick} instructions per tick: QEMU's -icount is not in effect"
+    );
+    let mut n: Vec<u64> = ticks.iter().map(|t| t * per_tick.round() as u64).collect();
+    n.sort_unstable();
+    let at = |q: f64| n[((n.len() - 1) as f64 * q).round() as usize];
+    let (median, p99, max) = (at(0.5), at(0.99), n[n.len() - 1]);
+    let us = |i: u64, cpi: f64| i as f64 * cpi / CLOCK_HZ * 1e6;
+    println!(
+        "firmware: instructions per planning call (QEMU -icount, {} calls, resolution {per_tick:.0}): median {median}, p99 {p99}, max {max}",
+        n.len()
+    );
+    println!(
+        "firmware: at 168 MHz and 1.0 to 2.0 cycles per instruction: median {:.0}-{:.0} us, max {:.0}-{:.0} us",
+        us(median, 1.0),
+        us(median, 2.0),
+        us(max, 1.0),
+        us(max, 2.0)
+    );
+    for (what, was, now) in [
+        ("median", REFERENCE_MEDIAN, median),
+        ("max", REFERENCE_MAX, max),
+    ] {
+        let growth = now as f64 / was as f64 - 1.0;
+        println!(
+            "firmware: {what} {was} -> {now} instructions ({:+.1} %)",
+            100.0 * growth
+        );
+        assert!(
+            growth <= COUNT_TOLERANCE,
+            "{what} instructions per call grew {was} -> {now} ({:+.1} %, tolerance {:.0} %)",
+            100.0 * growth,
+            100.0 * COUNT_TOLERANCE
+        );
+    }
 }
 
 #[test]
@@ -132,6 +195,11 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
             "-nographic",
             "-semihosting-config",
             "enable=on,target=native",
+            // Virtual time advances 2^0 ns per instruction: the image's SysTick readings
+            // count instructions (QEMU is not cycle accurate; instructions are what it
+            // counts exactly).
+            "-icount",
+            "shift=0,align=off,sleep=off",
             "-kernel",
         ])
         .arg(&elf)
@@ -176,7 +244,12 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
     let plans: Vec<&str> = text.lines().filter(|l| l.starts_with("plan ")).collect();
     assert_eq!(plans.len(), 120, "{text}");
     let mut steered = 0;
+    let mut ticks = Vec::new();
     for (step, line) in plans.iter().enumerate() {
+        let (line, took) = line
+            .split_once(" ticks ")
+            .expect("a plan line ends in its ticks");
+        ticks.push(took.parse::<u64>().expect("ticks"));
         let f: Vec<&str> = line.split_whitespace().collect();
         let plan = planner
             .plan(&Scene {
@@ -193,7 +266,7 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
             plan.control.a_d.to_bits(),
             u8::from(plan.status != PlanStatus::Solved)
         );
-        assert_eq!(*line, want, "step {step}: firmware vs host ({f:?})");
+        assert_eq!(line, want, "step {step}: firmware vs host ({f:?})");
         steered += usize::from(plan.control.a_d != 0.0);
         ego = ego.step(plan.control, settings.ts);
     }
@@ -201,6 +274,7 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
         steered > 10,
         "the canned scenario must make the planner work"
     );
+    instructions_per_call(&text, &ticks);
 
     let value = |key: &str| -> usize {
         text.lines()

@@ -4,9 +4,15 @@
 //! of the f32 values so the host can compare them exactly. Then it reports the deepest stack
 //! use of one planning call, measured by painting the stack. Its panic handler is
 //! `panic-never`: the image links only because no panic is reachable.
+//!
+//! Each plan line also carries the SysTick ticks the call took. Under QEMU's `-icount`
+//! virtual time advances by a fixed amount per instruction, so ticks are instructions times
+//! a constant, which the image measures first on `cortex_m::asm::delay` (a loop of known
+//! length: `2 (n + 1)` instructions for `delay(n)`) and prints as the calibration line.
 #![no_std]
 #![no_main]
 
+use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use panic_never as _;
@@ -19,6 +25,15 @@ const STEPS: usize = 120;
 const PAINT: u32 = 0xDEAD_BEEF;
 /// Bytes of stack below the caller painted before each call.
 const PAINT_BYTES: usize = 96 * 1024;
+/// `delay` argument of the calibration: 2 (n + 1) = 4,000,000 instructions.
+const CALIBRATION: u32 = 1_999_999;
+/// SysTick is a 24-bit down-counter.
+const SYST_MASK: u32 = 0x00FF_FFFF;
+
+/// Ticks from SysTick reading `from` to reading `to` (fewer than 2^24 apart).
+fn ticks(from: u32, to: u32) -> u32 {
+    from.wrapping_sub(to) & SYST_MASK
+}
 
 static mut PLANNER: Option<Rocmpc<f32, 20, 4>> = None;
 
@@ -96,6 +111,25 @@ fn main() -> ! {
         "state f64 N30 M8 {}",
         core::mem::size_of::<Rocmpc<f64, 30, 8>>()
     );
+    let Some(mut core) = cortex_m::Peripherals::take() else {
+        hprintln!("no core peripherals");
+        debug::exit(debug::EXIT_FAILURE);
+        loop {
+            cortex_m::asm::wfi();
+        }
+    };
+    core.SYST.set_clock_source(SystClkSource::Core);
+    core.SYST.set_reload(SYST_MASK);
+    core.SYST.clear_current();
+    core.SYST.enable_counter();
+    let t0 = SYST::get_current();
+    cortex_m::asm::delay(CALIBRATION);
+    let t1 = SYST::get_current();
+    hprintln!(
+        "calibration {} instructions {} ticks",
+        2 * (u64::from(CALIBRATION) + 1),
+        ticks(t0, t1)
+    );
     let road = Road {
         lanes: 2,
         lane_width: 3.0,
@@ -130,7 +164,9 @@ fn main() -> ! {
         };
         let top = cortex_m::register::msp::read() as usize;
         let bottom = paint();
+        let t0 = SYST::get_current();
         let plan = planner.plan(&scene);
+        let took = ticks(t0, SYST::get_current());
         deepest = deepest.max(used(bottom, top));
         match plan {
             Ok(plan) => {
@@ -140,11 +176,12 @@ fn main() -> ! {
                     1
                 };
                 hprintln!(
-                    "plan {} {:08x} {:08x} {}",
+                    "plan {} {:08x} {:08x} {} ticks {}",
                     step,
                     plan.control.a_s.to_bits(),
                     plan.control.a_d.to_bits(),
-                    status
+                    status,
+                    took
                 );
                 ego = ego.step(plan.control, settings.ts);
             }
