@@ -10,7 +10,7 @@ use crate::frame::{HealthFrame, PlanFrame, SensorFrame};
 use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
@@ -19,6 +19,10 @@ use std::time::Duration;
 
 /// The transport: processes on one machine.
 pub type Ipc = ipc::Service;
+
+/// The roles of [`BridgeError::RoleTaken`].
+const PERCEPTION: &str = "a perception process (it publishes the sensor frames)";
+const PLANNER_NODE: &str = "a planner node (it publishes the plans)";
 
 /// Frames a subscriber buffers: a second and a half of 40 Hz frames, so a node that stalls
 /// for a second loses nothing; beyond it the oldest are overwritten (counted as gaps).
@@ -32,6 +36,16 @@ pub enum BridgeError {
     Prefix {
         /// The prefix given.
         prefix: String,
+    },
+    /// Another live process already holds this role on the prefix: a bridge has one
+    /// perception and one planner node (the services allow one publisher each), so that a
+    /// node never plans from two sources and perception never gets two answers per frame.
+    #[error("prefix {prefix:?}: {role} is already running on it (one per prefix): stop it, or use another --prefix")]
+    RoleTaken {
+        /// The bridge's prefix.
+        prefix: String,
+        /// The role: perception or the planner node.
+        role: &'static str,
     },
     /// An iceoryx2 call failed.
     #[error("iceoryx2: {what}: {detail}")]
@@ -121,7 +135,9 @@ impl Bridge {
     }
 
     /// A publish-subscribe service of this bridge; every one is opened with the same
-    /// capacities, so any process may be the first to create it.
+    /// capacities, so any process may be the first to create it. One publisher: each topic
+    /// has one writer (perception the sensor frames, the node the plans and health), which
+    /// is how the bridge's topology is enforced.
     fn topic<P: Debug + IceoryxSend + ZeroCopySend>(
         &self,
         node: &Node<Ipc>,
@@ -134,14 +150,15 @@ impl Bridge {
             .subscriber_max_buffer_size(buffer)
             .history_size(history)
             .enable_safe_overflow(true)
-            .max_publishers(4)
+            .max_publishers(1)
             .max_subscribers(4)
             .max_nodes(8)
             .open_or_create()
             .map_err(|e| self.open_failed(topic, e))
     }
 
-    /// An event service of this bridge, with `deadline` when its listener monitors one.
+    /// An event service of this bridge, with `deadline` when its listener monitors one. One
+    /// notifier, the topic's one writer.
     fn events(
         &self,
         node: &Node<Ipc>,
@@ -153,7 +170,7 @@ impl Bridge {
             builder = builder.deadline(d);
         }
         builder
-            .max_notifiers(4)
+            .max_notifiers(1)
             .max_listeners(4)
             .max_nodes(8)
             .open_or_create()
@@ -239,9 +256,26 @@ pub struct NodePorts {
 }
 
 impl Bridge {
+    /// The error of a publisher that would not be created: [`BridgeError::RoleTaken`] when
+    /// the topic's one publisher is another process's.
+    fn writer_failed(
+        &self,
+        role: &'static str,
+        what: &'static str,
+    ) -> impl FnOnce(PublisherCreateError) -> BridgeError + '_ {
+        move |e| match e {
+            PublisherCreateError::ExceedsMaxSupportedPublishers => BridgeError::RoleTaken {
+                prefix: self.prefix.clone(),
+                role,
+            },
+            other => ice(what)(other),
+        }
+    }
+
     /// Perception's ports.
     ///
     /// # Errors
+    /// [`BridgeError::RoleTaken`] when another perception runs on the prefix;
     /// [`BridgeError::Iceoryx`].
     pub fn perception_ports(
         &self,
@@ -253,7 +287,7 @@ impl Bridge {
                 .sensor(node)?
                 .publisher_builder()
                 .create()
-                .map_err(ice("create sensor publisher"))?,
+                .map_err(self.writer_failed(PERCEPTION, "create sensor publisher"))?,
             notifier: self
                 .sensor_event(node, deadline)?
                 .notifier_builder()
@@ -270,6 +304,7 @@ impl Bridge {
     /// The planner node's ports.
     ///
     /// # Errors
+    /// [`BridgeError::RoleTaken`] when another planner node runs on the prefix;
     /// [`BridgeError::Iceoryx`].
     pub fn node_ports(
         &self,
@@ -291,7 +326,7 @@ impl Bridge {
                 .plan(node)?
                 .publisher_builder()
                 .create()
-                .map_err(ice("create plan publisher"))?,
+                .map_err(self.writer_failed(PLANNER_NODE, "create plan publisher"))?,
             plan_notifier: self
                 .plan_event(node)?
                 .notifier_builder()
@@ -301,7 +336,7 @@ impl Bridge {
                 .health(node)?
                 .publisher_builder()
                 .create()
-                .map_err(ice("create health publisher"))?,
+                .map_err(self.writer_failed(PLANNER_NODE, "create health publisher"))?,
         })
     }
 

@@ -706,3 +706,58 @@ fn a_period_outside_what_the_node_can_keep_is_refused_naming_the_range() {
         );
     }
 }
+
+#[test]
+fn a_second_node_or_perception_on_a_prefix_is_refused_naming_the_role() {
+    // Two perceptions on one prefix were both accepted (the node alternated between them) and
+    // three or four nodes all answered, so perception got several plans per frame. A bridge
+    // has one of each: the second is refused, saying which prefix and which role, and the
+    // first carries on.
+    let scope = Scope::new("topology");
+    let prefix = scope.prefix();
+    let node = Proc::node(&prefix, &[]);
+    let mut obs = Observer::new(&scope.bridge);
+    let mut perception = Proc::perception(&prefix, &[]);
+    assert!(obs.watch_until(Duration::from_secs(10), |o| o.answers().count() >= 10));
+    let args = ["--prefix", prefix.as_str(), "--scenario", SCENARIO];
+    for (mut second, role) in [
+        (
+            Proc::start(
+                "second node",
+                env!("CARGO_BIN_EXE_rocmpc-planner-node"),
+                &args,
+            ),
+            "a planner node",
+        ),
+        (
+            Proc::start(
+                "second perception",
+                env!("CARGO_BIN_EXE_rocmpc-perception"),
+                &args,
+            ),
+            "a perception process",
+        ),
+    ] {
+        let code = second.exit(Duration::from_secs(10));
+        let text = second.text();
+        assert_ne!(code, 0, "a second {role} was accepted: {text}");
+        assert!(
+            text.contains(&format!("prefix {prefix:?}")) && text.contains(role),
+            "the refusal does not name the prefix and the role: {text}"
+        );
+    }
+    let answered = obs.answers().count();
+    assert!(
+        obs.watch_until(Duration::from_secs(5), |o| o.answers().count()
+            >= answered + 20),
+        "the first pair stopped"
+    );
+    // One answer per frame: no second node answered.
+    let mut sequences: Vec<u64> = obs.answers().map(|p| p.sequence).collect();
+    let n = sequences.len();
+    sequences.sort_unstable();
+    sequences.dedup();
+    assert_eq!(sequences.len(), n, "a frame was answered twice");
+    perception.stop(rustix::process::Signal::TERM);
+    drop(node);
+}
