@@ -13,7 +13,8 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use iceoryx2::service::port_factory::{event, publish_subscribe};
+use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::port_factory::{event, publish_subscribe, PortFactory};
 use std::fmt::Debug;
 use std::time::Duration;
 
@@ -46,6 +47,17 @@ pub enum BridgeError {
         prefix: String,
         /// The role: perception or the planner node.
         role: &'static str,
+    },
+    /// The bridge on this prefix runs with another period: its sensor-event deadline (1.5
+    /// periods) is not the one this process asks for.
+    #[error("prefix {prefix:?}: the bridge runs with a deadline of {running_ms:.1} ms (a period of {:.1} ms); this process asks for {asked_ms:.1} ms (a period of {:.1} ms): start both sides with the same period", running_ms / 1.5, asked_ms / 1.5)]
+    PeriodMismatch {
+        /// The bridge's prefix.
+        prefix: String,
+        /// The deadline of the running bridge, ms.
+        running_ms: f64,
+        /// The deadline this process asked for, ms.
+        asked_ms: f64,
     },
     /// An iceoryx2 call failed.
     #[error("iceoryx2: {what}: {detail}")]
@@ -165,16 +177,40 @@ impl Bridge {
         topic: &'static str,
         deadline: Option<Duration>,
     ) -> Result<event::PortFactory<Ipc>, BridgeError> {
-        let mut builder = node.service_builder(&self.name(topic)?).event();
+        let name = self.name(topic)?;
+        let mut builder = node.service_builder(&name).event();
         if let Some(d) = deadline {
             builder = builder.deadline(d);
         }
-        builder
+        let opened = builder
             .max_notifiers(1)
             .max_listeners(4)
             .max_nodes(8)
-            .open_or_create()
-            .map_err(|e| self.open_failed(topic, e))
+            .open_or_create();
+        match (opened, deadline) {
+            (Ok(f), _) => Ok(f),
+            (
+                Err(EventOpenOrCreateError::EventOpenError(EventOpenError::IncompatibleDeadline)),
+                Some(asked),
+            ) => {
+                // Opened without asking for a deadline, the service says which it has.
+                let running = node
+                    .service_builder(&name)
+                    .event()
+                    .open()
+                    .ok()
+                    .and_then(|f| f.static_config().deadline());
+                match running {
+                    Some(r) => Err(BridgeError::PeriodMismatch {
+                        prefix: self.prefix.clone(),
+                        running_ms: r.as_secs_f64() * 1e3,
+                        asked_ms: asked.as_secs_f64() * 1e3,
+                    }),
+                    None => Err(self.open_failed(topic, EventOpenError::IncompatibleDeadline)),
+                }
+            }
+            (Err(e), _) => Err(self.open_failed(topic, e)),
+        }
     }
 
     /// The sensor-frame service.

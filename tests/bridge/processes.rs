@@ -761,3 +761,38 @@ fn a_second_node_or_perception_on_a_prefix_is_refused_naming_the_role() {
     perception.stop(rustix::process::Signal::TERM);
     drop(node);
 }
+
+#[test]
+fn mismatched_periods_are_refused_saying_what_differs() {
+    // A node at --period-ms 25 and a perception at --period-ms 50 failed with a bare
+    // EventOpenError(IncompatibleDeadline); --rate-hz 20 --period-ms 25 was accepted and the
+    // node answered the gaps with safe stops (55 for 69 frames).
+    let scope = Scope::new("periods");
+    let prefix = scope.prefix();
+    let node = Proc::node(&prefix, &["--period-ms", "25"]);
+    let run = |extra: &[&str]| {
+        let mut args = vec!["--prefix", prefix.as_str(), "--scenario", SCENARIO];
+        args.extend_from_slice(extra);
+        let out = Command::new(env!("CARGO_BIN_EXE_rocmpc-perception"))
+            .args(&args)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, text) = run(&["--rate-hz", "20", "--period-ms", "50"]);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(
+        text.contains("deadline of 37.5 ms") && text.contains("asks for 75.0 ms"),
+        "{text}"
+    );
+    let (code, text) = run(&["--rate-hz", "20", "--period-ms", "25"]);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(
+        text.contains("--rate-hz 20") && text.contains("misses the deadline of 37.5 ms"),
+        "{text}"
+    );
+    drop(node);
+}

@@ -82,7 +82,21 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let scenario = rocmpc_host::scenario::resolve(&args.scenario)?;
     let period_ns = (1e9 / args.rate_hz) as u64;
     let nominal_ns = args.period_ms.map_or(period_ns, |ms| (ms * 1e6) as u64);
-    let deadline = Duration::from_nanos(NodeSettings::for_period(nominal_ns).deadline_ns());
+    let deadline_ns = NodeSettings::for_period(nominal_ns).deadline_ns();
+    // A rate slower than the deadline makes the node answer every frame's gap with a safe
+    // stop (--rate-hz 20 against --period-ms 25 was 55 stops for 69 frames).
+    if period_ns > deadline_ns {
+        return Err(format!(
+            "--rate-hz {} (a frame every {:.1} ms) misses the deadline of {:.1} ms that --period-ms {} sets: expected a rate of at least {:.1} Hz, or the same period on both sides",
+            args.rate_hz,
+            period_ns as f64 * 1e-6,
+            deadline_ns as f64 * 1e-6,
+            nominal_ns as f64 * 1e-6,
+            1e9 / deadline_ns as f64
+        )
+        .into());
+    }
+    let deadline = Duration::from_nanos(deadline_ns);
     let bridge = Bridge::new(&args.prefix)?;
     let node = bridge.node("rocmpc-perception")?;
     // A perception restarted after a crash clears what its predecessor left.
