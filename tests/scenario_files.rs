@@ -94,6 +94,14 @@ fn out_of_range_value_names_field_expected_and_found() {
     );
     let e = err(&GOOD.replace("steps = 10", "steps = 0"));
     assert!(e.contains("`steps`"), "{e}");
+    // Within the documented maximum, but the host would leave the planner's range of s
+    // (it failed at step 18000 with `EgoS is out of its physical range`).
+    let e = err(&GOOD.replace("steps = 10", "steps = 100000"));
+    assert_eq!(
+        e,
+        "bad.toml: field `steps`: expected at most 17142 at 80 km/h and ts 0.25 s: the host would pass 100 km, the end of the planner's range of s, found 100000"
+    );
+    assert!(Scenario::parse(&GOOD.replace("steps = 10", "steps = 17142"), "ok.toml").is_ok());
     let e = err(&GOOD.replace(
         "s_m = 100.0\nlane = 0\nspeed_kmh = 0.0",
         "s_m = 100.0\nlane = 0\nspeed_kmh = 30.0",

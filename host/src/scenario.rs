@@ -9,6 +9,9 @@ use std::path::{Path, PathBuf};
 /// The largest scenario file read, bytes (the largest shipped one is a few kB).
 pub const MAX_FILE_BYTES: u64 = 1 << 20;
 
+/// How far a run may take the host, m: the planner's range of positions (core/src/input.rs).
+const MAX_RUN_M: f64 = 1.0e5;
+
 /// Where the shipped scenarios live.
 pub fn shipped_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios")
@@ -282,7 +285,8 @@ pub struct Scenario {
     pub description: String,
     /// Family, for the report.
     pub family: Family,
-    /// Planning steps to simulate (paper: 120 for scenario 1, 180 otherwise).
+    /// Planning steps to simulate (paper: 120 for scenario 1, 180 otherwise); at most 100000,
+    /// and no more than keep the host within the planner's 100 km of `s` at its speed.
     pub steps: usize,
     /// Road.
     pub road: RoadSpec,
@@ -530,6 +534,27 @@ impl Scenario {
         }
         if let Some(ts) = self.planner.ts_s {
             range("planner.ts_s", ts, 0.01, 1.0)?;
+        }
+        // The planner refuses a position beyond 100 km (core/src/input.rs: f32 keeps
+        // centimetres there). The host cruises at its target speed, its start speed: a run
+        // must end before it gets there (steps = 100000 at 80 km/h failed at step 18000 with
+        // `EgoS is out of its physical range`). 5 % for speed overshoot.
+        let ts = self
+            .planner
+            .ts_s
+            .unwrap_or(rocmpc_core::Settings::<f64>::paper().ts);
+        let speed = self.host.speed_kmh / 3.6 * 1.05;
+        if self.steps as f64 * ts * speed > MAX_RUN_M {
+            let most = (MAX_RUN_M / (ts * speed)).floor();
+            return Err(bad(
+                "steps",
+                &format!(
+                    "at most {most} at {} km/h and ts {ts} s: the host would pass {} km, the end of the planner's range of s",
+                    self.host.speed_kmh,
+                    MAX_RUN_M / 1e3
+                ),
+                self.steps.to_string(),
+            ));
         }
         if let Some(a) = self.planner.lateral_accel_limit {
             range("planner.lateral_accel_limit", a, 0.1, 10.0)?;
