@@ -827,7 +827,11 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             }
         }
 
-        let edge = half * set.host.width + set.output_box.edge_margin;
+        // A road narrower than the host and both edge margins gives up the margins evenly,
+        // keeping half of what is spare on each side: the band the centre may use is about
+        // the road's middle, never empty (a 2.0 m lane for a 1.67 m host: 0.08 m a side).
+        let spare = half * (scene.road.width() - set.host.width);
+        let edge = half * set.host.width + set.output_box.edge_margin.min(half * spare);
         // A host already inside the edge margin (a wide car near the line, a plant that drifted)
         // is not forced back out of it at once: the soft edge is where it is, and the lane
         // reference brings it back (rule 5 for the road edge).

@@ -1267,3 +1267,47 @@ fn an_f32_plan_reports_its_cost_to_f32_precision() {
     std::println!("worst relative cost difference f32 vs f64: {worst:.2e}");
     assert!(worst < 1e-3, "f32 cost off by {worst:.2e} relative");
 }
+
+#[test]
+fn a_lane_barely_wider_than_the_host_is_driven_without_fallback() {
+    // One lane 2.0 m wide, empty, for a 1.67 m wide host: less than the host plus its two
+    // edge margins (0.3 m each). The band the centre may use is where the host already is,
+    // not an empty one (a 2.0-2.25 m lane once fell back on every step).
+    let mut p = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let ts = p.settings().ts;
+    let road = Road {
+        lanes: 1,
+        lane_width: 2.0,
+        curvature: 0.0,
+    };
+    let mut e = EgoState {
+        s: AxisState { p: 0.0, v: 16.7 },
+        d: AxisState { p: 1.05, v: 0.0 },
+    };
+    for step in 0..40 {
+        let scene = Scene {
+            time_ns: nanoseconds(step as f64 * ts),
+            ego: e,
+            road,
+            target: Target {
+                lane: 0,
+                speed: 16.7,
+            },
+            obstacles: &[],
+        };
+        let plan = p.plan(&scene).unwrap();
+        assert_eq!(plan.status, PlanStatus::Solved, "step {step}");
+        e = e.step(plan.control, ts);
+        let half = 0.5 * p.settings().host.width;
+        assert!(
+            e.d.p - half >= 0.0 && e.d.p + half <= 2.0,
+            "step {step}: d {}",
+            e.d.p
+        );
+    }
+    assert!(
+        (e.d.p - 1.0).abs() < 0.05,
+        "not back on the lane centre: {}",
+        e.d.p
+    );
+}
