@@ -559,3 +559,50 @@ fn rocmpc_is_never_at_fault_in_recorded_traffic() {
         );
     }
 }
+
+/// Traces are for the runs a planning engineer would open (an at-fault collision, braking
+/// that nothing required, a fallback, an emergency stop), one each, and for no other.
+#[test]
+fn every_run_worth_reading_gets_a_trace_and_no_other() {
+    let Some(files) = need_shared() else { return };
+    let opt = Options {
+        controllers: vec![Controller::Rocmpc],
+        plants: vec![PlantKind::Linear],
+        shard: (1, 1),
+    };
+    let batch = traffic_report::run_batch(&files, &opt);
+    let dir = std::env::temp_dir().join(format!("rocmpc-traces-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    traffic_report::write(&dir, &batch, &opt).unwrap();
+    let worth: Vec<String> = batch
+        .runs
+        .iter()
+        .filter(|r| {
+            r.collision.as_ref().is_some_and(|c| c.at_fault)
+                || r.hard_braking_unrequired_s > 0.0
+                || r.fallback_steps > 0
+                || r.max_abs_longitudinal_accel > traffic_report::EMERGENCY_BRAKING
+        })
+        .map(|r| format!("{}-{}-rocmpc-linear.json", r.scenario, r.replaced))
+        .collect();
+    let mut written: Vec<String> = std::fs::read_dir(dir.join("traces"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    written.sort();
+    let mut want = worth.clone();
+    want.sort();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert_eq!(written, want);
+    // The emergency stops in recorded US-101-3 (cars 394 and 405, inserted close behind
+    // leads braking hard) are among them, though the braking was required.
+    assert!(
+        batch.runs.iter().any(
+            |r| r.max_abs_longitudinal_accel > traffic_report::EMERGENCY_BRAKING
+                && r.fallback_steps == 0
+                && r.hard_braking_unrequired_s == 0.0
+        ),
+        "no run braked beyond {} m/s^2 for a reason: the test shows nothing new",
+        traffic_report::EMERGENCY_BRAKING
+    );
+}

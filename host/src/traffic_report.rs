@@ -130,6 +130,10 @@ fn median(mut xs: Vec<f64>) -> f64 {
     xs[xs.len() / 2]
 }
 
+/// Braking beyond which a run gets a trace whatever required it, m/s^2 (the planner's
+/// comfortable 3 m/s^2 and the physical 8 lie either side).
+pub const EMERGENCY_BRAKING: f64 = 5.0;
+
 /// Totals of the runs of one controller and plant.
 pub fn totals(runs: &[&TrafficRun], controller: Controller, plant: PlantKind) -> Totals {
     let rs: Vec<&&TrafficRun> = runs
@@ -413,11 +417,14 @@ pub fn write(
         )
     };
     // A trace for every run a planning engineer would open: an at-fault collision, braking
-    // harder than 3 m/s^2 that nothing ahead required, or a fallback.
+    // harder than 3 m/s^2 that nothing ahead required, a fallback, or an emergency stop
+    // (braking beyond EMERGENCY_BRAKING, required or not: why it came to that is worth
+    // reading, e.g. an insertion 0.5 s behind a lead that brakes at 4 m/s^2).
     for r in batch.runs.iter().filter(|r| {
         r.collision.as_ref().is_some_and(|c| c.at_fault)
             || r.hard_braking_unrequired_s > 0.0
             || r.fallback_steps > 0
+            || r.max_abs_longitudinal_accel > EMERGENCY_BRAKING
     }) {
         crate::output::write_json(
             &dir.join(trace_file(r)),
