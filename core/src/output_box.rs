@@ -428,6 +428,96 @@ pub fn traversable<T: Real, const N: usize>(
     true
 }
 
+/// True unless a box bound that the host must rise to at some step comes so close under the
+/// bounds that follow that it could only arrive too fast to stay under them (or the mirror
+/// case, falling): the per-step reach ([`reach`]) grants each step its extreme position
+/// alone, at full speed, and a pass whose box then closes right above it passed that test
+/// while the QP was infeasible (`s3-cutin-*-50` step 6: the host asked to be 3.1 m to the
+/// left within 1.75 s and then stay within 5 cm; four QPs failed before it braked).
+///
+/// For each step `k`, arriving at `lo[k]` or above, braking at `a.0` from then on keeps the
+/// position at or above `lo[k] + v_k tau + a.0 tau^2 / 2` at `tau` later (exact for the
+/// zero-order hold), so `v_k` must be at most `min_j (hi[k+j] - lo[k] - a.0 tau_j^2 / 2) /
+/// tau_j`. The highest position at step `k` whose speed is below that cap puts `a.1` on
+/// the earliest inputs and `a.0` on the rest (the earliest move the position most): a
+/// fractional knapsack in closed form. Speed bounds, jerk and the input in force are left
+/// out, so `false` proves the QP infeasible and `true` proves nothing. O(N^2) in the
+/// steps that must rise above where the present speed carries the host, with a millimetre
+/// of slack for rule 5's bounds on the edge of reach.
+pub fn settles<T: Real, const N: usize>(
+    z0: AxisState<T>,
+    lo: &[T; N],
+    hi: &[T; N],
+    a: (T, T),
+    ts: T,
+) -> bool {
+    rises_and_settles(z0, lo, hi, a, ts)
+        && rises_and_settles(
+            AxisState { p: -z0.p, v: -z0.v },
+            &hi.map(|x| -x),
+            &lo.map(|x| -x),
+            (-a.1, -a.0),
+            ts,
+        )
+}
+
+/// The rising half of [`settles`].
+fn rises_and_settles<T: Real, const N: usize>(
+    z0: AxisState<T>,
+    lo: &[T; N],
+    hi: &[T; N],
+    a: (T, T),
+    ts: T,
+) -> bool {
+    let tol = T::lit(1e-3);
+    let (a_lo, a_hi) = a;
+    let half = T::lit(0.5);
+    for k in 0..N {
+        let t_k = ts * T::from_int(k as u32 + 1);
+        // Coasting already gets there: the host need not arrive fast.
+        if lo[k] <= z0.p + z0.v * t_k + tol || !lo[k].finite() {
+            continue;
+        }
+        let mut cap = None;
+        for (j, h) in hi.iter().enumerate().skip(k + 1) {
+            if !h.finite() {
+                continue;
+            }
+            let tau = ts * T::from_int((j - k) as u32);
+            let v = (*h + tol - lo[k] - half * a_lo * tau * tau) / tau;
+            cap = Some(cap.map_or(v, |c: T| c.min(v)));
+        }
+        let Some(v_cap) = cap else { continue };
+        // Inputs 0..=k; input i acts on position k through weight (k - i + 1/2) ts^2 and on
+        // the speed through ts. Budget: the sum of inputs that keeps v_k under the cap.
+        let steps = k + 1;
+        let budget = (v_cap - z0.v) / ts - a_lo * T::from_int(steps as u32);
+        if budget < T::zero() {
+            // Even braking all the way arrives too fast.
+            return false;
+        }
+        let span = a_hi - a_lo;
+        // Weights of inputs 0..n sum to n (k + 1) - n^2 / 2, ts^2 apart.
+        let weight_sum = |n: T| n * T::from_int(steps as u32) - half * n * n;
+        let full = if span > T::zero() {
+            (budget / span).min(T::from_int(steps as u32))
+        } else {
+            T::zero()
+        };
+        let n_full = T::from_int(full.whole());
+        let frac = full - n_full;
+        let w_next = T::from_int(steps as u32) - n_full - half;
+        let raise = span * (weight_sum(n_full) + frac * w_next.max(T::zero()));
+        let best = z0.p
+            + z0.v * t_k
+            + ts * ts * (a_lo * half * T::from_int((steps * steps) as u32) + raise);
+        if best + tol < lo[k] {
+            return false;
+        }
+    }
+    true
+}
+
 /// True when at every step the interval `[lo, hi]` is non-empty and meets `[r_lo, r_hi]`.
 pub fn reachable<T: Real, const N: usize>(
     lo: &[T; N],

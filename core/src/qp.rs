@@ -300,6 +300,12 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         sol
     }
 
+    /// The warm start `ws`, moved one step earlier for a horizon that has advanced by one
+    /// step ([`Ldp::shift`]).
+    pub fn shift(&self, ws: &mut WorkingSet<T, N>, settings: &SolverSettings<T>) {
+        self.ldp.shift(ws, settings.pivot_tol);
+    }
+
     /// Largest violation of a row by `a`, relative to `max(1, |bound|)`; O(N) through the
     /// structure of the rows (identity, differences, running sums).
     pub fn violation(&self, qp: &QpData<T, N>, a: &[T; N]) -> T {
@@ -762,6 +768,157 @@ mod tests {
             "same problem, same set: no change needed"
         );
         assert_eq!(cold.x, warm.x);
+    }
+
+    /// `settles` is a proof of infeasibility: on random boxes of the planner's kind (bands
+    /// that jump across the road between steps, from random lateral states), it never
+    /// refuses a box whose QP the solver solves, and it refuses a good share of those the
+    /// solver proves infeasible, without a solve.
+    #[test]
+    fn settles_refuses_no_feasible_box_and_many_infeasible_ones() {
+        let qp = lateral_qp::<f64>();
+        let set = SolverSettings::default();
+        let mut rng = Rng(23);
+        let (mut infeasible, mut refused) = (0, 0);
+        for case in 0..4000 {
+            let z0 = AxisState {
+                p: rng.range(0.9, 5.1),
+                v: rng.range(-1.5, 1.5),
+            };
+            let mut st = lane_step(z0, rng.range(-1.0, 1.0));
+            for _ in 0..1 + (rng.next() * 3.0) as usize {
+                let start = (rng.next() * N as f64) as usize;
+                let stop = (start + 1 + (rng.next() * 10.0) as usize).min(N);
+                let c = rng.range(0.9, 5.1);
+                let w = rng.range(0.03, 1.0);
+                for k in start..stop {
+                    st.p_lo[k] = st.p_lo[k].max(c - w);
+                    st.p_hi[k] = st.p_hi[k].min(c + w);
+                }
+            }
+            if (0..N).any(|k| st.p_lo[k] > st.p_hi[k]) {
+                continue;
+            }
+            let sol = qp.solve(&qp.data(&st), &mut WorkingSet::default(), &set);
+            let ok =
+                crate::output_box::settles(st.z0, &st.p_lo, &st.p_hi, (st.a_lo, st.a_hi), 0.25);
+            // The f32 planner tests the same box in f32.
+            let ok32 = crate::output_box::settles::<f32, N>(
+                AxisState {
+                    p: st.z0.p as f32,
+                    v: st.z0.v as f32,
+                },
+                &st.p_lo.map(|x| x as f32),
+                &st.p_hi.map(|x| x as f32),
+                (st.a_lo as f32, st.a_hi as f32),
+                0.25,
+            );
+            match sol.status {
+                SolveStatus::Solved => {
+                    assert!(ok && ok32, "case {case}: refused a solved box {st:?}")
+                }
+                SolveStatus::Infeasible => {
+                    infeasible += 1;
+                    refused += usize::from(!ok);
+                }
+                other => panic!("case {case}: {other:?}"),
+            }
+        }
+        assert!(
+            infeasible > 500,
+            "{infeasible} infeasible boxes: the cases are too easy"
+        );
+        assert!(
+            2 * refused > infeasible,
+            "refused {refused} of {infeasible} infeasible"
+        );
+    }
+
+    /// `s3-cutin-car-50` step 6, as the planner saw it: 3.1 m to the left within 1.75 s, then
+    /// within 5 cm of the box's top. Every step's bound is within the per-step reach, but no
+    /// input sequence arrives slowly enough to stay under the top.
+    #[test]
+    fn a_box_reachable_only_at_full_speed_is_refused_before_a_solve() {
+        let qp = lateral_qp::<f64>();
+        let mut st = lane_step(AxisState { p: 1.75, v: 0.0 }, 0.0);
+        st.p_lo = [1.135; N];
+        st.p_hi = [4.865; N];
+        for (k, lo) in st.p_lo.iter_mut().enumerate().take(19).skip(7) {
+            *lo = (4.816 - 0.196 * (k - 7) as f64).max(3.5875);
+        }
+        let (r_lo, r_hi) = crate::output_box::reach::<f64, N>(
+            st.z0,
+            st.a_prev,
+            (st.a_lo, st.a_hi),
+            1.0,
+            1.0,
+            (-3.0, 3.0),
+            0.25,
+        );
+        assert!(crate::output_box::reachable(
+            &st.p_lo, &st.p_hi, &r_lo, &r_hi
+        ));
+        let sol = qp.solve(
+            &qp.data(&st),
+            &mut WorkingSet::default(),
+            &SolverSettings::default(),
+        );
+        assert_eq!(sol.status, SolveStatus::Infeasible);
+        assert!(!crate::output_box::settles(
+            st.z0,
+            &st.p_lo,
+            &st.p_hi,
+            (st.a_lo, st.a_hi),
+            0.25
+        ));
+    }
+
+    /// The end of a pass coming one step closer each cycle, in closed loop: the plan rests on
+    /// the box edge until the end, then heads for the lane centre. Each cycle's problem is
+    /// the last one moved a step along the horizon, so the last working set, moved with it
+    /// (`shift`), should need only the changes at the box's end; the same set left in place
+    /// sits on the wrong steps.
+    #[test]
+    fn a_working_set_moved_with_the_horizon_finds_the_next_plan_in_few_changes() {
+        let qp = lateral_qp::<f64>();
+        let set = SolverSettings::default();
+        let mut z = AxisState { p: 3.7, v: 0.0 };
+        let mut a_prev = 0.0;
+        let (mut shifted, mut in_place) = (WorkingSet::default(), WorkingSet::default());
+        let (mut total_shifted, mut total_in_place) = (0, 0);
+        for end in (2..N).rev() {
+            let mut st = lane_step(z, a_prev);
+            for lo in st.p_lo.iter_mut().take(end) {
+                *lo = 3.7;
+            }
+            let data = qp.data(&st);
+            let cold = qp.solve(&data, &mut WorkingSet::default(), &set);
+            qp.shift(&mut shifted, &set);
+            let a = qp.solve(&data, &mut shifted, &set);
+            let b = qp.solve(&data, &mut in_place, &set);
+            assert_eq!(cold.status, SolveStatus::Solved);
+            assert_eq!(
+                (a.status, b.status),
+                (SolveStatus::Solved, SolveStatus::Solved)
+            );
+            for k in 0..N {
+                assert!((a.x[k] - cold.x[k]).abs() < 1e-9, "end {end} step {k}");
+                assert!((b.x[k] - cold.x[k]).abs() < 1e-9, "end {end} step {k}");
+            }
+            total_shifted += a.iterations;
+            total_in_place += b.iterations;
+            // Once six steps or more of the way back lie inside the horizon, a cycle's plan is
+            // mostly the last one moved a step; the first cycles still reshape its tail.
+            if end <= 14 {
+                assert!(a.iterations <= 2, "end {end}: {} changes", a.iterations);
+            }
+            z = z.step(cold.x[0], 0.25);
+            a_prev = cold.x[0];
+        }
+        assert!(
+            2 * total_shifted <= total_in_place,
+            "{total_shifted} changes moved, {total_in_place} in place"
+        );
     }
 }
 

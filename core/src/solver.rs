@@ -7,8 +7,9 @@
 //! problem becomes the least-distance problem `min 1/2 |u|^2  s.t.  lo + Mv <= M u <= hi + Mv`,
 //! `v = R^-T f`. Its dual is solved by adding the most violated row and dropping rows whose
 //! multiplier would turn negative, keeping an `L D L'` factor of `M_W M_W'` for the working
-//! set `W`. Because `M` never changes, the factor left by one step is exact for the next, which
-//! is what makes the warm start free.
+//! set `W`. Because `M` never changes, the factor left by one solve is exact for the next, which
+//! makes a warm start on the same rows free; one whose rows have moved a step along the horizon
+//! ([`Ldp::shift`]) rebuilds it, in `O(|W|^2 N)`, no more than a few iterations cost.
 //!
 //! # Cost bound
 //! Per call: two triangular solves, `O(N^2)`, and one `A x`. Per iteration: building `u`
@@ -224,6 +225,57 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         x
     }
 
+    /// Move the working set `ws` one step earlier, for a horizon that has advanced by one
+    /// step: a row of step `k` becomes the same row of step `k - 1` (a row of step 0
+    /// leaves), and a row of the last step also stays where it is, since the end of the
+    /// horizon looks the same from one cycle to the next (a plan resting on a box edge rests
+    /// on it at the last step too). Rows keep their multipliers, which are the dual-feasible
+    /// point the next solve starts from. A row that has become dependent on those before it
+    /// is left out. The factor is rebuilt, since `M`'s rows do not shift with the horizon.
+    ///
+    /// Without it, the set a cycle ended with was dropped row by row, in working-set order,
+    /// wherever the box had moved by a step (the end of a pass coming closer each cycle):
+    /// twenty changes and more for a plan that had barely changed. O(|W|^2 N): at most `2 N` border computations of O(|W| N), and no iteration.
+    pub fn shift(&self, ws: &mut WorkingSet<T, N>, pivot_tol: T) {
+        let (ids, uppers, lambdas, n) = (ws.id, ws.upper, ws.lambda, ws.n());
+        let last = N.saturating_sub(1);
+        ws.clear();
+        // Bound: two passes over at most N rows.
+        for stays in [false, true] {
+            for ((id, upper), lambda) in ids.iter().zip(uppers).zip(lambdas).take(n) {
+                let (b, i) = id.at::<N>();
+                let i = match (stays, i) {
+                    (false, 0) => continue,
+                    (false, i) => i - 1,
+                    (true, i) if i == last => i,
+                    (true, _) => continue,
+                };
+                if ws.len >= N {
+                    return;
+                }
+                let id = RowId {
+                    block: b as u8,
+                    row: i as u8,
+                };
+                let n2 = self.norm2[b][i];
+                let (l_new, d_new, _) = ws.border(
+                    |k| {
+                        let c = self.row_dot(ws.id[k], id);
+                        if ws.upper[k] == upper {
+                            c
+                        } else {
+                            -c
+                        }
+                    },
+                    n2,
+                );
+                if d_new > pivot_tol * n2 {
+                    ws.push(id, upper, l_new, d_new, lambda);
+                }
+            }
+        }
+    }
+
     /// `m_p . m_q` for two rows.
     #[inline]
     fn row_dot(&self, p: RowId, q: RowId) -> T {
@@ -299,9 +351,6 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             } else {
                 ws.remove(k);
             }
-        }
-        for k in 0..N {
-            ws.lambda[k] = T::zero();
         }
 
         // A row misses its bound when it does so by more than the tolerance both in the

@@ -471,7 +471,15 @@ fn perception_killed_is_noticed_within_two_periods_and_a_new_one_is_picked_up() 
         0,
         "the first plan after the stop starts fresh"
     );
-    assert!(resumed.iter().all(|p| p.answer == Answer::Solved as u32));
+    let unsolved: Vec<(u64, u32, u32)> = resumed
+        .iter()
+        .filter(|p| p.answer != Answer::Solved as u32)
+        .map(|p| (p.sequence, p.answer, p.flags))
+        .collect();
+    assert!(
+        unsolved.is_empty(),
+        "(sequence, answer, flags) not solved: {unsolved:?}"
+    );
     obs.watch(Duration::from_millis(500));
     let h = health(&obs);
     assert_eq!(h.sources, 2);

@@ -60,6 +60,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
         let mut buf = [Obstacle::default(); M];
         let (held_scene, f) = self.engine.accept(scene, &mut buf)?;
         let scene = &held_scene;
+        self.warm.advance(&self.engine, &f);
         let e = &self.engine;
         let mut base = [Side::Clear; M];
         // `.min(M)`, `get` and clamps restate what validation guarantees so that no bounds

@@ -33,7 +33,7 @@ use crate::input::{
 use crate::model::{
     cast_real, AxisState, Cast, Control, Dimensions, EgoState, Obstacle, Road, Scene, VehicleClass,
 };
-use crate::output_box::{push, queue_limit, reach, relax, Tube};
+use crate::output_box::{push, queue_limit, reach, relax, settles, Tube};
 use crate::qp::{AxisQp, AxisStep};
 use crate::real::{seconds_between, Real};
 use crate::solver::{Solution, WorkingSet};
@@ -494,6 +494,17 @@ impl<T: Real, const N: usize> WarmStart<T, N> {
     pub fn clear(&mut self) {
         self.lon.clear();
         self.lat.clear();
+    }
+
+    /// The working sets moved along the horizon to this frame: one step on when at least
+    /// half a step has passed since the last applied control (`rate_fraction`), in place
+    /// otherwise (a frame between steps sees the same horizon). The sets are only a start
+    /// for the solver, so this changes how fast a plan is found, never which.
+    pub fn advance<const M: usize>(&mut self, e: &Engine<T, N, M>, f: &Frame<'_, T, N, M>) {
+        if f.rate_fraction >= T::lit(0.5) {
+            e.lon.shift(&mut self.lon, &e.settings.solver);
+            e.lat.shift(&mut self.lat, &e.settings.solver);
+        }
     }
 }
 
@@ -1121,6 +1132,20 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         warm: &mut WarmStart<T, N>,
         stats: &mut PlanStats,
     ) -> Result<Solved<T, N>, FallbackReason> {
+        // A lateral box the host could only enter too fast to stay in is infeasible: said
+        // in O(N) for most boxes, where the QP would take an active-set change per row it
+        // must try before it proves it (two lateral QPs of 11-12 changes each, in the cut-in
+        // steps that fall to the braking second chance).
+        if !settles(
+            f.ego.d,
+            &bx.d_lo,
+            &bx.d_hi,
+            (f.a_lat_lo, f.a_lat_hi),
+            self.settings.ts,
+        ) {
+            warm.lat.clear();
+            return Err(FallbackReason::Infeasible);
+        }
         let (mut lon_step, lat_step) = self.axis_steps(f, bx, d_ref);
         let (mut lon_qp, lat_qp) = (self.lon.data(&lon_step), self.lat.data(&lat_step));
         let mut lon_sol = self

@@ -284,6 +284,31 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         Sides { side: sides, from }
     }
 
+    /// A working set rests on the bounds of the sides it was solved for: where an obstacle
+    /// seen last cycle is now passed on another side (or no longer passed), the lateral set
+    /// holds the wrong bounds, and where one is newly or no longer followed, so does the
+    /// longitudinal set. Such a set is forgotten: from a cold start the solver needs fewer
+    /// changes than from the wrong bounds (`staggered-parked-vans` step 59, where one van
+    /// turns from passed to followed and the other from followed to passed, was the costliest
+    /// call of the counts harness). O(M^2).
+    fn forget_moved_sides(&mut self, f: &Frame<'_, T, N, M>, sides: &Sides<M>) {
+        let passed = |s: Side| matches!(s, Side::Left | Side::Right);
+        let followed = |s: Side| matches!(s, Side::Behind | Side::Followed | Side::Ahead);
+        let (mut lat, mut lon) = (false, false);
+        for (o, side) in f.obstacles.iter().zip(sides.side) {
+            if let Some(was) = self.engine.previous_side(o.id) {
+                lat |= was != side && (passed(was) || passed(side));
+                lon |= was != side && (followed(was) || followed(side));
+            }
+        }
+        if lat {
+            self.warm.lat.clear();
+        }
+        if lon {
+            self.warm.lon.clear();
+        }
+    }
+
     /// True when obstacle `i` is ahead and in the host's path (see [`in_path`]) on the box
     /// `s_lo` / `s_hi`. O(N).
     fn passed_in_path(
@@ -374,9 +399,11 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
         let mut buf = [Obstacle::default(); M];
         let (held_scene, f) = self.engine.accept(scene, &mut buf)?;
         let scene = &held_scene;
+        self.warm.advance(&self.engine, &f);
         let mut sides = self.choose_sides(&f);
         let mut stats = PlanStats::default();
         let d_ref = [f.lane_d; N];
+        self.forget_moved_sides(&f, &sides);
         let mut bx = self.engine.output_box(&f, &sides, true);
         let mut outcome = self
             .engine
