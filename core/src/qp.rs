@@ -284,15 +284,42 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
     /// is returned: near an infeasible problem the least-distance point can satisfy its own
     /// rows while `a = R^-1 (u - v)` loses the digits that made it feasible (seen in f32 with
     /// multipliers near 1e6). Such a point is reported `Infeasible`, never used.
+    ///
+    /// A warm start gets half the iteration cap; one that has not converged by then starts
+    /// again cold with the other half, so the cap still bounds the whole solve. From a warm
+    /// start near a degenerate, infeasible problem the dual method can trade rows to the cap
+    /// where a cold start proves infeasibility in a few changes (`cargo bench --bench
+    /// search`: a perturbed `s2-straight-van-80` step 50, 100 changes warm, 10 cold,
+    /// Clarabel agreeing it is infeasible).
     pub fn solve(
         &self,
         qp: &QpData<T, N>,
         ws: &mut WorkingSet<T, N>,
         settings: &SolverSettings<T>,
     ) -> Solution<T, N> {
-        let mut sol = self
-            .ldp
-            .solve(&self.rows, &qp.f, &qp.lo, &qp.hi, ws, settings);
+        let warm = !ws.is_empty();
+        let half = SolverSettings {
+            max_iterations: settings.max_iterations / 2,
+            ..*settings
+        };
+        let mut sol = self.ldp.solve(
+            &self.rows,
+            &qp.f,
+            &qp.lo,
+            &qp.hi,
+            ws,
+            if warm { &half } else { settings },
+        );
+        if warm && sol.status == SolveStatus::IterationLimit {
+            ws.clear();
+            let rest = SolverSettings {
+                max_iterations: settings.max_iterations.saturating_sub(sol.iterations),
+                ..*settings
+            };
+            let spent = sol.iterations;
+            sol = self.ldp.solve(&self.rows, &qp.f, &qp.lo, &qp.hi, ws, &rest);
+            sol.iterations = sol.iterations.saturating_add(spent);
+        }
         if sol.status == SolveStatus::Solved && !self.within(qp, &sol.x, settings.verify_tol) {
             sol.status = SolveStatus::Infeasible;
             ws.clear();
