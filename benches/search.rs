@@ -77,20 +77,27 @@ impl Rng {
     }
 }
 
-fn plan_of(
-    p: &Rocmpc<f64, N, CAPACITY>,
+/// The scene of a recorded (or perturbed) step of `sc`.
+fn scene_of<'a>(
     sc: &rocmpc_host::scenario::Scenario,
-    (t, ego, obs): &(f64, Ego, Vec<Obstacle<f64>>),
-) -> Option<Plan<f64, N, CAPACITY>> {
+    (t, ego, obs): &'a (f64, Ego, Vec<Obstacle<f64>>),
+) -> Scene<'a, f64> {
     let (road, target) = sim::road_and_target(sc);
-    let scene = Scene {
+    Scene {
         time_ns: rocmpc_core::nanoseconds(*t),
         ego: *ego,
         road,
         target,
         obstacles: obs,
-    };
-    p.clone().plan(&scene).ok()
+    }
+}
+
+fn plan_of(
+    p: &Rocmpc<f64, N, CAPACITY>,
+    sc: &rocmpc_host::scenario::Scenario,
+    seen: &(f64, Ego, Vec<Obstacle<f64>>),
+) -> Option<Plan<f64, N, CAPACITY>> {
+    p.clone().plan(&scene_of(sc, seen)).ok()
 }
 
 fn cost(plan: &Plan<f64, N, CAPACITY>) -> Cost {
@@ -138,18 +145,12 @@ fn main() {
     let mut seeds: Vec<(usize, Found)> = Vec::new();
     for (i, (sc, scenes)) in runs.iter().enumerate() {
         let mut p: Rocmpc<f64, N, CAPACITY> = Rocmpc::new(sim::settings(sc)).expect("settings");
-        let (road, target) = sim::road_and_target(sc);
         for (k, seen) in scenes.iter().enumerate() {
             let before = p.clone();
-            let (t, ego, obs) = seen;
-            let scene = Scene {
-                time_ns: rocmpc_core::nanoseconds(*t),
-                ego: *ego,
-                road,
-                target,
-                obstacles: obs,
-            };
-            let c = cost(&p.plan(&scene).expect("recorded scenes are valid"));
+            let c = cost(
+                &p.plan(&scene_of(sc, seen))
+                    .expect("recorded scenes are valid"),
+            );
             seeds.push((
                 i,
                 Found {
@@ -205,15 +206,7 @@ fn main() {
         let mut fastest = f64::INFINITY;
         for _ in 0..TIMED {
             let mut p = f.planner.clone();
-            let (road, target) = sim::road_and_target(sc);
-            let (t, ego, obs) = &f.scene_at;
-            let scene = Scene {
-                time_ns: rocmpc_core::nanoseconds(*t),
-                ego: *ego,
-                road,
-                target,
-                obstacles: obs,
-            };
+            let scene = scene_of(sc, &f.scene_at);
             let t0 = Instant::now();
             black_box(p.plan(black_box(&scene))).ok();
             fastest = fastest.min(t0.elapsed().as_secs_f64() * 1e6);
