@@ -240,10 +240,15 @@ fn main() {
         });
     }
     let worst = seeds.first().map(|s| s.1.worst).unwrap_or_default();
+    let most_in_one_qp = seeds
+        .iter()
+        .map(|s| s.1.worst.max_iterations)
+        .max()
+        .unwrap_or_default();
     writeln!(
         md,
         "\nMost changes in one QP found: {} of the cap of {cap} per QP; most in one call: {} over {} QPs (at most 6 QPs per call: the plan, the retry with whole margins, the braking second chance). The scenes are in `benches/search-worst.json`, planner state aside (each was searched from the state its closed loop left), so a replay on a fresh planner is a cold start.\n\nSearch time: {:.0} s.",
-        worst.max_iterations,
+        most_in_one_qp,
         worst.iterations,
         worst.qps,
         started.elapsed().as_secs_f64()

@@ -80,3 +80,79 @@ fn every_step_of_a_scenario_matches_clarabel() {
     assert_eq!(x.failures, 0, "{:?}", x.worst);
     assert!(x.worst.objective_rel < 1e-6);
 }
+
+/// `cargo bench --bench search`'s first run found this scene, 0.3 m and a few tenths of a m/s
+/// off `braking-60` step 5 (the lead 10 m ahead braking, the host moving left at 2.7 m/s): its
+/// longitudinal QP is infeasible (Clarabel), and the in-house solver, cold, swapped the input
+/// and rate rows of step 0 at multipliers near 1e15 until the cap of 100 changes, so the plan
+/// took three QPs and 122 changes. A dependent step that long is the proof of infeasibility.
+#[test]
+fn an_infeasible_qp_whose_rows_cancel_in_rounding_is_proved_so_not_run_to_the_cap() {
+    use rocmpc_core::solver::{SolveStatus, SolverSettings, WorkingSet};
+    use rocmpc_core::{AxisState, Dimensions, EgoState, Obstacle, Planner, Rocmpc, Scene};
+    use rocmpc_host::{scenario, sim};
+    let sc = scenario::resolve("braking-60").expect("shipped");
+    let runs = sim::closed_loop_scenes(vec![sc]).expect("simulates");
+    let (sc, scenes) = &runs[0];
+    let (road, target) = sim::road_and_target(sc);
+    let mut p: Rocmpc<f64, 20, 8> = Rocmpc::new(sim::settings(sc)).expect("settings");
+    for (t, ego, obs) in scenes.iter().take(5) {
+        let scene = Scene {
+            time_ns: rocmpc_core::nanoseconds(*t),
+            ego: *ego,
+            road,
+            target,
+            obstacles: obs,
+        };
+        p.plan(&scene).expect("valid");
+    }
+    let lead = [Obstacle {
+        id: 0,
+        size: Dimensions {
+            length: 4.3,
+            width: 1.67,
+        },
+        s: AxisState {
+            p: 37.744820824160264,
+            v: 16.067419639431225,
+        },
+        d: AxisState {
+            p: 2.0729413150244382,
+            v: -0.24521700328934837,
+        },
+    }];
+    let scene = Scene {
+        time_ns: rocmpc_core::nanoseconds(1.25),
+        ego: EgoState {
+            s: AxisState {
+                p: 27.777777777778063,
+                v: 23.642350183766233,
+            },
+            d: AxisState {
+                p: 3.0216300279461543,
+                v: 2.657375813442077,
+            },
+        },
+        road,
+        target,
+        obstacles: &lead,
+    };
+    let problems = p.problems(&scene).expect("valid");
+    let (lon, _) = p.axes();
+    let theirs = crosscheck::clarabel(&crosscheck::DenseQp::from_axis(lon, &problems.lon));
+    assert_eq!(theirs.status, Verdict::Infeasible);
+    let settings = SolverSettings::default();
+    let ours = lon.solve(&problems.lon, &mut WorkingSet::default(), &settings);
+    assert_eq!(ours.status, SolveStatus::Infeasible);
+    assert!(
+        ours.iterations < settings.max_iterations / 4,
+        "{} changes to prove it",
+        ours.iterations
+    );
+    let plan = p.plan(&scene).expect("valid");
+    assert!(
+        plan.stats.max_iterations < settings.max_iterations / 2,
+        "{:?}",
+        plan.stats
+    );
+}

@@ -287,10 +287,10 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
     ///
     /// A warm start gets half the iteration cap; one that has not converged by then starts
     /// again cold with the other half, so the cap still bounds the whole solve. From a warm
-    /// start near a degenerate, infeasible problem the dual method can trade rows to the cap
+    /// start near a degenerate, infeasible problem the dual method can trade rows for long
     /// where a cold start proves infeasibility in a few changes (`cargo bench --bench
-    /// search`: a perturbed `s2-straight-van-80` step 50, 100 changes warm, 10 cold,
-    /// Clarabel agreeing it is infeasible).
+    /// search` found one near `s2-straight-van-80` step 50 that reached the cap warm and was
+    /// proved infeasible cold in a tenth of it; Clarabel agreed).
     pub fn solve(
         &self,
         qp: &QpData<T, N>,

@@ -12,6 +12,11 @@ pub trait Real: RealField + Copy + Default {
     const PRIMAL_TOL: Self;
     /// Relative pivot below which a new active row counts as linearly dependent.
     const PIVOT_TOL: Self;
+    /// Largest step along a dependent entry's dual direction that the solver takes: one
+    /// longer means the dual is unbounded to working precision, so the problem is infeasible
+    /// (a row cancelled by rounding alone still blocks it, at a step near `1 / PIVOT_TOL`
+    /// and more, and the two rows then swap for ever).
+    const DUAL_BOUND: Self;
     /// Relative violation of an original row that a solved point may show.
     const VERIFY_TOL: Self;
     /// Convert a literal or a setting given in `f64`.
@@ -33,6 +38,7 @@ pub trait Real: RealField + Copy + Default {
 impl Real for f64 {
     const PRIMAL_TOL: Self = 1e-9;
     const PIVOT_TOL: Self = 1e-12;
+    const DUAL_BOUND: Self = 1e12;
     const VERIFY_TOL: Self = 1e-7;
     #[inline(always)]
     fn lit(x: f64) -> Self {
@@ -63,6 +69,7 @@ impl Real for f64 {
 impl Real for f32 {
     const PRIMAL_TOL: Self = 5e-5;
     const PIVOT_TOL: Self = 1e-4;
+    const DUAL_BOUND: Self = 1e10;
     const VERIFY_TOL: Self = 1e-3;
     #[inline(always)]
     fn lit(x: f64) -> Self {

@@ -519,7 +519,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                         }
                     }
                 }
-                let Some(kb) = blocking else {
+                let Some(kb) = blocking.filter(|_| lam_new + t <= T::DUAL_BOUND) else {
                     status = SolveStatus::Infeasible;
                     break;
                 };
