@@ -162,6 +162,10 @@ pub struct Ldp<T: Real, const N: usize> {
     /// substitution of every iteration walks along rows; the forward one, once per solve,
     /// down columns.
     r: [[T; N]; N],
+    /// `R^-1`, row by row (upper triangular): every iteration's `a = R^-1 (u - v)` is then
+    /// `N` independent dot products, not a back substitution whose every entry waits for the
+    /// division before it (DAQP keeps `R^-1` for the same reason).
+    r_inv: [[T; N]; N],
     /// `m[b][i] = M[(b, i), ..]`, `M = A R^-1`, row by row: the two inner loops of an
     /// iteration, building `u` from the active rows and the Gram column of an entering row,
     /// both walk along rows, so they read contiguous memory.
@@ -208,7 +212,43 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 norm[b][i] = n2.sqrt();
             }
         }
-        Some(Ldp { r, m, norm, norm2 })
+        // Column c of R^-1 by back substitution on R x = e_c (upper triangular: rows > c
+        // stay zero).
+        // Iterators, not index ranges: no bounds check, so no panic path.
+        let mut r_inv = [[T::zero(); N]; N];
+        for c in 0..N {
+            let mut col = [T::zero(); N];
+            for j in (0..N).rev() {
+                if j > c {
+                    continue;
+                }
+                let mut acc = if j == c { T::one() } else { T::zero() };
+                for (rjk, xk) in r[j].iter().zip(&col).skip(j + 1) {
+                    acc -= *rjk * *xk;
+                }
+                col[j] = acc / r[j][j];
+            }
+            for (row, x) in r_inv.iter_mut().zip(col) {
+                row[c] = x;
+            }
+        }
+        Some(Ldp {
+            r,
+            r_inv,
+            m,
+            norm,
+            norm2,
+        })
+    }
+
+    /// `R^-1 y`, as products with the stored inverse.
+    #[inline]
+    fn inverse_times(&self, y: &[T; N]) -> [T; N] {
+        let mut x = [T::zero(); N];
+        for (xj, row) in x.iter_mut().zip(&self.r_inv) {
+            *xj = dot(row, y);
+        }
+        x
     }
 
     /// `R^-1 y`, back substitution.
@@ -426,7 +466,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             for j in 0..N {
                 uv[j] = u[j] - v[j];
             }
-            x = self.back_substitute(&uv);
+            x = self.inverse_times(&uv);
 
             // A row is violated when it misses its bound by more than the tolerance, either in
             // the problem's own units (relative to max(1, |bound|)) or as a distance from its

@@ -27,13 +27,13 @@
 #if defined(ROCMPC_POINTER_64)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 25440
+#define ROCMPC_PLANNER_BYTES 28640
 #endif
 
 #if defined(ROCMPC_POINTER_32)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 25416
+#define ROCMPC_PLANNER_BYTES 28616
 #endif
 
 // Result codes. Zero is success.
