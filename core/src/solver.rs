@@ -13,7 +13,7 @@
 //!
 //! # Cost bound
 //! Per call: two triangular solves, `O(N^2)`, and one `A x`. Per iteration: building `u`
-//! from the working set, `O(|W| N)`; one triangular solve back to `a`, `O(N^2 / 2)`; one
+//! from the working set, `O(|W| N)`; `a = R^-1 (u - v)` with the stored inverse, `O(N^2)`; one
 //! `A a` ([`Rows::apply`], O(N) for the planner's rows); and `O(|W|^2)` for the factor, with
 //! `|W| <= N`; an entering row costs `O(|W| N)` more for its Gram column. Iterations are
 //! capped by [`SolverSettings::max_iterations`], so the worst case is
@@ -212,33 +212,23 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 norm[b][i] = n2.sqrt();
             }
         }
-        // Column c of R^-1 by back substitution on R x = e_c (upper triangular: rows > c
-        // stay zero).
-        // Iterators, not index ranges: no bounds check, so no panic path.
-        let mut r_inv = [[T::zero(); N]; N];
-        for c in 0..N {
-            let mut col = [T::zero(); N];
-            for j in (0..N).rev() {
-                if j > c {
-                    continue;
-                }
-                let mut acc = if j == c { T::one() } else { T::zero() };
-                for (rjk, xk) in r[j].iter().zip(&col).skip(j + 1) {
-                    acc -= *rjk * *xk;
-                }
-                col[j] = acc / r[j][j];
-            }
-            for (row, x) in r_inv.iter_mut().zip(col) {
-                row[c] = x;
-            }
-        }
-        Some(Ldp {
+        let mut ldp = Ldp {
             r,
-            r_inv,
+            r_inv: [[T::zero(); N]; N],
             m,
             norm,
             norm2,
-        })
+        };
+        // Column c of R^-1 is R^-1 e_c, by the back substitution the solve uses once per call.
+        for c in 0..N {
+            let mut e = [T::zero(); N];
+            e[c] = T::one();
+            let col = ldp.back_substitute(&e);
+            for (row, x) in ldp.r_inv.iter_mut().zip(col) {
+                row[c] = x;
+            }
+        }
+        Some(ldp)
     }
 
     /// `R^-1 y`, as products with the stored inverse.
