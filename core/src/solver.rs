@@ -288,7 +288,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                     row: i as u8,
                 };
                 let n2 = self.norm2[b][i];
-                let (l_new, d_new, _) = ws.border(
+                let (l_new, d_new) = ws.border(
                     |k| {
                         let c = self.row_dot(ws.id[k], id);
                         if ws.upper[k] == upper {
@@ -401,19 +401,28 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         let mut x = [T::zero(); N];
         let mut iterations: u16 = 0;
         let mut status = SolveStatus::IterationLimit;
+        // `L^-1 rhs` of the working set's leading `z_valid` rows (`WorkingSet::solve_gram`);
+        // every `ws.remove(k)` below lowers `z_valid` to `k`.
+        let mut z = [T::zero(); N];
+        let mut z_valid = 0;
         // The row the last dependent entry dropped (see below).
         let mut dropped_dependent: Option<RowId> = None;
         // Bound: every pass either returns or makes one active-set change, and
         // `iterations` counts the changes up to the cap.
         while iterations < settings.max_iterations {
             // Multipliers of the equality-constrained problem on W.
-            let mut rhs = [T::zero(); N];
-            for k in 0..ws.n() {
-                let id = ws.id[k];
-                let (b, i) = id.at::<N>();
-                rhs[k] = if ws.upper[k] { -dhi[b][i] } else { dlo[b][i] };
-            }
-            let lam_star = ws.solve_gram(rhs);
+            let lam_star = ws.solve_gram(
+                |k| {
+                    let (b, i) = ws.id[k].at::<N>();
+                    if ws.upper[k] {
+                        -dhi[b][i]
+                    } else {
+                        dlo[b][i]
+                    }
+                },
+                &mut z,
+                &mut z_valid,
+            );
 
             // Step from the current dual point towards it, dropping the first blocking row.
             let mut t = T::one();
@@ -433,6 +442,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                     ws.lambda[k] += t * (lam_star[k] - ws.lambda[k]);
                 }
                 ws.remove(kb);
+                z_valid = z_valid.min(kb);
                 iterations += 1;
                 continue;
             }
@@ -521,7 +531,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             let mut lam_new = T::zero();
             // Bound: each pass removes one row from W, and W holds at most N rows.
             loop {
-                let (l_new, d_new, alpha) = ws.border(
+                let (l_new, d_new) = ws.border(
                     |k| {
                         let idk = ws.id[k];
                         let sk = ws.upper[k] == upper;
@@ -538,6 +548,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                     ws.push(id, upper, l_new, d_new, lam_new);
                     break;
                 }
+                let alpha = ws.combination(&l_new);
                 let mut t = T::zero();
                 let mut blocking = None;
                 for k in 0..ws.n() {
@@ -559,6 +570,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 lam_new += t;
                 dropped_dependent = ws.id.get(kb).copied();
                 ws.remove(kb);
+                z_valid = z_valid.min(kb);
                 iterations = iterations.saturating_add(1);
                 // The cap counts these changes too: it is the bound, not a target.
                 if iterations >= settings.max_iterations {
@@ -644,16 +656,24 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
         self.id[..self.n()].contains(&id)
     }
 
-    /// Solve `(L D L') y = rhs` on the first `len` entries.
-    fn solve_gram(&self, mut y: [T; N]) -> [T; N] {
+    /// Solve `(L D L') y = rhs` on the first `len` entries, `rhs(k)` giving entry `k`.
+    /// `z[..*valid]` holds `L^-1 rhs` of the leading rows from an earlier call: an added row
+    /// leaves those entries as they were and a dropped row `k` only those from `k` on
+    /// (`remove` rewrites the factor's trailing rows alone), so the forward substitution
+    /// resumes at `*valid` and an addition costs O(|W|) there instead of O(|W|^2 / 2).
+    fn solve_gram(&self, rhs: impl Fn(usize) -> T, z: &mut [T; N], valid: &mut usize) -> [T; N] {
         let n = self.n();
-        for r in 0..n {
+        for r in (*valid).min(n)..n {
+            let mut acc = rhs(r);
             for c in 0..r {
-                y[r] -= self.l[r][c] * y[c];
+                acc -= self.l[r][c] * z[c];
             }
+            z[r] = acc;
         }
+        *valid = n;
+        let mut y = [T::zero(); N];
         for r in 0..n {
-            y[r] /= self.dg[r];
+            y[r] = z[r] / self.dg[r];
         }
         for r in (0..n).rev() {
             for c in r + 1..n {
@@ -664,9 +684,8 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
     }
 
     /// The new factor row for a candidate row with Gram column `gram(k)` and squared norm
-    /// `n2`: its `L` entries, its pivot, and `alpha = G_W^-1 c` (the combination of `W` that
-    /// reproduces it when the pivot vanishes).
-    fn border(&self, gram: impl Fn(usize) -> T, n2: T) -> ([T; N], T, [T; N]) {
+    /// `n2`: its `L` entries and its pivot. O(|W|^2 / 2) beside the |W| calls of `gram`.
+    fn border(&self, gram: impl Fn(usize) -> T, n2: T) -> ([T; N], T) {
         let n = self.n();
         let mut r = [T::zero(); N];
         for k in 0..n {
@@ -682,13 +701,21 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
             l_new[k] = r[k] / self.dg[k];
             d_new -= r[k] * l_new[k];
         }
-        let mut alpha = l_new;
+        (l_new, d_new)
+    }
+
+    /// `alpha = G_W^-1 c` from a candidate's factor row `l_new = (L D)^-1 c` (`border`): the
+    /// combination of `W` that reproduces the candidate when its pivot vanishes. Only a
+    /// dependent candidate needs it, so it is not part of `border`.
+    fn combination(&self, l_new: &[T; N]) -> [T; N] {
+        let n = self.n();
+        let mut alpha = *l_new;
         for k in (0..n).rev() {
             for c in k + 1..n {
                 alpha[k] -= self.l[c][k] * alpha[c];
             }
         }
-        (l_new, d_new, alpha)
+        alpha
     }
 
     fn push(&mut self, id: RowId, upper: bool, l_new: [T; N], d_new: T, lambda: T) {
