@@ -74,6 +74,35 @@ fn wrong_type_names_field_and_expectation() {
 }
 
 #[test]
+fn wrong_types_say_what_the_field_takes_not_the_rust_type() {
+    // They said "expected u8", "expected usize", "expected f64".
+    for (from, to, words) in [
+        (
+            "lanes = 2",
+            "lanes = 2.5",
+            "expected a whole number from 0 to 255",
+        ),
+        (
+            "lanes = 2",
+            "lanes = -1",
+            "expected a whole number from 0 to 255",
+        ),
+        (
+            "steps = 10",
+            "steps = \"many\"",
+            "expected a whole number, 0 or more",
+        ),
+        ("speed_kmh = 80", "speed_kmh = true", "expected a number"),
+    ] {
+        let e = err(&GOOD.replacen(from, to, 1));
+        assert!(e.contains(words) && e.contains(to), "{to}: {e}");
+        for rust in ["u8", "usize", "f64"] {
+            assert!(!e.contains(&format!("expected {rust}")), "{to}: {e}");
+        }
+    }
+}
+
+#[test]
 fn unknown_field_is_refused() {
     let e = err(&GOOD.replace("lanes = 2", "lanes = 2\nlane_count = 2"));
     assert!(e.contains("lane_count"), "{e}");

@@ -12,10 +12,14 @@ pub const MAX_FILE_BYTES: u64 = 1 << 20;
 /// How far a run may take the host, m: the planner's range of positions (core/src/input.rs).
 const MAX_RUN_M: f64 = 1.0e5;
 
-/// Where the shipped scenarios live.
+/// Where the shipped scenarios were built from. Their text is embedded in the library
+/// (`build.rs`), so this directory names them in messages but is never read at run time.
 pub fn shipped_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios")
 }
+
+/// The shipped scenario files, `(file name, text)`, sorted by file name (`build.rs`).
+const SHIPPED: &[(&str, &str)] = include!(concat!(env!("OUT_DIR"), "/shipped.rs"));
 
 /// A scenario file could not be used.
 #[derive(Debug, thiserror::Error)]
@@ -380,7 +384,7 @@ impl Scenario {
     pub fn parse(text: &str, file: &str) -> Result<Self, ScenarioError> {
         let sc: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             file: file.to_string(),
-            message: e.to_string().trim_end().to_string(),
+            message: in_words(e.to_string().trim_end()),
         })?;
         sc.check(file)?;
         Ok(sc)
@@ -584,25 +588,47 @@ impl Scenario {
     }
 }
 
-/// Every shipped scenario, sorted by file name.
+/// Every shipped scenario, sorted by file name, with the path of its source file (for
+/// messages: the text is the one embedded at build time).
 ///
 /// # Errors
 /// The first file that fails to load.
 pub fn shipped() -> Result<Vec<(PathBuf, Scenario)>, ScenarioError> {
-    let dir = shipped_dir();
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map_err(|source| ScenarioError::Io {
-            file: dir.display().to_string(),
-            source,
-        })?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    paths.sort();
-    paths
-        .into_iter()
-        .map(|p| Scenario::load(&p).map(|s| (p, s)))
+    SHIPPED
+        .iter()
+        .map(|(name, text)| {
+            let path = shipped_dir().join(name);
+            Scenario::parse(text, &path.display().to_string()).map(|s| (path, s))
+        })
         .collect()
+}
+
+/// The parser's message with Rust's type names (`expected u8`) said as what the field takes:
+/// the person editing a scenario file has not read its struct.
+fn in_words(message: &str) -> String {
+    const TYPES: [(&str, &str); 5] = [
+        ("expected u8", "expected a whole number from 0 to 255"),
+        ("expected u16", "expected a whole number from 0 to 65535"),
+        (
+            "expected u32",
+            "expected a whole number from 0 to 4294967295",
+        ),
+        ("expected usize", "expected a whole number, 0 or more"),
+        ("expected f64", "expected a number"),
+    ];
+    let mut out = message.to_string();
+    for (rust, words) in TYPES {
+        // Only at the end of a line: `expected u8` is a prefix of nothing else there.
+        out = out
+            .lines()
+            .map(|l| match l.strip_suffix(rust) {
+                Some(head) => format!("{head}{words}"),
+                None => l.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+    }
+    out
 }
 
 /// True when `name` is usable as a file stem in any output directory: 1 to 64 of
@@ -630,9 +656,9 @@ pub fn resolve(name_or_path: &str) -> Result<Scenario, ScenarioError> {
     if path_like || p.symlink_metadata().is_ok() {
         return Scenario::load(p);
     }
-    let candidate = shipped_dir().join(format!("{name_or_path}.toml"));
-    if is_file_stem(name_or_path) && candidate.is_file() {
-        return Scenario::load(&candidate);
+    let file = format!("{name_or_path}.toml");
+    if let Some((_, text)) = SHIPPED.iter().find(|(name, _)| *name == file) {
+        return Scenario::parse(text, &shipped_dir().join(file).display().to_string());
     }
     Err(ScenarioError::Unknown {
         name: name_or_path.to_string(),

@@ -151,3 +151,40 @@ fn report_off_a_terminal_says_how_far_it_is() {
         "{stderr}"
     );
 }
+
+#[test]
+fn a_copied_binary_finds_the_shipped_scenarios_without_the_source_tree() {
+    // They were read from the build's source path at run time: a binary copied to another
+    // machine found none. Here the binary is copied away and, in a private mount namespace,
+    // the source directory is covered by an empty tmpfs, so only what is embedded remains.
+    let dir = std::env::temp_dir().join(format!("rocmpc-copied-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let exe = dir.join("rocmpc");
+    std::fs::copy(env!("CARGO_BIN_EXE_rocmpc"), &exe).unwrap();
+    let source = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let script = format!(
+        "mount -t tmpfs none {src} && test -z \"$(ls -A {src})\" && cd {dir} \
+         && {exe} scenarios && {exe} simulate braking-60 --controller rocmpc --out {dir}/out",
+        src = source.display(),
+        dir = dir.display(),
+        exe = exe.display()
+    );
+    // `unshare` needs root or user namespaces; CI runs as root. It fails, not skips, without.
+    let out = Command::new("unshare")
+        .args(["--mount", "sh", "-c", &script])
+        .output()
+        .expect("unshare (util-linux) runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let listed = text.lines().filter(|l| l.starts_with("braking-")).count();
+    assert!(listed >= 3, "{text}");
+    assert!(
+        dir.join("out/braking-60-rocmpc-linear.csv").is_file(),
+        "{text}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
