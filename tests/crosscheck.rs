@@ -4,7 +4,7 @@
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
 use proptest::prelude::*;
-use rocmpc_host::crosscheck::{self, Deviation, Verdict};
+use rocmpc_host::crosscheck::{self, Answer, Deviation, Verdict};
 use rocmpc_host::xcheck::{self, Kind};
 
 proptest! {
@@ -60,6 +60,25 @@ fn a_broken_problem_copy_is_caught() {
         caught * 100 >= compared * 95,
         "caught {caught} of {compared}"
     );
+}
+
+#[test]
+fn another_minimiser_with_the_same_cost_is_caught() {
+    // The primal points were reported, not judged: a solver returning another point of the
+    // same cost passed. `H` is positive definite, so the minimiser is unique.
+    let answer = |x: Vec<f64>| Answer {
+        x,
+        objective: 1.0,
+        status: Verdict::Solved,
+        stationarity: 0.0,
+        primal: 0.0,
+    };
+    let theirs = answer(vec![0.5, -0.5, 0.0]);
+    assert!(Deviation::of(&answer(vec![0.5, -0.5, 0.0]), &theirs).ok());
+    let close = 0.5 * crosscheck::INPUT_TOL;
+    assert!(Deviation::of(&answer(vec![0.5 + close, -0.5, 0.0]), &theirs).ok());
+    let other = Deviation::of(&answer(vec![-0.5, 0.5, 0.0]), &theirs);
+    assert!(!other.ok(), "{other:?}");
 }
 
 #[test]

@@ -327,10 +327,17 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
         println!("firmware: image flash {flash} bytes, static RAM {ram} bytes");
     }
     // Panic paths left: calls to the bounds-check panic in the disassembly.
-    if let Ok(o) = Command::new("llvm-objdump")
+    // `tests/run` installs it; a check that cannot run fails, it does not skip.
+    let o = Command::new("llvm-objdump")
         .args(["-d", "--no-show-raw-insn"])
         .arg(&elf)
         .output()
+        .expect("llvm-objdump runs (Debian package llvm; tests/run installs it)");
+    assert!(
+        o.status.success(),
+        "llvm-objdump failed on {}",
+        elf.display()
+    );
     {
         let dis = String::from_utf8_lossy(&o.stdout);
         let sites = dis
@@ -346,7 +353,5 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
             .count();
         println!("firmware: {sites} call sites of panic_bounds_check, {fmt} of panic_fmt (llvm-objdump -d)");
         assert_eq!(sites + fmt, 0, "panic paths are back in the firmware image");
-    } else {
-        println!("firmware: llvm-objdump not found, panic sites not counted");
     }
 }

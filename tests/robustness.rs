@@ -5,6 +5,8 @@
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
 use proptest::prelude::*;
+use rocmpc_core::input::{validate, InputError};
+use rocmpc_core::output_box::{queue_limit, LANE_KEEPING};
 use rocmpc_core::planner::{Decision, FallbackReason, Side};
 use rocmpc_core::{
     nanoseconds, AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Plan, PlanStatus,
@@ -62,6 +64,64 @@ fn lateral_bounds(settings: &Settings<f64>, v: f64, k: f64) -> (f64, f64) {
         (p_hi, p_hi)
     } else {
         (p_lo, p_lo)
+    }
+}
+
+/// Where the planner predicts obstacle `j` at `t` s, as `core/src/output_box.rs` states its
+/// guarantee: constant velocity along the road, up to the vehicles queued ahead of it in its
+/// lane ([`queue_limit`]); a lateral speed under [`LANE_KEEPING`] kept in place, a larger one
+/// ending at the next lane centre.
+fn predicted(
+    obstacles: &[Obstacle<f64>],
+    j: usize,
+    road: &Road<f64>,
+    k: usize,
+    ts: f64,
+) -> (f64, f64) {
+    let o = obstacles[j];
+    let t = (k + 1) as f64 * ts;
+    let queue: [f64; N] = queue_limit(obstacles, j, ts);
+    let s = (o.s.p + o.s.v * t).min(queue[k]);
+    let w = road.lane_width;
+    let top = f64::from(road.lanes.max(1) - 1);
+    let centre = |lane: f64| (lane.clamp(0.0, top) + 0.5) * w;
+    let rel = o.d.p / w - 0.5;
+    let d = if o.d.v.abs() < LANE_KEEPING {
+        o.d.p
+    } else if o.d.v > 0.0 {
+        (o.d.p + o.d.v * t).min(centre(rel.floor() + 1.0).max(o.d.p))
+    } else {
+        (o.d.p + o.d.v * t).max(centre(rel.ceil() - 1.0).min(o.d.p))
+    };
+    (s, d)
+}
+
+/// A solved plan keeps the host's footprint off every obstacle's at every horizon step, for
+/// obstacles that move as predicted ([`predicted`]): the output box is built to guarantee it
+/// (eq. 8, "What is guaranteed, exactly" in `core/src/output_box.rs`), so an overlap is a
+/// planned collision. Followers constrain nothing (they answer for the gap, as in RSS).
+fn assert_clear(plan: &Plan<f64, N, M>, settings: &Settings<f64>, scene: &Scene<'_, f64>) {
+    let host = settings.host;
+    for (j, o) in scene.obstacles.iter().enumerate() {
+        if plan
+            .sides
+            .get(j)
+            .is_some_and(|(_, side)| *side == Side::Followed)
+        {
+            continue;
+        }
+        for (k, z) in plan.states.iter().enumerate() {
+            let (s, d) = predicted(scene.obstacles, j, &scene.road, k, settings.ts);
+            let ds = (s - z.s.p).abs() - 0.5 * (host.length + o.size.length);
+            let dd = (d - z.d.p).abs() - 0.5 * (host.width + o.size.width);
+            assert!(
+                ds > -1e-6 || dd > -1e-6,
+                "step {k}: footprints overlap {ds:.3} m along and {dd:.3} m across obstacle {}: {:?} {:?}",
+                o.id,
+                plan.sides,
+                scene
+            );
+        }
     }
 }
 
@@ -285,11 +345,31 @@ proptest! {
         let mut planners: (Rocmpc<f64, N, M>, EnumeratedMpc<f64, N, M>) =
             (Rocmpc::new(Settings::paper()).unwrap(), EnumeratedMpc::new(Settings::paper()).unwrap());
         let mut t = 0.0;
+        let mut accepted: Option<u64> = None;
         for dt in dts {
             t += dt;
             let sc = Scene { time_ns: nanoseconds(t), ego: ego(0.0, v, d), road: r, target: Target { lane: 0, speed: 25.0 }, obstacles: &obstacles };
-            for plan in [planners.0.plan(&sc), planners.1.plan(&sc)].into_iter().flatten() {
-                check_plan(&plan, &Settings::paper(), &r, v);
+            // An error only for a scene that is invalid or does not advance the clock, and
+            // a plan for every other: the errors were dropped unchecked.
+            let valid = validate(&sc, &Settings::paper().host, M);
+            let advancing = accepted.is_none_or(|a| sc.time_ns > a);
+            for answer in [planners.0.plan(&sc), planners.1.plan(&sc)] {
+                match answer {
+                    Ok(plan) => {
+                        prop_assert!(valid.is_ok() && advancing, "planned {valid:?} {advancing}");
+                        check_plan(&plan, &Settings::paper(), &r, v);
+                        if plan.status == PlanStatus::Solved {
+                            assert_clear(&plan, &Settings::paper(), &sc);
+                        }
+                    }
+                    Err(e) => prop_assert!(
+                        valid.is_err() || (!advancing && e == InputError::TimeNotIncreasing),
+                        "{e} for a valid scene (advancing {advancing})"
+                    ),
+                }
+            }
+            if valid.is_ok() && advancing {
+                accepted = Some(sc.time_ns);
             }
         }
     }
@@ -420,6 +500,9 @@ fn randomized_closed_loop_traffic() {
                     Err(err) => panic!("case {case}: {err}"),
                 };
                 check_plan(&plan, &settings, &r, e.s.v);
+                if plan.status == PlanStatus::Solved {
+                    assert_clear(&plan, &settings, &sc);
+                }
                 steps += 1;
                 fallbacks += usize::from(plan.status != PlanStatus::Solved);
                 max_it = max_it.max(plan.stats.max_iterations);

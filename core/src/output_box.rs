@@ -80,13 +80,6 @@ pub struct OutputBox<T, const N: usize> {
     pub d_hi: [T; N],
 }
 
-impl<T: Real, const N: usize> OutputBox<T, N> {
-    /// True when every step's box is non-empty.
-    pub fn is_open(&self) -> bool {
-        (0..N).all(|k| self.s_lo[k] <= self.s_hi[k] && self.d_lo[k] <= self.d_hi[k])
-    }
-}
-
 /// An obstacle's predicted footprint over the horizon, grown by the host's half size and the
 /// safety margin: the set the host's centre must avoid at each step.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -34,22 +34,6 @@ impl<T: Real, const N: usize> Prediction<T, N> {
         }
         Prediction { ts, g_p, g_v }
     }
-
-    /// Free response `Phi z_0`: positions and velocities with zero input.
-    pub fn free(&self, z0: AxisState<T>) -> ([T; N], [T; N]) {
-        free_response(z0, self.ts)
-    }
-
-    /// States after each of the `N` steps of applying `a` from `z0` (eq. 2 rolled out).
-    pub fn rollout(&self, z0: AxisState<T>, a: &[T; N]) -> [AxisState<T>; N] {
-        let mut out = [AxisState::default(); N];
-        let mut z = z0;
-        for k in 0..N {
-            z = z.step(a[k], self.ts);
-            out[k] = z;
-        }
-        out
-    }
 }
 
 /// Free response `Phi z_0` for sampling time `ts`: positions and velocities of steps 1..=N
@@ -75,8 +59,14 @@ mod tests {
         for (k, ak) in a.iter_mut().enumerate() {
             *ak = libm::sin(k as f64) * 2.0;
         }
-        let traj = pr.rollout(z0, &a);
-        let (fp, fv) = pr.free(z0);
+        // eq. 2 rolled out step by step, against the condensed form.
+        let mut traj = [AxisState::default(); 12];
+        let mut z = z0;
+        for (t, ak) in traj.iter_mut().zip(&a) {
+            z = z.step(*ak, pr.ts);
+            *t = z;
+        }
+        let (fp, fv) = free_response::<f64, 12>(z0, pr.ts);
         let av = nalgebra::SVector::<f64, 12>::from_column_slice(&a);
         let p = pr.g_p * av;
         let v = pr.g_v * av;

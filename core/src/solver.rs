@@ -42,27 +42,6 @@ pub trait Rows<T: Real, const N: usize> {
     fn dense(&self) -> [SMatrix<T, N, N>; BLOCKS];
 }
 
-/// Rows with no structure to exploit: `A x` as dense products.
-#[derive(Clone, Debug)]
-pub struct DenseRows<T: Real, const N: usize>(pub [SMatrix<T, N, N>; BLOCKS]);
-
-impl<T: Real, const N: usize> Rows<T, N> for DenseRows<T, N> {
-    fn apply(&self, x: &[T; N]) -> [[T; N]; BLOCKS] {
-        let mut y = [[T::zero(); N]; BLOCKS];
-        for b in 0..BLOCKS {
-            for j in 0..N {
-                for i in 0..N {
-                    y[b][i] += self.0[b][(i, j)] * x[j];
-                }
-            }
-        }
-        y
-    }
-    fn dense(&self) -> [SMatrix<T, N, N>; BLOCKS] {
-        self.0
-    }
-}
-
 /// Index of a constraint row: block and row within the block.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct RowId {

@@ -252,6 +252,11 @@ pub struct Deviation {
 pub const OBJECTIVE_TOL: f64 = 1e-6;
 /// Our own residuals must be this small (absolute, the problems are scaled to metres).
 pub const RESIDUAL_TOL: f64 = 1e-6;
+/// The two solvers' inputs may differ by this much, m/s^2, anywhere on the horizon. `H` is
+/// positive definite (`AxisQp::new` refuses any other), so the minimiser is unique and two
+/// correct solvers differ only by their accuracy; 1e-4 m/s^2 held over the whole 5 s
+/// horizon moves the host by 1.25 mm.
+pub const INPUT_TOL: f64 = 1e-4;
 
 impl Deviation {
     /// Compare our answer with Clarabel's.
@@ -277,12 +282,12 @@ impl Deviation {
         d
     }
 
-    /// Within tolerance: verdicts equal, objective within [`OBJECTIVE_TOL`] relative, our
-    /// KKT residuals within [`RESIDUAL_TOL`]. Primal points are reported, not judged: they
-    /// are unique only as far as the problem is strictly convex in the active directions.
+    /// Within tolerance: verdicts equal, objective within [`OBJECTIVE_TOL`] relative, inputs
+    /// within [`INPUT_TOL`] of Clarabel's, our KKT residuals within [`RESIDUAL_TOL`].
     pub fn ok(&self) -> bool {
         self.verdicts_agree
             && self.objective_rel <= OBJECTIVE_TOL
+            && self.primal_abs <= INPUT_TOL
             && self.ours_stationarity <= RESIDUAL_TOL
             && self.ours_primal <= RESIDUAL_TOL
     }

@@ -294,8 +294,9 @@ pub fn run(
         ok &= t.failures == 0;
     }
     println!(
-        "tolerances: verdicts equal (capped = our iteration cap on a problem Clarabel proves infeasible: no plan either way, counted, not failed), objective <= {:.0e} relative, our KKT residuals <= {:.0e}; primal difference reported, not judged",
+        "tolerances: verdicts equal (capped = our iteration cap on a problem Clarabel proves infeasible: no plan either way, counted, not failed), objective <= {:.0e} relative, inputs within {:.0e} m/s^2 (primal), our KKT residuals <= {:.0e}",
         crosscheck::OBJECTIVE_TOL,
+        crosscheck::INPUT_TOL,
         crosscheck::RESIDUAL_TOL
     );
     if written > 0 {
