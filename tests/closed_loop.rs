@@ -4,6 +4,7 @@
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
 use rocmpc_core::{Decision, Settings};
+use rocmpc_host::decision_map::{self, Outcome};
 use rocmpc_host::plant::PlantKind;
 use rocmpc_host::report::meets_expectations;
 use rocmpc_host::scenario::{self, Scenario};
@@ -49,11 +50,14 @@ fn check(name: &str, lane_return: bool) {
                     s.final_lane_error_m
                 );
             }
-            // The planner's own model obeys the lateral limit exactly; the bicycle tracks it.
+            // The planner's own model obeys the lateral limit exactly; the bicycle tracks it,
+            // with its tyres and tracking feedback, within a tenth of it (the ceiling was
+            // 3.0, half as much again as the design limit, so it could not catch a plan that
+            // asked for too much).
             let limit = if plant == PlantKind::Linear {
                 1.98 + 1e-6
             } else {
-                3.0
+                1.98 * 1.1
             };
             assert!(
                 s.max_abs_lateral_accel <= limit,
@@ -206,6 +210,29 @@ fn no_steer_brake_steer_flip_flop_after_a_cut_in() {
             assert!(
                 flips.is_empty(),
                 "{name} {plant:?}: flip-flops at steps {flips:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn table_11_rocmpc_steers_past_from_a_gap_where_mpc_stays_behind() {
+    // The paper's Table 11: with the obstacle's start position adjusted, ROCMPC steers where
+    // enumerated MPC brakes, because it starts steering earlier. At 60 km/h ahead of a host
+    // at 80 km/h: from 10 m ROCMPC passes and MPC stays behind; from 30 m both pass. No
+    // contact in either (the closing stops within 1.9 m at full braking).
+    let base = scenario::resolve("braking-70").expect("shipped");
+    for (gap, rocmpc, mpc) in [
+        (10.0, Outcome::SteeredClear, Outcome::BrakedClear),
+        (30.0, Outcome::SteeredClear, Outcome::SteeredClear),
+    ] {
+        for (controller, want) in [(Controller::Rocmpc, rocmpc), (Controller::Mpc, mpc)] {
+            let c =
+                decision_map::cell(&base, controller, PlantKind::Linear, 60.0, gap).expect("runs");
+            assert_eq!(c.outcome, want, "{controller:?} from {gap} m: {c:?}");
+            assert!(
+                c.min_clearance_m > 0.2,
+                "{controller:?} from {gap} m: {c:?}"
             );
         }
     }

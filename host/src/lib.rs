@@ -10,6 +10,7 @@
 pub mod comfort;
 pub mod commonroad;
 pub mod crosscheck;
+pub mod decision_map;
 pub mod geometry;
 pub mod output;
 pub mod plant;

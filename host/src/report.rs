@@ -3,6 +3,7 @@
 //! (Figs. 10-13, 15-17) and `summary.json`. Every number in it comes from the run that wrote
 //! it.
 
+use crate::decision_map;
 use crate::output;
 use crate::plant::PlantKind;
 use crate::plot;
@@ -427,6 +428,15 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         "\nBoth planners share the decision rule of Table 3; \"steered past\" means the host \
          ended ahead of the car. {verdict}\n"
     )?;
+
+    // The sweep behind Table 11's "initial position was adjusted".
+    if let Some(base) = entries.iter().find(|e| e.sc.name == "braking-70") {
+        if lines {
+            eprintln!("report: Table 11 decision map");
+        }
+        let cells = decision_map::sweep(&base.sc)?;
+        decision_map::write(&mut md, &figs, &base.sc, &cells)?;
+    }
 
     // Figures.
     writeln!(md, "## Figures\n")?;
