@@ -35,6 +35,9 @@ use std::process::Command;
 const N: usize = 20;
 /// Growth of a median or a maximum, against the reference, that fails `--check`.
 const TOLERANCE: f64 = 0.05;
+/// The most axis QPs one ROCMPC call solves: the plan, the retry with whole margins and the
+/// braking second chance (`core/src/planner/rocmpc.rs`), two axes each.
+const QPS_PER_CALL: f64 = 6.0;
 
 /// One recorded step: time, ego `(s, v_s, d, v_d)`, obstacles.
 type Step = (f64, [f64; 4], Vec<ObstacleRecord>);
@@ -468,6 +471,8 @@ fn main() {
          active-set iteration costs.\n\n| scalar | QPs | median | max | fixed part | per iteration | most iterations |\n|---|---|---|---|---|---|---|"
     )
     .unwrap();
+    let cap = f64::from(rocmpc_core::Settings::<f64>::paper().solver.max_iterations);
+    let mut bounds = String::new();
     for planner in ["rocmpc-f64", "rocmpc-f32"] {
         eprintln!("counting {planner} axis solves under callgrind");
         let (calls, _) = count(planner, true, &recording, &dir);
@@ -483,7 +488,24 @@ fn main() {
             f.max
         )
         .unwrap();
+        let worst_call = reference.planners.get(planner).map_or(0, |p| p.max);
+        writeln!(
+            bounds,
+            "- {planner}: {a:.0} + {cap:.0} x {b:.0} = {:.0} instructions per QP, {:.0} per call, \
+             against the costliest call counted above, {worst_call}.",
+            a + cap * b,
+            QPS_PER_CALL * (a + cap * b)
+        )
+        .unwrap();
     }
+    writeln!(
+        md,
+        "\nThe fit taken to the iteration cap ({cap:.0} per QP) and to the most QPs a ROCMPC call \
+         can solve ({QPS_PER_CALL:.0}: the plan, the retry with whole margins and the braking \
+         second chance, two axes each): an extrapolation of the fit, not a proof (an iteration \
+         costs more with a larger working set).\n\n{bounds}"
+    )
+    .unwrap();
     // `--check` only compares: it leaves the committed figures alone.
     if !check {
         std::fs::write(root.join("benches").join("COUNTS.md"), &md).unwrap();
