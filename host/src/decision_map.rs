@@ -18,8 +18,8 @@ pub fn gaps_m() -> impl Iterator<Item = f64> {
     (1..=40).map(|i| 2.0 * f64::from(i))
 }
 
-/// The obstacle's speeds, km/h: 40 to 75 in 5 km/h steps (at the host's 80 km/h nothing
-/// closes in the run's length).
+/// The obstacle's speeds, km/h: 40 to 75 in 5 km/h steps (at the host's 80 km/h the gap
+/// never closes, so there is nothing to decide).
 pub fn speeds_kmh() -> impl Iterator<Item = f64> {
     (0..8).map(|i| 40.0 + 5.0 * f64::from(i))
 }
