@@ -338,20 +338,20 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
         "llvm-objdump failed on {}",
         elf.display()
     );
-    {
-        let dis = String::from_utf8_lossy(&o.stdout);
-        let sites = dis
-            .lines()
-            .filter(|l| l.contains("bl") && l.contains("panic_bounds_check"))
-            .count();
-        let fmt = dis
-            .lines()
-            .filter(|l| {
-                l.contains("bl") && l.contains("<core::panicking::panic_fmt")
-                    || l.contains("panic_fmt>")
-            })
-            .count();
-        println!("firmware: {sites} call sites of panic_bounds_check, {fmt} of panic_fmt (llvm-objdump -d)");
-        assert_eq!(sites + fmt, 0, "panic paths are back in the firmware image");
-    }
+    let dis = String::from_utf8_lossy(&o.stdout);
+    let sites = dis
+        .lines()
+        .filter(|l| l.contains("bl") && l.contains("panic_bounds_check"))
+        .count();
+    let fmt = dis
+        .lines()
+        .filter(|l| {
+            l.contains("bl") && l.contains("<core::panicking::panic_fmt")
+                || l.contains("panic_fmt>")
+        })
+        .count();
+    println!(
+        "firmware: {sites} call sites of panic_bounds_check, {fmt} of panic_fmt (llvm-objdump -d)"
+    );
+    assert_eq!(sites + fmt, 0, "panic paths are back in the firmware image");
 }

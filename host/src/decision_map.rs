@@ -24,6 +24,15 @@ pub fn speeds_kmh() -> impl Iterator<Item = f64> {
     (0..8).map(|i| 40.0 + 5.0 * f64::from(i))
 }
 
+/// First value, step and last value of an evenly spaced sweep axis (`gaps_m`, `speeds_kmh`),
+/// for the text and the figure.
+fn span(xs: impl Iterator<Item = f64>) -> (f64, f64, f64) {
+    let xs: Vec<f64> = xs.collect();
+    let (first, last) = (xs.first().copied(), xs.last().copied());
+    let step = xs.get(1).zip(first).map_or(1.0, |(b, a)| b - a);
+    (first.unwrap_or(0.0), step, last.unwrap_or(0.0))
+}
+
 /// Time a run goes on after the host would have closed the initial gap at its start speed,
 /// s: room for the pass or the braking and what follows.
 const AFTER_CLOSING_S: f64 = 20.0;
@@ -197,13 +206,15 @@ pub fn write(
     base: &Scenario,
     cells: &[Cell],
 ) -> Result<(), Box<dyn std::error::Error>> {
+    let ((g0, dg, g1), (v0, dv, v1)) = (span(gaps_m()), span(speeds_kmh()));
     writeln!(
         md,
         "## Table 11 as a decision map\n\nHost at {:.0} km/h in the right lane of two, a car \
-         ahead in its lane at 40-75 km/h, the initial bumper-to-bumper gap swept from 2 to 80 m \
-         in 2 m steps; each run lasts until {AFTER_CLOSING_S:.0} s after the host would close the gap at the start speeds. S = steered clear (ended ahead of the car, having \
-         steered), B = braked clear (stayed behind without contact), X = collided. Columns: gap \
-         2, 4, ... 80 m.\n",
+         ahead in its lane at {v0:.0}-{v1:.0} km/h ({dv:.0} km/h steps), the initial \
+         bumper-to-bumper gap swept from {g0:.0} to {g1:.0} m in {dg:.0} m steps; each run lasts \
+         until {AFTER_CLOSING_S:.0} s after the host would close the gap at the start speeds. \
+         S = steered clear (ended ahead of the car, having steered), B = braked clear (stayed \
+         behind without contact), X = collided. One column per gap, {g0:.0} m first.\n",
         base.host.speed_kmh
     )?;
     let mut counts = String::new();
@@ -217,17 +228,13 @@ pub fn write(
                 writeln!(md, "{v:>3.0} km/h  {row}")?;
             }
             writeln!(md, "```\n")?;
-            let of = |o| {
+            let mine = || {
                 cells
                     .iter()
-                    .filter(|c| c.controller == controller && c.plant == plant && c.outcome == o)
-                    .count()
+                    .filter(|c| c.controller == controller && c.plant == plant)
             };
-            let fallback: usize = cells
-                .iter()
-                .filter(|c| c.controller == controller && c.plant == plant)
-                .map(|c| c.fallback_steps)
-                .sum();
+            let of = |o| mine().filter(|c| c.outcome == o).count();
+            let fallback: usize = mine().map(|c| c.fallback_steps).sum();
             writeln!(
                 counts,
                 "| {name} | {plant:?} | {} | {} | {} | {fallback} |",
@@ -324,6 +331,7 @@ pub fn write(
 
 /// Four panels (planner x plant), one cell per run, coloured by outcome.
 fn figure(file: &Path, cells: &[Cell]) -> Result<(), Box<dyn std::error::Error>> {
+    let ((g0, dg, g1), (v0, dv, v1)) = (span(gaps_m()), span(speeds_kmh()));
     let root = SVGBackend::new(file, (1100, 700)).into_drawing_area();
     root.fill(&WHITE)?;
     let panels = root.split_evenly((2, 2));
@@ -350,7 +358,10 @@ fn figure(file: &Path, cells: &[Cell]) -> Result<(), Box<dyn std::error::Error>>
             .margin(8)
             .x_label_area_size(30)
             .y_label_area_size(45)
-            .build_cartesian_2d(1.0..81.0, 37.5..77.5)?;
+            .build_cartesian_2d(
+                (g0 - 0.5 * dg)..(g1 + 0.5 * dg),
+                (v0 - 0.5 * dv)..(v1 + 0.5 * dv),
+            )?;
         chart
             .configure_mesh()
             .x_desc("initial gap [m]")
@@ -368,8 +379,8 @@ fn figure(file: &Path, cells: &[Cell]) -> Result<(), Box<dyn std::error::Error>>
                     };
                     Rectangle::new(
                         [
-                            (c.gap_m - 1.0, c.speed_kmh - 2.5),
-                            (c.gap_m + 1.0, c.speed_kmh + 2.5),
+                            (c.gap_m - 0.5 * dg, c.speed_kmh - 0.5 * dv),
+                            (c.gap_m + 0.5 * dg, c.speed_kmh + 0.5 * dv),
                         ],
                         colour.filled(),
                     )

@@ -616,19 +616,17 @@ fn in_words(message: &str) -> String {
         ("expected usize", "expected a whole number, 0 or more"),
         ("expected f64", "expected a number"),
     ];
-    let mut out = message.to_string();
-    for (rust, words) in TYPES {
-        // Only at the end of a line: `expected u8` is a prefix of nothing else there.
-        out = out
-            .lines()
-            .map(|l| match l.strip_suffix(rust) {
-                Some(head) => format!("{head}{words}"),
-                None => l.to_string(),
-            })
-            .collect::<Vec<_>>()
-            .join("\n");
-    }
-    out
+    message
+        .lines()
+        .map(|l| {
+            // At the end of a line only: there `expected u8` is a prefix of nothing else.
+            TYPES
+                .iter()
+                .find_map(|(rust, words)| l.strip_suffix(rust).map(|head| format!("{head}{words}")))
+                .unwrap_or_else(|| l.to_string())
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 /// True when `name` is usable as a file stem in any output directory: 1 to 64 of
