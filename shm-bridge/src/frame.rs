@@ -312,6 +312,19 @@ pub struct HealthFrame {
     pub planning_p50_ns: u64,
     /// Largest planning time since start, ns.
     pub planning_max_ns: u64,
+    /// Deadline slack of a frame: the deadline less the time since the frame before, ns
+    /// (negative when the deadline was missed first). Median over the last 1024 frames.
+    pub slack_p50_ns: i64,
+    /// Its 1st percentile over the last 1024 frames: how close the stream runs to the
+    /// deadline.
+    pub slack_p01_ns: i64,
+    /// Its smallest over the last 1024 frames.
+    pub slack_window_min_ns: i64,
+    /// Its smallest since start.
+    pub slack_min_ns: i64,
+    /// Frames waiting when the node became ready, discarded unanswered: they were sent
+    /// before there was a node to answer them (answered late, they were stale safe stops).
+    pub skipped_at_start: u64,
 }
 
 #[cfg(test)]

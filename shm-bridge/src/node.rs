@@ -56,43 +56,68 @@ impl NodeSettings {
     }
 }
 
-/// Planning times of the last [`PlanningTimes::WINDOW`] plans, for the median, and the
-/// largest since start. Fixed size.
+/// The last [`Window::LEN`] values of a time, for its percentiles, and its extremes since
+/// start. Fixed size: recording is O(1) on the planning path; the percentiles are taken
+/// once a second for the health report.
 #[derive(Debug, Clone)]
-pub struct PlanningTimes {
-    window: [u32; Self::WINDOW],
+pub struct Window {
+    values: [i32; Self::LEN],
     len: usize,
     next: usize,
-    max: u32,
+    min: i32,
+    max: i32,
 }
 
-impl PlanningTimes {
-    /// Plans the median is taken over.
-    pub const WINDOW: usize = 1024;
+impl Window {
+    /// Values the percentiles are taken over.
+    pub const LEN: usize = 1024;
 
     fn new() -> Self {
-        PlanningTimes {
-            window: [0; Self::WINDOW],
+        Window {
+            values: [0; Self::LEN],
             len: 0,
             next: 0,
-            max: 0,
+            min: i32::MAX,
+            max: i32::MIN,
         }
     }
 
-    fn record(&mut self, ns: u32) {
-        self.window[self.next] = ns;
-        self.next = (self.next + 1) % Self::WINDOW;
-        self.len = (self.len + 1).min(Self::WINDOW);
-        self.max = self.max.max(ns);
+    /// Record `ns`, saturated to the i32 range (2.1 s either way).
+    fn record(&mut self, ns: i64) {
+        let v = i32::try_from(ns).unwrap_or(if ns < 0 { i32::MIN } else { i32::MAX });
+        self.values[self.next] = v;
+        self.next = (self.next + 1) % Self::LEN;
+        self.len = (self.len + 1).min(Self::LEN);
+        self.min = self.min.min(v);
+        self.max = self.max.max(v);
     }
 
-    /// Median of the window (0 before any plan). O(W log W) on a stack copy; called once a
-    /// second for the health report, never on the planning path.
-    pub fn median(&self) -> u32 {
-        let mut sorted = self.window;
+    /// The `p`-quantile of the window (`p` in [0, 1]; 0 before any value), nearest rank.
+    /// O(W log W) on a stack copy.
+    pub fn percentile(&self, p: f64) -> i64 {
+        let mut sorted = self.values;
         let used = &mut sorted[..self.len];
         used.sort_unstable();
-        used.get(self.len / 2).copied().unwrap_or(0)
+        let rank = (p.clamp(0.0, 1.0) * self.len as f64).ceil() as usize;
+        used.get(rank.max(1) - 1).map_or(0, |v| i64::from(*v))
+    }
+
+    /// Smallest since start (0 before any value).
+    pub fn min(&self) -> i64 {
+        if self.len == 0 {
+            0
+        } else {
+            i64::from(self.min)
+        }
+    }
+
+    /// Largest since start (0 before any value).
+    pub fn max(&self) -> i64 {
+        if self.len == 0 {
+            0
+        } else {
+            i64::from(self.max)
+        }
     }
 }
 
@@ -102,7 +127,11 @@ pub struct PlannerNode {
     planner: NodePlanner,
     settings: NodeSettings,
     health: HealthFrame,
-    times: PlanningTimes,
+    /// Planning time of each plan, ns.
+    times: Window,
+    /// Deadline slack of each frame: the deadline less the time since the frame before
+    /// arrived, ns (negative: the deadline was missed before it came).
+    slack: Window,
     source: Option<u128>,
     last_sequence: Option<u64>,
     last_timestamp: Option<u64>,
@@ -129,7 +158,8 @@ impl PlannerNode {
             planner: Rocmpc::new(planner_settings)?,
             settings,
             health: HealthFrame::default(),
-            times: PlanningTimes::new(),
+            times: Window::new(),
+            slack: Window::new(),
             source: None,
             last_sequence: None,
             last_timestamp: None,
@@ -150,11 +180,17 @@ impl PlannerNode {
     pub fn answer(&mut self, frame: &SensorFrame, source: u128, now_ns: u64, out: &mut PlanFrame) {
         let h = &mut self.health;
         h.received += 1;
-        if self
-            .last_arrival
-            .is_some_and(|t| now_ns.saturating_sub(t) < self.settings.period_ns / 4)
-        {
-            h.flood += 1;
+        if let Some(t) = self.last_arrival {
+            let since = now_ns.saturating_sub(t);
+            if since < self.settings.period_ns / 4 {
+                h.flood += 1;
+            }
+            let deadline = self.settings.deadline_ns();
+            self.slack.record(if since <= deadline {
+                (deadline - since) as i64
+            } else {
+                -(i64::try_from(since - deadline).unwrap_or(i64::MAX))
+            });
         }
         self.last_arrival = Some(now_ns);
         if self.source != Some(source) {
@@ -211,7 +247,7 @@ impl PlannerNode {
         let started = Instant::now();
         let result = self.planner.plan(&sc);
         let took = u32::try_from(started.elapsed().as_nanos()).unwrap_or(u32::MAX);
-        self.times.record(took);
+        self.times.record(i64::from(took));
         match result {
             Ok(plan) => {
                 self.remember(&sc.ego, sc.road.curvature);
@@ -261,6 +297,11 @@ impl PlannerNode {
         self.safe_stop(Answer::DeadlineMissed, Refusal::None, out);
     }
 
+    /// Count frames discarded unanswered at start-up ([`HealthFrame::skipped_at_start`]).
+    pub fn skipped_at_start(&mut self, frames: u64) {
+        self.health.skipped_at_start += frames;
+    }
+
     /// Count dead iceoryx2 nodes whose resources were removed.
     pub fn cleaned(&mut self, nodes: u64) {
         self.health.cleaned_nodes += nodes;
@@ -270,8 +311,12 @@ impl PlannerNode {
     pub fn health(&self, now_ns: u64) -> HealthFrame {
         let mut h = self.health;
         h.published_ns = now_ns;
-        h.planning_p50_ns = u64::from(self.times.median());
-        h.planning_max_ns = u64::from(self.times.max);
+        h.planning_p50_ns = self.times.percentile(0.5).unsigned_abs();
+        h.planning_max_ns = self.times.max().unsigned_abs();
+        h.slack_p50_ns = self.slack.percentile(0.5);
+        h.slack_p01_ns = self.slack.percentile(0.01);
+        h.slack_window_min_ns = self.slack.percentile(0.0);
+        h.slack_min_ns = self.slack.min();
         h
     }
 
@@ -427,6 +472,24 @@ mod tests {
         );
         assert_eq!(h.sources, 1);
         assert!(h.planning_max_ns >= h.planning_p50_ns && h.planning_p50_ns > 0);
+    }
+
+    #[test]
+    fn the_deadline_slack_of_the_stream_is_reported_late_frames_below_zero() {
+        // A 25 ms stream against its 37.5 ms deadline leaves 12.5 ms; one frame 20 ms late
+        // leaves -7.5 ms, and the window's 1st percentile and minimum show it.
+        let mut n = node();
+        for k in 0..100 {
+            let late = if k == 50 { 20_000_000 } else { 0 };
+            answer(&mut n, &frame(k), on_time(k) + late);
+        }
+        let h = n.health(0);
+        assert_eq!(h.slack_p50_ns, 12_500_000);
+        assert_eq!(h.slack_min_ns, -7_500_000);
+        assert_eq!(h.slack_window_min_ns, -7_500_000);
+        assert_eq!(h.slack_p01_ns, -7_500_000);
+        // The frame after the late one came 5 ms after it: 32.5 ms of slack.
+        assert!(h.slack_p01_ns < h.slack_p50_ns);
     }
 
     #[test]

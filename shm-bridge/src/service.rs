@@ -104,6 +104,10 @@ impl Bridge {
             FileName::new(file_prefix(prefix).as_bytes()).map_err(|_| BridgeError::Prefix {
                 prefix: prefix.into(),
             })?;
+        // iceoryx2 removes dead nodes when a node is created, without saying how many: the
+        // processes remove them themselves, right after, and count them
+        // (`HealthFrame::cleaned_nodes`, perception's "removed N dead nodes").
+        config.global.node.cleanup_dead_nodes_on_creation = false;
         Ok(Bridge {
             prefix: prefix.into(),
             config,
@@ -417,13 +421,27 @@ impl Bridge {
         out
     }
 
-    /// Remove every file iceoryx2 left for this bridge (a clean exit still leaves its
-    /// global management segment; a SIGKILL leaves everything). Returns how many.
+    /// Remove every file iceoryx2 left for this bridge, and the directories of its nodes
+    /// that this leaves empty (a clean exit leaves the bridge's global management segment,
+    /// iceoryx2's 16-byte node counter for the prefix that every later run reuses; a
+    /// SIGKILL leaves everything of the process). Returns how many files.
+    ///
+    /// Only for a bridge no process uses any more (a test's, or a prefix being retired):
+    /// the files of a live process would go from under it.
     pub fn remove_files(&self) -> usize {
-        self.files()
+        let files = self.files();
+        let removed = files
             .iter()
             .filter(|p| std::fs::remove_file(p).is_ok())
-            .count()
+            .count();
+        // A node's directory is named by its id, not the prefix: removed when emptied here
+        // (`remove_dir` refuses a directory that still holds anything).
+        for dir in files.iter().filter_map(|p| p.parent()) {
+            if dir.parent().is_some_and(|d| d.ends_with("nodes")) {
+                let _ = std::fs::remove_dir(dir);
+            }
+        }
+        removed
     }
 }
 

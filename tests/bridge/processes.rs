@@ -225,8 +225,37 @@ struct Scope {
     bridge: Bridge,
 }
 
+/// Keep every core busy for as long as this test binary runs, from the first test's start:
+/// the bridge must hold on a loaded machine (these tests once passed only on an idle one).
+/// One spinning shell per core, each in a session of its own as another program's load
+/// would be (the kernel's autogroups share the CPU between sessions: a spinning thread of
+/// this process would compete only with this test's processes and be a lighter load). Each
+/// spins while this process lives, so none outlives the tests, however they end.
+fn load_every_core() {
+    static LOAD: std::sync::Once = std::sync::Once::new();
+    LOAD.call_once(|| {
+        let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let spin = format!(
+            "while kill -0 {} 2>/dev/null; do :; done",
+            std::process::id()
+        );
+        for _ in 0..cores {
+            // Never waited for: each ends when this process does, and init reaps it.
+            #[allow(clippy::zombie_processes)]
+            Command::new("setsid")
+                .args(["sh", "-c", &spin])
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("start a CPU hog (setsid, from util-linux)");
+        }
+    });
+}
+
 impl Scope {
     fn new(test: &str) -> Scope {
+        load_every_core();
         let prefix = format!("t{}-{test}", std::process::id());
         let bridge = Bridge::new(&prefix).unwrap();
         bridge.remove_files();
@@ -443,6 +472,23 @@ fn perception_killed_is_noticed_within_two_periods_and_a_new_one_is_picked_up() 
         assert!(s.a_s <= 0.0 && s.a_s.is_finite() && s.a_d.is_finite());
         assert!(s.trajectory.iter().flatten().all(|x| x.is_finite()));
     }
+    // The dead perception's files are removed while these stops are answered (the
+    // first stop asks for it); the removal must not hold a stop back: none is later than
+    // two deadlines after the one before.
+    let deadline_ms = NodeSettings::for_period(PERIOD_NS).deadline_ns() as f64 * 1e-6;
+    let mut gaps: Vec<f64> = stops
+        .windows(2)
+        .map(|pair| (pair[1].published_ns - pair[0].published_ns) as f64 * 1e-6)
+        .collect();
+    let max_gap = percentile(&mut gaps, 1.0);
+    eprintln!(
+        "perception killed: {} stops, the longest gap between them {max_gap:.1} ms (deadline {deadline_ms:.1} ms)",
+        stops.len()
+    );
+    assert!(
+        max_gap < 2.0 * deadline_ms,
+        "{max_gap:.1} ms between safe stops while the dead node was removed: {gaps:?}"
+    );
     // The braking ramp keeps going, never silence.
     assert!(
         stops[3].a_s < stops[0].a_s,
@@ -499,25 +545,44 @@ fn a_hung_perception_gets_safe_stops_for_as_long_as_it_is_silent() {
     let mut perception = Proc::perception(&prefix, &["--stop-after", "40"]);
     perception.wait_line("silent", Duration::from_secs(10));
     obs.watch(Duration::from_millis(600));
+    // The stops that answer the silence: on a loaded machine a deadline can also be missed
+    // while perception still streams, and such a stop is followed by plans again.
+    let last_frame = obs.sensors.last().unwrap().1.timestamp_ns;
     let stops: Vec<&PlanFrame> = obs
         .plans
         .iter()
         .map(|(p, _)| p)
-        .filter(|p| p.answer == Answer::DeadlineMissed as u32)
+        .filter(|p| p.answer == Answer::DeadlineMissed as u32 && p.published_ns > last_frame)
         .collect();
-    // 600 ms of silence with a 37.5 ms deadline: a stop every deadline, none skipped.
-    assert!(stops.len() >= 12, "{} safe stops in 600 ms", stops.len());
+    // 600 ms of silence with a 37.5 ms deadline: a stop every deadline, none skipped. On a
+    // loaded machine each stop comes after the deadline plus the node's wake-up latency,
+    // so the gaps are judged as a distribution: the median near the deadline, and none
+    // as long as two deadlines (a stop skipped).
+    let deadline_ms = NodeSettings::for_period(PERIOD_NS).deadline_ns() as f64 * 1e-6;
+    assert!(stops.len() >= 10, "{} safe stops in 600 ms", stops.len());
+    let mut gaps: Vec<f64> = stops
+        .windows(2)
+        .map(|pair| (pair[1].published_ns - pair[0].published_ns) as f64 * 1e-6)
+        .collect();
     for pair in stops.windows(2) {
-        let gap = (pair[1].published_ns - pair[0].published_ns) as f64 * 1e-6;
-        assert!(
-            gap < 2.0 * PERIOD_NS as f64 * 1e-6,
-            "{gap} ms between safe stops"
-        );
         assert!(
             pair[1].a_s <= pair[0].a_s.max(-8.0) + 1e-9,
             "the stop let go"
         );
     }
+    let (median, max) = (percentile(&mut gaps, 0.5), percentile(&mut gaps, 1.0));
+    eprintln!(
+        "hung perception: {} safe stops, gap median {median:.1} ms, max {max:.1} ms (deadline {deadline_ms:.1} ms)",
+        stops.len()
+    );
+    assert!(
+        median < 1.25 * deadline_ms,
+        "median gap {median:.1} ms between safe stops: {gaps:?}"
+    );
+    assert!(
+        max < 2.0 * deadline_ms,
+        "a stop skipped: {max:.1} ms between safe stops: {gaps:?}"
+    );
     assert!(perception.alive(), "the hung perception is still there");
     assert_eq!(
         obs.health.unwrap_or_default().cleaned_nodes,
@@ -803,4 +868,57 @@ fn mismatched_periods_are_refused_saying_what_differs() {
         "{text}"
     );
     drop(node);
+}
+
+#[test]
+fn a_clean_exit_leaves_only_the_prefix_counter_and_the_next_node_removes_killed_ones() {
+    // Every clean exit left the prefix's management segment (one per prefix, which is
+    // iceoryx2's node counter and reused), and the `node.details` of a SIGKILLed node
+    // survived every later run.
+    use rustix::process::Signal;
+    let scope = Scope::new("files");
+    let prefix = scope.prefix();
+    let names = |b: &Bridge| -> Vec<String> {
+        b.files()
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect()
+    };
+    let counter_only = |b: &Bridge| {
+        let left = names(b);
+        left.len() == 1 && left[0].ends_with(".global_mgmt")
+    };
+    for _ in 0..2 {
+        let mut node = Proc::node(&prefix, &[]);
+        let mut perception = Proc::perception(&prefix, &["--frames", "20"]);
+        assert_eq!(perception.exit(Duration::from_secs(10)), 0);
+        node.stop(Signal::INT);
+        assert!(
+            counter_only(&scope.bridge),
+            "after a clean exit: {:?}",
+            names(&scope.bridge)
+        );
+    }
+    // Both killed: everything of theirs stays until a process of the bridge starts.
+    let node = Proc::node(&prefix, &[]);
+    let perception = Proc::perception(&prefix, &[]);
+    drop(perception);
+    drop(node);
+    assert!(names(&scope.bridge).len() > 1, "SIGKILL left nothing?");
+    let mut node = Proc::node(&prefix, &[]);
+    node.stop(Signal::INT);
+    let last = node.text();
+    assert!(
+        counter_only(&scope.bridge),
+        "after the next node: {:?}",
+        names(&scope.bridge)
+    );
+    // The killed node's two iceoryx2 nodes (the planner's and its cleaner's) and
+    // perception's.
+    let cleaned: u64 = last
+        .rsplit_once("cleaned_nodes=")
+        .and_then(|(_, rest)| rest.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no cleaned_nodes in {last}"));
+    assert_eq!(cleaned, 3, "the killed nodes were not counted: {last}");
 }

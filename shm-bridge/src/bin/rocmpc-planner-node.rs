@@ -2,8 +2,8 @@
 //! plan, with deadline monitoring.
 //!
 //! One WaitSet drives the process: perception's notifications with the deadline attached
-//! (a missed deadline is answered with the safe stop and triggers the removal of dead
-//! iceoryx2 nodes, so a perception killed with SIGKILL leaves nothing behind), and a
+//! (a missed deadline is answered with the safe stop and asks the cleaner thread to remove
+//! dead iceoryx2 nodes, so a perception killed with SIGKILL leaves nothing behind), and a
 //! one-second interval for the health report (health topic and a line on stderr).
 
 use clap::Parser;
@@ -14,6 +14,9 @@ use rocmpc_shm_bridge::frame::{HealthFrame, PlanFrame};
 use rocmpc_shm_bridge::node::{NodeSettings, PlannerNode};
 use rocmpc_shm_bridge::service::{Bridge, Ipc, NodePorts};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
 use std::time::Duration;
 
 /// Plan sensor frames into plan frames.
@@ -66,6 +69,79 @@ fn time_in(x: f64, name: &str, (lo, hi): (f64, f64), unit: (&str, f64)) -> Resul
     }
 }
 
+/// Removes what dead iceoryx2 nodes left (a perception killed with SIGKILL) on a thread of
+/// its own, through a node of its own: one removal took 18-70 ms, and the answer to a missed
+/// deadline must not wait for it. The answering thread only asks (an unpark: no allocation,
+/// no lock) and takes the count at the health report.
+struct Cleaner {
+    thread: JoinHandle<()>,
+    cleaned: Arc<AtomicU64>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Cleaner {
+    fn start(bridge: &Bridge) -> Result<Cleaner, String> {
+        let cleaned = Arc::new(AtomicU64::new(0));
+        let stop = Arc::new(AtomicBool::new(false));
+        let (ready, started) = std::sync::mpsc::sync_channel(1);
+        let (bridge, count, end) = (bridge.clone(), cleaned.clone(), stop.clone());
+        let thread = std::thread::Builder::new()
+            .name("cleaner".into())
+            .spawn(move || {
+                // An iceoryx2 ipc node stays on the thread that made it.
+                let node = match bridge.node("rocmpc-planner-node-cleaner") {
+                    Ok(n) => n,
+                    Err(e) => {
+                        let _ = ready.send(Err(e.to_string()));
+                        return;
+                    }
+                };
+                let pass = || {
+                    count.fetch_add(node.try_cleanup_dead_nodes().cleanups, Ordering::Relaxed);
+                };
+                pass();
+                let _ = ready.send(Ok(()));
+                // Bound: one pass per request (a park may also end spuriously: one more
+                // pass, harmless); ends when asked.
+                loop {
+                    std::thread::park();
+                    if end.load(Ordering::Acquire) {
+                        return;
+                    }
+                    pass();
+                }
+            })
+            .map_err(|e| format!("start the cleaner thread: {e}"))?;
+        started
+            .recv()
+            .map_err(|_| "the cleaner thread ended at start".to_string())??;
+        Ok(Cleaner {
+            thread,
+            cleaned,
+            stop,
+        })
+    }
+
+    /// Ask for a pass; returns at once.
+    fn request(&self) {
+        self.thread.thread().unpark();
+    }
+
+    /// Dead nodes removed since the last call.
+    fn take(&self) -> u64 {
+        self.cleaned.swap(0, Ordering::Relaxed)
+    }
+
+    /// End the thread; the dead nodes it removed since the last [`Cleaner::take`].
+    fn join(self) -> u64 {
+        self.stop.store(true, Ordering::Release);
+        self.thread.thread().unpark();
+        let cleaned = self.cleaned;
+        let _ = self.thread.join();
+        cleaned.swap(0, Ordering::Relaxed)
+    }
+}
+
 const MS: (&str, f64) = ("ms", 1e6);
 const US: (&str, f64) = ("us", 1e3);
 
@@ -91,7 +167,9 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let deadline = Duration::from_nanos(settings.deadline_ns());
     let bridge = Bridge::new(&args.prefix)?;
     let node = bridge.node("rocmpc-planner-node")?;
-    logic.cleaned(node.try_cleanup_dead_nodes().cleanups);
+    // Its first pass is done before the ports open: what a node killed before this one
+    // left is gone before the services are joined.
+    let cleaner = Cleaner::start(&bridge)?;
     let ports = bridge.node_ports(&node, deadline)?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
@@ -103,6 +181,10 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let tick = waitset
         .attach_interval(Duration::from_millis(args.health_ms))
         .map_err(|e| format!("attach the health interval: {e:?}"))?;
+    // What perception sent while this node was starting was sent to nobody: answered now,
+    // those frames are older than the maximum age, and a node that has just started would
+    // open with stale safe stops. They are counted, not answered; the next frame is.
+    logic.skipped_at_start(discard(&ports)?);
     eprintln!(
         "rocmpc-planner-node: ready on {}/rocmpc/sensor, deadline {:.1} ms, max age {:.1} ms, budget {:.1} us",
         args.prefix,
@@ -122,12 +204,13 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
                 Ok(0) if logic.awaiting_first_frame() => Ok(()),
                 Ok(0) => {
                     let r = publish(&ports, |out| logic.deadline_missed(monotonic_ns(), out));
-                    logic.cleaned(node.try_cleanup_dead_nodes().cleanups);
+                    cleaner.request();
                     r
                 }
                 other => other.map(|_| ()),
             }
         } else if id.has_event_from(&tick) {
+            logic.cleaned(cleaner.take());
             report(&ports, &logic.health(monotonic_ns()), "")
         } else {
             Ok(())
@@ -153,6 +236,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
             break r;
         }
     };
+    logic.cleaned(cleaner.join());
     if let Some(e) = failure {
         return Err(e.into());
     }
@@ -182,6 +266,22 @@ fn drain(ports: &NodePorts, logic: &mut PlannerNode) -> Result<usize, String> {
     }
 }
 
+/// Take every frame waiting in the subscriber without answering it; how many.
+fn discard(ports: &NodePorts) -> Result<u64, String> {
+    let mut n = 0;
+    // Bound: the subscriber's buffer (`service::BUFFER`) plus what arrives meanwhile, at
+    // perception's rate against a loop of a few microseconds per frame.
+    while ports
+        .sensor
+        .receive()
+        .map_err(|e| format!("receive a sensor frame: {e:?}"))?
+        .is_some()
+    {
+        n += 1;
+    }
+    Ok(n)
+}
+
 /// Loan a plan sample, let `fill` write it in place, stamp and send it.
 fn publish(ports: &NodePorts, fill: impl FnOnce(&mut PlanFrame)) -> Result<(), String> {
     let mut sample = ports
@@ -205,11 +305,13 @@ fn report(ports: &NodePorts, h: &HealthFrame, end: &str) -> Result<(), String> {
     *sample.payload_mut() = *h;
     sample.send().map_err(|e| format!("send health: {e:?}"))?;
     eprintln!(
-        "rocmpc-planner-node: {}received={} published={} gaps={} out_of_order={} flood={} late={} stale={} invalid={} clock_faults={} deadline_missed={} sources={} safe_stops={} cleaned_nodes={} planning_p50_us={:.1} planning_max_us={:.1}",
+        "rocmpc-planner-node: {}received={} published={} gaps={} out_of_order={} flood={} late={} stale={} invalid={} clock_faults={} deadline_missed={} sources={} safe_stops={} cleaned_nodes={} skipped_at_start={} planning_p50_us={:.1} planning_max_us={:.1} slack_p50_ms={:.2} slack_p01_ms={:.2} slack_window_min_ms={:.2} slack_min_ms={:.2}",
         if end.is_empty() { String::new() } else { format!("stopped ({end}) ") },
         h.received, h.published, h.gaps, h.out_of_order, h.flood, h.late, h.stale, h.invalid,
         h.clock_faults, h.deadline_missed, h.sources, h.safe_stops, h.cleaned_nodes,
-        h.planning_p50_ns as f64 * 1e-3, h.planning_max_ns as f64 * 1e-3
+        h.skipped_at_start, h.planning_p50_ns as f64 * 1e-3, h.planning_max_ns as f64 * 1e-3,
+        h.slack_p50_ns as f64 * 1e-6, h.slack_p01_ns as f64 * 1e-6,
+        h.slack_window_min_ns as f64 * 1e-6, h.slack_min_ns as f64 * 1e-6
     );
     Ok(())
 }
