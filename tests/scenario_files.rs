@@ -131,6 +131,22 @@ fn out_of_range_value_names_field_expected_and_found() {
         "bad.toml: field `steps`: expected at most 17142 at 80 km/h and ts 0.25 s: the host would pass 100 km, the end of the planner's range of s, found 100000"
     );
     assert!(Scenario::parse(&GOOD.replace("steps = 10", "steps = 17142"), "ok.toml").is_ok());
+    // The same for an obstacle: a car at 200 km/h from 10 km would pass 100 km by step
+    // 6480 of 10000, where the planner refused the scene mid-run.
+    let far = GOOD.replace("steps = 10", "steps = 10000").replace(
+        "s_m = 100.0\nlane = 0\nspeed_kmh = 0.0\nbehaviour = \"stationary\"",
+        "s_m = 10000.0\nlane = 0\nspeed_kmh = 200.0\nbehaviour = \"straight\"",
+    );
+    assert_ne!(
+        far,
+        GOOD.replace("steps = 10", "steps = 10000"),
+        "the test edits the obstacle"
+    );
+    let e = err(&far);
+    assert!(
+        e.starts_with("bad.toml: field `obstacles[0].speed_kmh`: expected a speed that keeps it within 100 km"),
+        "{e}"
+    );
     let e = err(&GOOD.replace(
         "s_m = 100.0\nlane = 0\nspeed_kmh = 0.0",
         "s_m = 100.0\nlane = 0\nspeed_kmh = 30.0",
@@ -276,4 +292,23 @@ fn a_start_the_planner_would_refuse_is_refused_with_the_field() {
         .replace("lane = 0\nspeed_kmh = 0.0", "lane = 1\nspeed_kmh = 0.0")
         .replace("s_m = 100.0", "s_m = 0.0");
     Scenario::parse(&beside, "ok").expect("a van beside the host");
+}
+
+#[test]
+fn a_scene_refused_mid_run_names_the_scene_field_and_the_file_fields_it_came_from() {
+    // It said `scenario x: step 3: Obstacle { index: 0, field: S } is out of its physical
+    // range`: neither the file's field nor what the planner takes.
+    use rocmpc_core::input::{Field, InputError, ObstacleField};
+    let e = rocmpc_host::sim::SimError::Input {
+        scenario: "x".into(),
+        step: 3,
+        error: InputError::OutOfRange(Field::Obstacle {
+            index: 1,
+            field: ObstacleField::S,
+        }),
+    };
+    assert_eq!(
+        e.to_string(),
+        "scenario x: step 3: the planner refused obstacles[1].s.p: expected -100000 to 100000 m (the scene's value comes from the file's obstacles[1].s_m and speed_kmh, after the steps run so far)"
+    );
 }

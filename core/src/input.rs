@@ -87,13 +87,80 @@ pub enum InputError {
     TimeNotIncreasing,
 }
 
+impl Field {
+    /// What the planner accepts for this field: the closed range and its unit. For the
+    /// integer fields, the range of the count (`RoadLanes`) or "a lane of the road"
+    /// (`TargetLane`: 0 to lanes - 1, given as the widest, 0 to 7).
+    pub const fn range(self) -> (f64, f64, &'static str) {
+        match self {
+            Field::EgoS => (-MAX_POSITION, MAX_POSITION, "m"),
+            // A stopped car's measured speed jitters about zero; only clear reversing is
+            // refused.
+            Field::EgoVs => (-1.0, MAX_SPEED, "m/s"),
+            Field::EgoD => (-MAX_LATERAL, MAX_LATERAL, "m"),
+            Field::EgoVd => (-MAX_LATERAL_SPEED, MAX_LATERAL_SPEED, "m/s"),
+            Field::RoadLanes => (1.0, 8.0, "lanes"),
+            Field::RoadLaneWidth => (0.5, 10.0, "m"),
+            Field::RoadCurvature => (-0.1, 0.1, "1/m"),
+            Field::TargetLane => (0.0, 7.0, "(a lane of the road)"),
+            Field::TargetSpeed => (0.0, MAX_SPEED, "m/s"),
+            Field::AppliedAs | Field::AppliedAd => (-MAX_APPLIED, MAX_APPLIED, "m/s^2"),
+            Field::Obstacle { field, .. } => match field {
+                // Sizes must be positive: a zero-size obstacle would vanish from the box.
+                ObstacleField::Length | ObstacleField::Width => (0.1, MAX_SIZE, "m"),
+                ObstacleField::S => (-MAX_POSITION, MAX_POSITION, "m"),
+                ObstacleField::Vs => (-MAX_SPEED, MAX_SPEED, "m/s"),
+                ObstacleField::D => (-MAX_LATERAL, MAX_LATERAL, "m"),
+                ObstacleField::Vd => (-MAX_LATERAL_SPEED, MAX_LATERAL_SPEED, "m/s"),
+            },
+        }
+    }
+}
+
+/// The field as the scene spells it (`ego.s.v`, `obstacles[2].size.length`).
+impl fmt::Display for Field {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let name = match self {
+            Field::EgoS => "ego.s.p",
+            Field::EgoVs => "ego.s.v",
+            Field::EgoD => "ego.d.p",
+            Field::EgoVd => "ego.d.v",
+            Field::RoadLanes => "road.lanes",
+            Field::RoadLaneWidth => "road.lane_width",
+            Field::RoadCurvature => "road.curvature",
+            Field::TargetLane => "target.lane",
+            Field::TargetSpeed => "target.speed",
+            Field::AppliedAs => "applied.a_s",
+            Field::AppliedAd => "applied.a_d",
+            Field::Obstacle { index, field } => {
+                let q = match field {
+                    ObstacleField::Length => "size.length",
+                    ObstacleField::Width => "size.width",
+                    ObstacleField::S => "s.p",
+                    ObstacleField::Vs => "s.v",
+                    ObstacleField::D => "d.p",
+                    ObstacleField::Vd => "d.v",
+                };
+                return write!(f, "obstacles[{index}].{q}");
+            }
+        };
+        f.write_str(name)
+    }
+}
+
 impl core::error::Error for InputError {}
 
 impl fmt::Display for InputError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            InputError::NonFinite(field) => write!(f, "{field:?} is NaN or infinite"),
-            InputError::OutOfRange(field) => write!(f, "{field:?} is out of its physical range"),
+            InputError::NonFinite(field) => write!(f, "{field} is NaN or infinite"),
+            InputError::OutOfRange(field) => {
+                let (lo, hi, unit) = field.range();
+                match field {
+                    Field::TargetLane => write!(f, "{field}: expected a lane of the road"),
+                    _ => write!(f, "{field}: expected {lo} to {hi} {unit}"),
+                }
+            }
             InputError::TooManyObstacles { given, capacity } => {
                 write!(f, "{given} obstacles given, capacity is {capacity}")
             }
@@ -113,11 +180,19 @@ const MAX_SPEED: f64 = 100.0;
 const MAX_SIZE: f64 = 30.0;
 /// Largest |position| accepted, m: keeps f32 resolution under a centimetre.
 const MAX_POSITION: f64 = 1.0e5;
+/// Largest |lateral position| accepted, m (a road of 8 lanes of 10 m, with room).
+const MAX_LATERAL: f64 = 100.0;
+/// Largest |lateral speed| accepted, m/s.
+const MAX_LATERAL_SPEED: f64 = 20.0;
+/// Largest |acceleration| `reset_from` accepts as the control in force, m/s^2 (2 g).
+pub(crate) const MAX_APPLIED: f64 = 20.0;
 
-pub(crate) fn check_range<T: Real>(x: T, lo: f64, hi: f64, field: Field) -> Result<(), InputError> {
+/// `x` against [`Field::range`].
+pub(crate) fn check_field<T: Real>(x: T, field: Field) -> Result<(), InputError> {
     if !x.finite() {
         return Err(InputError::NonFinite(field));
     }
+    let (lo, hi, _) = field.range();
     if x < T::lit(lo) || x > T::lit(hi) {
         return Err(InputError::OutOfRange(field));
     }
@@ -151,21 +226,21 @@ pub(crate) fn validate_scene<T: Real>(
     host: &Dimensions<T>,
     capacity: usize,
 ) -> Result<(), InputError> {
-    check_range(scene.ego.s.p, -MAX_POSITION, MAX_POSITION, Field::EgoS)?;
-    // A stopped car's measured speed jitters about zero; only clear reversing is refused.
-    check_range(scene.ego.s.v, -1.0, MAX_SPEED, Field::EgoVs)?;
-    check_range(scene.ego.d.p, -100.0, 100.0, Field::EgoD)?;
-    check_range(scene.ego.d.v, -20.0, 20.0, Field::EgoVd)?;
+    check_field(scene.ego.s.p, Field::EgoS)?;
+    check_field(scene.ego.s.v, Field::EgoVs)?;
+    check_field(scene.ego.d.p, Field::EgoD)?;
+    check_field(scene.ego.d.v, Field::EgoVd)?;
     let road = &scene.road;
-    if road.lanes == 0 || road.lanes > 8 {
+    let (lo, hi, _) = Field::RoadLanes.range();
+    if f64::from(road.lanes) < lo || f64::from(road.lanes) > hi {
         return Err(InputError::OutOfRange(Field::RoadLanes));
     }
-    check_range(road.lane_width, 0.5, 10.0, Field::RoadLaneWidth)?;
-    check_range(road.curvature, -0.1, 0.1, Field::RoadCurvature)?;
+    check_field(road.lane_width, Field::RoadLaneWidth)?;
+    check_field(road.curvature, Field::RoadCurvature)?;
     if scene.target.lane >= road.lanes {
         return Err(InputError::OutOfRange(Field::TargetLane));
     }
-    check_range(scene.target.speed, 0.0, MAX_SPEED, Field::TargetSpeed)?;
+    check_field(scene.target.speed, Field::TargetSpeed)?;
     if road.width() <= host.width {
         return Err(InputError::RoadTooNarrow);
     }
@@ -184,13 +259,12 @@ pub(crate) fn validate_scene<T: Real>(
 /// The field checks of one obstacle (`index` names it in the error).
 pub(crate) fn validate_obstacle<T: Real>(o: &Obstacle<T>, index: u8) -> Result<(), InputError> {
     let f = |field| Field::Obstacle { index, field };
-    // Sizes must be positive: a zero-size obstacle would vanish from the box.
-    check_range(o.size.length, 0.1, MAX_SIZE, f(ObstacleField::Length))?;
-    check_range(o.size.width, 0.1, MAX_SIZE, f(ObstacleField::Width))?;
-    check_range(o.s.p, -MAX_POSITION, MAX_POSITION, f(ObstacleField::S))?;
-    check_range(o.s.v, -MAX_SPEED, MAX_SPEED, f(ObstacleField::Vs))?;
-    check_range(o.d.p, -100.0, 100.0, f(ObstacleField::D))?;
-    check_range(o.d.v, -20.0, 20.0, f(ObstacleField::Vd))
+    check_field(o.size.length, f(ObstacleField::Length))?;
+    check_field(o.size.width, f(ObstacleField::Width))?;
+    check_field(o.s.p, f(ObstacleField::S))?;
+    check_field(o.s.v, f(ObstacleField::Vs))?;
+    check_field(o.d.p, f(ObstacleField::D))?;
+    check_field(o.d.v, f(ObstacleField::Vd))
 }
 
 /// [`InputError::ObstacleOverlapsHost`] when obstacle `index`, `o`, overlaps the host's

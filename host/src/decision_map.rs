@@ -332,6 +332,8 @@ pub fn write(
 /// Four panels (planner x plant), one cell per run, coloured by outcome.
 fn figure(file: &Path, cells: &[Cell]) -> Result<(), Box<dyn std::error::Error>> {
     let ((g0, dg, g1), (v0, dv, v1)) = (span(gaps_m()), span(speeds_kmh()));
+    // Named when it cannot be written (plotters' error would not say which file).
+    crate::output::create(file)?;
     let root = SVGBackend::new(file, (1100, 700)).into_drawing_area();
     root.fill(&WHITE)?;
     let panels = root.split_evenly((2, 2));

@@ -31,6 +31,49 @@ pub fn one_line(s: &Summary) -> String {
     )
 }
 
+/// A file or directory of the output that could not be written, named.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write {}: {source}", path.display())]
+pub struct OutputError {
+    /// The file or directory.
+    pub path: std::path::PathBuf,
+    /// Why.
+    pub source: std::io::Error,
+}
+
+/// `std::fs::create_dir_all`, naming `dir` when it fails.
+///
+/// # Errors
+/// [`OutputError`].
+pub fn create_dir(dir: &Path) -> Result<(), OutputError> {
+    std::fs::create_dir_all(dir).map_err(|source| OutputError {
+        path: dir.into(),
+        source,
+    })
+}
+
+/// `std::fs::write`, naming `path` when it fails.
+///
+/// # Errors
+/// [`OutputError`].
+pub fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), OutputError> {
+    std::fs::write(path, bytes).map_err(|source| OutputError {
+        path: path.into(),
+        source,
+    })
+}
+
+/// `std::fs::File::create`, naming `path` when it fails.
+///
+/// # Errors
+/// [`OutputError`].
+pub fn create(path: &Path) -> Result<std::fs::File, OutputError> {
+    std::fs::File::create(path).map_err(|source| OutputError {
+        path: path.into(),
+        source,
+    })
+}
+
 /// Write JSON.
 ///
 /// # Errors
@@ -40,9 +83,9 @@ pub fn write_json<T: serde::Serialize>(
     value: &T,
 ) -> Result<(), Box<dyn std::error::Error>> {
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
+        create_dir(dir)?;
     }
-    std::fs::write(path, serde_json::to_string_pretty(value)?)?;
+    write(path, serde_json::to_string_pretty(value)?)?;
     Ok(())
 }
 
@@ -61,9 +104,9 @@ pub fn stem(s: &Summary) -> String {
 /// # Errors
 /// I/O and plotting errors.
 pub fn write_run(dir: &Path, sc: &Scenario, r: &Run) -> Result<(), Box<dyn std::error::Error>> {
-    std::fs::create_dir_all(dir)?;
+    create_dir(dir)?;
     let stem = stem(&r.summary);
-    let mut w = csv::Writer::from_path(dir.join(format!("{stem}.csv")))?;
+    let mut w = csv::Writer::from_writer(create(&dir.join(format!("{stem}.csv")))?);
     let n_obs = r.samples.first().map_or(0, |s| s.obstacles.len());
     let mut header: Vec<String> = [
         "t",

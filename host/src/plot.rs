@@ -40,6 +40,8 @@ pub fn paths(
     runs: &[(&str, &Run)],
     cartesian: bool,
 ) -> PlotResult {
+    // Named when it cannot be written (plotters' error would not say which file).
+    crate::output::create(file)?;
     let root = SVGBackend::new(file, (1100, 420)).into_drawing_area();
     root.fill(&WHITE)?;
     let pick = |s: &crate::sim::Sample| if cartesian { (s.x, s.y) } else { (s.s, s.d) };
@@ -163,6 +165,8 @@ pub fn series(
     y_desc: &str,
     lines: &[(String, Vec<(f64, f64)>)],
 ) -> PlotResult {
+    // Named when it cannot be written (plotters' error would not say which file).
+    crate::output::create(file)?;
     let root = SVGBackend::new(file, (1000, 380)).into_drawing_area();
     root.fill(&WHITE)?;
     let (x0, x1) = range(lines.iter().flat_map(|(_, l)| l.iter().map(|p| p.0)));

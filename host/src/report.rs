@@ -98,9 +98,9 @@ fn fmt_ratio(a: f64, b: f64) -> String {
 /// # Errors
 /// Loading, simulating, plotting or writing.
 pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
-    std::fs::create_dir_all(out)?;
+    crate::output::create_dir(out)?;
     let figs = out.join("figures");
-    std::fs::create_dir_all(&figs)?;
+    crate::output::create_dir(&figs)?;
     let shipped = scenario::shipped()?;
     let combos = [
         (Controller::Rocmpc, PlantKind::Linear),
@@ -548,6 +548,6 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
             PlantKind::Linear,
         )?;
     }
-    std::fs::write(out.join("report.md"), md)?;
+    crate::output::write(&out.join("report.md"), md)?;
     Ok(())
 }

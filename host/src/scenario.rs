@@ -560,6 +560,22 @@ impl Scenario {
                 self.steps.to_string(),
             ));
         }
+        // The same range bounds the obstacles' positions: a fast car started far ahead
+        // would pass it before the run ends (the planner refused the scene mid-run).
+        for (i, o) in self.obstacles.iter().enumerate() {
+            let end = o.s_m.abs() + self.steps as f64 * ts * o.speed_kmh / 3.6;
+            if end > MAX_RUN_M {
+                return Err(bad(
+                    &format!("obstacles[{i}].speed_kmh"),
+                    &format!(
+                        "a speed that keeps it within {} km of the start for the {} steps of the run",
+                        MAX_RUN_M / 1e3,
+                        self.steps
+                    ),
+                    o.speed_kmh.to_string(),
+                ));
+            }
+        }
         if let Some(a) = self.planner.lateral_accel_limit {
             range("planner.lateral_accel_limit", a, 0.1, 10.0)?;
         }

@@ -8,6 +8,7 @@ use crate::crosscheck::{self, DenseQp, Deviation};
 use crate::geometry::{clearance, Footprint, Frame};
 use crate::plant::{Bicycle, Linear, PlantKind, PlantOutput, Reference};
 use crate::scenario::{Behaviour, Scenario, CAPACITY};
+use rocmpc_core::input::{Field, InputError, ObstacleField};
 use rocmpc_core::planner::{Decision, OutputBox, PlanStatus, Planner, Settings};
 use rocmpc_core::{nanoseconds, AxisState, Cast, EgoState, Obstacle, Road, Scene, Target};
 use rocmpc_core::{EnumeratedMpc, Rocmpc};
@@ -242,16 +243,55 @@ pub enum SimError {
         /// Why.
         error: rocmpc_core::planner::SettingsError,
     },
-    /// The planner refused a scene (the plant left the road, an obstacle touched the host).
-    #[error("scenario {scenario}: step {step}: {error}")]
+    /// The planner refused a scene the run made from the file: the scene's field, what the
+    /// planner takes, and the file's fields it came from.
+    #[error("scenario {scenario}: step {step}: the planner refused {error} (the scene's value comes from the file's {})", from_file(error))]
     Input {
         /// Scenario.
         scenario: String,
         /// Step.
         step: usize,
         /// Why.
-        error: rocmpc_core::planner::InputError,
+        error: InputError,
     },
+}
+
+/// The scenario file's fields a scene's refused value was made from.
+fn from_file(error: &InputError) -> String {
+    let field = match error {
+        InputError::NonFinite(f) | InputError::OutOfRange(f) => *f,
+        InputError::TooManyObstacles { .. } => return "obstacles".into(),
+        InputError::RoadTooNarrow => {
+            return "road.lanes and road.lane_width_m against host.width_m".into()
+        }
+        InputError::EgoOffRoad => return "host.lane, after the steps run so far".into(),
+        InputError::ObstacleOverlapsHost { index } => {
+            return format!("obstacles[{index}], after the steps run so far")
+        }
+        InputError::TimeNotIncreasing => return "planner.ts_s".into(),
+    };
+    match field {
+        Field::EgoS | Field::EgoVs | Field::EgoD | Field::EgoVd => {
+            "host.speed_kmh and host.lane, after the steps run so far (steps)".into()
+        }
+        Field::RoadLanes => "road.lanes".into(),
+        Field::RoadLaneWidth => "road.lane_width_m".into(),
+        Field::RoadCurvature => "road.curvature_per_m".into(),
+        Field::TargetLane => "host.lane".into(),
+        Field::TargetSpeed => "host.speed_kmh".into(),
+        Field::AppliedAs | Field::AppliedAd => "planner section (the control in force)".into(),
+        Field::Obstacle { index, field } => {
+            let which = match field {
+                ObstacleField::Length => "length_m or class",
+                ObstacleField::Width => "width_m or class",
+                ObstacleField::S => "s_m and speed_kmh, after the steps run so far",
+                ObstacleField::Vs => "speed_kmh",
+                ObstacleField::D => "lane and target_lane",
+                ObstacleField::Vd => "change_duration_s",
+            };
+            format!("obstacles[{index}].{which}")
+        }
+    }
 }
 
 /// The scenes ROCMPC saw in its own closed loop on the linear plant, for each of

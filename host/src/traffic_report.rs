@@ -354,8 +354,8 @@ pub fn write(
     batch: &Batch,
     opt: &Options,
 ) -> Result<Vec<Totals>, Box<dyn std::error::Error>> {
-    std::fs::create_dir_all(dir.join("traces"))?;
-    std::fs::create_dir_all(dir.join("plots"))?;
+    crate::output::create_dir(&dir.join("traces"))?;
+    crate::output::create_dir(&dir.join("plots"))?;
     let all: Vec<&TrafficRun> = batch.runs.iter().collect();
     let totals = all_totals(&all, opt);
     crate::output::write_json(
@@ -493,7 +493,7 @@ pub fn write(
             file
         );
     }
-    std::fs::write(dir.join("traffic.md"), md)?;
+    crate::output::write(&dir.join("traffic.md"), md)?;
     for rec in &batch.recordings {
         let runs: Vec<&TrafficRun> = batch
             .runs
@@ -516,6 +516,8 @@ fn plot(
     rec: &Recording,
     runs: &[&TrafficRun],
 ) -> Result<(), Box<dyn std::error::Error>> {
+    // Named when it cannot be written (plotters' error would not say which file).
+    crate::output::create(file)?;
     let root = SVGBackend::new(file, (1400, 420)).into_drawing_area();
     root.fill(&WHITE)?;
     let (mut s0, mut s1) = (f64::INFINITY, f64::NEG_INFINITY);

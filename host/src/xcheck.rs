@@ -223,14 +223,14 @@ pub fn run(
                      b: &Answer|
      -> Result<(), Box<dyn std::error::Error>> {
         if let Some(dir) = dump {
-            std::fs::create_dir_all(dir)?;
+            crate::output::create_dir(dir)?;
             let body = serde_json::to_string(&Dump {
                 kind,
                 qp,
                 in_house: a,
                 clarabel: b,
             })?;
-            std::fs::write(dir.join(format!("qp-{written:06}.json")), body)?;
+            crate::output::write(&dir.join(format!("qp-{written:06}.json")), body)?;
             written += 1;
         }
         Ok(())

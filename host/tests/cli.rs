@@ -188,3 +188,26 @@ fn a_copied_binary_finds_the_shipped_scenarios_without_the_source_tree() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn an_output_that_cannot_be_written_is_named() {
+    // `--out /proc/x` and an `--out` that is an existing file failed with the OS's words
+    // alone ("No such file or directory (os error 2)"), naming no path.
+    let file = std::env::temp_dir().join(format!("rocmpc-cli-out-{}", std::process::id()));
+    std::fs::write(&file, "a file, not a directory").expect("write");
+    let existing = file.to_str().expect("utf-8").to_string();
+    for out in ["/proc/rocmpc-x", existing.as_str()] {
+        let run = Command::new(env!("CARGO_BIN_EXE_rocmpc"))
+            .args(["simulate", "s1-stationary-van", "--controller", "rocmpc"])
+            .args(["--out", out])
+            .output()
+            .expect("rocmpc runs");
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{out}: {stderr}");
+        assert!(
+            stderr.contains(&format!("cannot write {out}")),
+            "{out}: {stderr}"
+        );
+    }
+    let _ = std::fs::remove_file(&file);
+}

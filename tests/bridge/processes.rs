@@ -277,6 +277,32 @@ impl Drop for Scope {
     }
 }
 
+/// One row of the README's fault matrix: the fault, how this test injects it, what the node
+/// and perception count and answer, and the measured time to the answer. Printed with
+/// `--nocapture` (`grep '^| '`), under the load every test here runs with.
+fn matrix_row(fault: &str, injected: &str, node: &str, perception: &str, answer: &str) {
+    eprintln!("| {fault} | {injected} | {node} | {perception} | {answer} |");
+}
+
+/// Time from the sensor frame `sequence` was measured to its answer's arrival here, ms; for
+/// a frame whose timestamp is the fault, from the node taking it (`received_ns`), and says
+/// so.
+fn answer_ms(obs: &Observer, sequence: u64, answer: Answer) -> String {
+    obs.plans
+        .iter()
+        .find(|(p, _)| p.sequence == sequence && p.answer == answer as u32)
+        .map_or("none".into(), |(p, got)| {
+            let timed =
+                p.reason == Refusal::ClockBackwards as u32 || p.answer == Answer::Stale as u32;
+            let (from, what) = if timed {
+                (p.received_ns, " after the node took it")
+            } else {
+                (p.sensor_timestamp_ns, "")
+            };
+            format!("{:.2} ms{what}", got.saturating_sub(from) as f64 * 1e-6)
+        })
+}
+
 fn percentile(v: &mut [f64], p: f64) -> f64 {
     v.sort_by(f64::total_cmp);
     v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
@@ -489,6 +515,13 @@ fn perception_killed_is_noticed_within_two_periods_and_a_new_one_is_picked_up() 
         max_gap < 2.0 * deadline_ms,
         "{max_gap:.1} ms between safe stops while the dead node was removed: {gaps:?}"
     );
+    matrix_row(
+        "perception killed",
+        "SIGKILL",
+        &format!("`DeadlineMissed` safe stop every deadline (longest gap {max_gap:.1} ms), the braking ramp continues; the dead node removed (`cleaned_nodes`)"),
+        "-",
+        &format!("{after_frame:.1} ms after its last frame"),
+    );
     // The braking ramp keeps going, never silence.
     assert!(
         stops[3].a_s < stops[0].a_s,
@@ -528,6 +561,13 @@ fn perception_killed_is_noticed_within_two_periods_and_a_new_one_is_picked_up() 
     );
     obs.watch(Duration::from_millis(500));
     let h = health(&obs);
+    matrix_row(
+        "perception restarted",
+        "a new process after the kill",
+        &format!("a new publisher (`sources` {}), its sequence from 0, first plan `FLAG_FRESH`, every frame solved", h.sources),
+        "plans for every frame",
+        &answer_ms(&obs, 0, Answer::Solved),
+    );
     assert_eq!(h.sources, 2);
     assert_eq!(h.gaps, 0);
     assert!(node.alive());
@@ -571,9 +611,12 @@ fn a_hung_perception_gets_safe_stops_for_as_long_as_it_is_silent() {
         );
     }
     let (median, max) = (percentile(&mut gaps, 0.5), percentile(&mut gaps, 1.0));
-    eprintln!(
-        "hung perception: {} safe stops, gap median {median:.1} ms, max {max:.1} ms (deadline {deadline_ms:.1} ms)",
-        stops.len()
+    matrix_row(
+        "perception hung",
+        "`--stop-after 40` (alive, silent)",
+        &format!("`DeadlineMissed` safe stop every deadline ({} in 600 ms, gap median {median:.1} ms, max {max:.1} ms); nothing cleaned", stops.len()),
+        "-",
+        &format!("{median:.1} ms between stops"),
     );
     assert!(
         median < 1.25 * deadline_ms,
@@ -602,7 +645,10 @@ fn a_restarted_planner_node_picks_up_while_perception_keeps_publishing() {
     let mut perception = Proc::perception(&prefix, &[]);
     assert!(obs.watch_until(Duration::from_secs(10), |o| o.answers().count() >= 20));
     drop(node); // SIGKILL
+    let killed = Instant::now();
     let sensors = obs.sensors.len();
+    perception.wait_line("no plan for the last", Duration::from_secs(5));
+    let noticed = killed.elapsed().as_secs_f64() * 1e3;
     obs.watch(Duration::from_millis(500));
     assert!(
         obs.sensors.len() >= sensors + 15,
@@ -610,7 +656,13 @@ fn a_restarted_planner_node_picks_up_while_perception_keeps_publishing() {
     );
     assert!(perception.alive());
     // Perception notices: it kept publishing into the void and said nothing before.
-    perception.wait_line("no plan for the last", Duration::from_secs(5));
+    matrix_row(
+        "planner node killed",
+        "SIGKILL",
+        "-",
+        "keeps publishing; reports \"no plan for the last 3 frames\", counts frames with no plan",
+        &format!("{noticed:.0} ms after the kill (this test polls perception's stderr every 5 ms)"),
+    );
     let answered = obs.answers().count();
     let mut node = Proc::node(&prefix, &[]);
     assert!(
@@ -621,7 +673,22 @@ fn a_restarted_planner_node_picks_up_while_perception_keeps_publishing() {
     let resumed: Vec<&PlanFrame> = obs.answers().skip(answered).collect();
     assert_ne!(resumed[0].flags & FLAG_FRESH, 0);
     assert!(resumed.iter().all(|p| p.answer == Answer::Solved as u32));
+    let first = resumed[0].sequence;
     perception.wait_line("plans resumed after", Duration::from_secs(5));
+    obs.watch(Duration::from_millis(300));
+    let h = obs.health.unwrap_or_default();
+    assert_eq!(
+        (h.stale, h.deadline_missed),
+        (0, 0),
+        "the restarted node opened with stops"
+    );
+    matrix_row(
+        "planner node restarted",
+        "a new process while perception publishes",
+        &format!("frames sent before it was ready counted unanswered (`skipped_at_start` {}); first plan solved, `FLAG_FRESH`; no stale answer, no missed deadline", h.skipped_at_start),
+        "reports \"plans resumed after\"",
+        &answer_ms(&obs, first, Answer::Solved),
+    );
     perception.stop(rustix::process::Signal::TERM);
     node.stop(rustix::process::Signal::TERM);
 }
@@ -698,7 +765,38 @@ fn corrupted_stale_flooded_and_late_frames_are_counted_and_answered() {
     assert_replays(&obs);
 
     let h = obs.health.expect("health");
-    eprintln!("faults: {h:?}");
+    let rows: [(&str, &str, String, u64, Answer); 7] = [
+        ("layout version", "`--fault 20:version`", format!("`Refused`, `Version`; `invalid` {}", h.invalid), 20, Answer::Refused),
+        ("obstacle count", "`--fault 30:count`", "`Refused`, `ObstacleCount`; `invalid`".into(), 30, Answer::Refused),
+        ("NaN in a field", "`--fault 40:nan`", "`Refused`, `Input` (the core's validation); `invalid`".into(), 40, Answer::Refused),
+        ("clock backwards", "`--fault 60:clock-back`", format!("`Refused`, `ClockBackwards`; `clock_faults` {}", h.clock_faults), 60, Answer::Refused),
+        ("stale frame", "`--fault 70:stale` (sent 100 ms after it was measured)", format!("`Stale` safe stop; `stale` {}", h.stale), 70, Answer::Stale),
+        ("duplicate frame", "`--fault 80:duplicate`", format!("the first planned, the copy `Refused`, `Sequence`; `out_of_order` {}", h.out_of_order), 80, Answer::Refused),
+        ("dropped frames", "`--drop-every 50`", format!("`gaps` {}; the silence answered with `DeadlineMissed` stops (`deadline_missed` {})", h.gaps, h.deadline_missed), 48, Answer::DeadlineMissed),
+    ];
+    for (fault, injected, node, seq, answer) in rows {
+        matrix_row(
+            fault,
+            injected,
+            &format!("{node}; safe stop from the last valid state, the next plan `FLAG_FRESH`"),
+            "a plan frame for the frame",
+            &answer_ms(&obs, seq, answer),
+        );
+    }
+    matrix_row(
+        "flood",
+        "`--fault 100:burst` (50 frames at once)",
+        &format!("every frame planned; `flood` {}", h.flood),
+        "a plan per frame",
+        &answer_ms(&obs, 150, Answer::Solved),
+    );
+    matrix_row(
+        "planner over budget",
+        "node `--budget-us 0.001`",
+        &format!("published, marked `FLAG_LATE`; `late` {}", h.late),
+        "a plan per frame",
+        &answer_ms(&obs, 10, Answer::Solved),
+    );
     assert_eq!(h.received, sent as u64);
     assert_eq!(h.gaps, 3, "dropped frames are gaps");
     assert_eq!(h.invalid, 3);
@@ -733,7 +831,28 @@ fn a_stopped_and_continued_process_carries_on() {
             p.signal(Signal::STOP);
             std::thread::sleep(Duration::from_millis(200));
             p.signal(Signal::CONT);
+            let continued = Instant::now();
             let answered = obs.answers().count();
+            let first =
+                obs.watch_until(Duration::from_secs(10), |o| o.answers().count() > answered);
+            let first_ms = continued.elapsed().as_secs_f64() * 1e3;
+            if round == 0 && first {
+                let (node_does, perception_does) = if p.name == "planner node" {
+                    ("answers the frames it buffered in the pause (those older than the maximum age as `Stale` stops), then plans; exit status unchanged", "plans resume")
+                } else {
+                    (
+                        "`DeadlineMissed` stops during the pause; plans again from the next frame",
+                        "resumes publishing; exit status unchanged",
+                    )
+                };
+                matrix_row(
+                    &format!("{} stopped and continued", p.name),
+                    "SIGSTOP, 200 ms, SIGCONT",
+                    node_does,
+                    perception_does,
+                    &format!("first answer {first_ms:.1} ms after SIGCONT"),
+                );
+            }
             assert!(
                 obs.watch_until(Duration::from_secs(10), |o| o.answers().count()
                     >= answered + 10),
@@ -813,6 +932,13 @@ fn a_second_node_or_perception_on_a_prefix_is_refused_naming_the_role() {
     ] {
         let code = second.exit(Duration::from_secs(10));
         let text = second.text();
+        matrix_row(
+            &format!("second {}", second.name.trim_start_matches("second ")),
+            "started on a prefix that has one",
+            "the first pair runs on, one answer per frame",
+            "-",
+            &format!("the second refused at start (exit {code}), naming the prefix and the role"),
+        );
         assert_ne!(code, 0, "a second {role} was accepted: {text}");
         assert!(
             text.contains(&format!("prefix {prefix:?}")) && text.contains(role),
@@ -856,6 +982,16 @@ fn mismatched_periods_are_refused_saying_what_differs() {
         )
     };
     let (code, text) = run(&["--rate-hz", "20", "--period-ms", "50"]);
+    matrix_row(
+        "mismatched period",
+        "perception `--period-ms 50` against a node at 25",
+        "runs on",
+        "-",
+        &format!(
+            "perception refused at start (exit {}) with both deadlines",
+            code.unwrap_or(-1)
+        ),
+    );
     assert_eq!(code, Some(1), "{text}");
     assert!(
         text.contains("deadline of 37.5 ms") && text.contains("asks for 75.0 ms"),

@@ -28,7 +28,7 @@ pub use crate::solver::{SolveStatus, SolverSettings};
 
 use crate::decision::{must_brake, overlap, time_to_collision};
 use crate::input::{
-    check_clear_of_host, check_range, validate, validate_obstacle, validate_scene, Field,
+    check_clear_of_host, check_field, validate, validate_obstacle, validate_scene, Field,
 };
 use crate::model::{
     cast_real, AxisState, Cast, Control, Dimensions, EgoState, Obstacle, Road, Scene, VehicleClass,
@@ -331,9 +331,6 @@ pub(crate) fn lateral_bounds<T: Real>(set: &Settings<T>, v: T, curvature: T) -> 
         (p_lo, p_lo)
     }
 }
-
-/// Largest |acceleration| `reset_from` accepts as the control in force, m/s^2 (2 g).
-const MAX_APPLIED: f64 = 20.0;
 
 /// What a planner remembers between cycles.
 #[derive(Clone, Debug)]
@@ -742,8 +739,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
 
     pub fn reset_from(&mut self, applied: Control<T>, since_ns: u64) -> Result<(), InputError> {
         self.reset();
-        check_range(applied.a_s, -MAX_APPLIED, MAX_APPLIED, Field::AppliedAs)?;
-        check_range(applied.a_d, -MAX_APPLIED, MAX_APPLIED, Field::AppliedAd)?;
+        check_field(applied.a_s, Field::AppliedAs)?;
+        check_field(applied.a_d, Field::AppliedAd)?;
         self.memory.last = applied;
         self.memory.applied_at = Some(since_ns);
         Ok(())

@@ -1311,3 +1311,44 @@ fn a_lane_barely_wider_than_the_host_is_driven_without_fallback() {
         e.d.p
     );
 }
+
+#[test]
+fn an_input_error_names_the_field_as_the_scene_spells_it_and_what_is_taken() {
+    // It said `Obstacle { index: 0, field: Length } is out of its physical range`: a Rust
+    // debug dump, and no range.
+    use crate::input::{Field, ObstacleField};
+    let length = Field::Obstacle {
+        index: 0,
+        field: ObstacleField::Length,
+    };
+    assert_eq!(
+        InputError::OutOfRange(length).to_string(),
+        "obstacles[0].size.length: expected 0.1 to 30 m"
+    );
+    assert_eq!(
+        InputError::OutOfRange(Field::EgoS).to_string(),
+        "ego.s.p: expected -100000 to 100000 m"
+    );
+    assert_eq!(
+        InputError::NonFinite(Field::EgoVs).to_string(),
+        "ego.s.v is NaN or infinite"
+    );
+    assert_eq!(
+        InputError::OutOfRange(Field::TargetLane).to_string(),
+        "target.lane: expected a lane of the road"
+    );
+    // The stated range is the one checked: just outside it is refused, its ends are not.
+    for (x, ok) in [(0.1, true), (30.0, true), (0.099, false), (30.01, false)] {
+        let o = Obstacle {
+            size: crate::model::Dimensions {
+                length: x,
+                width: 1.8,
+            },
+            s: AxisState { p: 50.0, v: 0.0 },
+            d: AxisState { p: 1.5, v: 0.0 },
+            ..Obstacle::default()
+        };
+        let r = crate::input::validate_obstacle(&o, 0);
+        assert_eq!(r.is_ok(), ok, "length {x}: {r:?}");
+    }
+}
