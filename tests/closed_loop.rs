@@ -216,6 +216,22 @@ fn no_steer_brake_steer_flip_flop_after_a_cut_in() {
 }
 
 #[test]
+fn closing_fast_on_a_slower_car_leaves_a_gap_to_pass_from() {
+    // The decision map's one avoidable collision: host at 80 km/h, a car at 40 km/h from
+    // 14 m. ROCMPC steered, braked (closing the car's rear margin at the comfortable
+    // 3 m/s^2, which carried it to 0.9 m of the bumper with the closing speed not yet
+    // cancelled), then began its pass from there; on the bicycle, whose footprint yaws and
+    // lags the plan, a corner touched (-0.01 m). A careful driver brakes as firmly as keeps
+    // a gap, then passes: clear on both plants, by more than a hand's width.
+    let base = scenario::resolve("braking-70").expect("shipped");
+    for plant in [PlantKind::Linear, PlantKind::Bicycle] {
+        let c = decision_map::cell(&base, Controller::Rocmpc, plant, 40.0, 14.0).expect("runs");
+        assert_eq!(c.outcome, Outcome::SteeredClear, "{plant:?}: {c:?}");
+        assert!(c.min_clearance_m > 0.3, "{plant:?}: {c:?}");
+    }
+}
+
+#[test]
 fn table_11_rocmpc_steers_past_from_a_gap_where_mpc_stays_behind() {
     // The paper's Table 11: with the obstacle's start position adjusted, ROCMPC steers where
     // enumerated MPC brakes, because it starts steering earlier. At 60 km/h ahead of a host

@@ -102,7 +102,7 @@ fn every_step_of_a_scenario_matches_clarabel() {
 
 /// `cargo bench --bench search`'s first run found this scene, 0.3 m and a few tenths of a m/s
 /// off `braking-60` step 5 (the lead 10 m ahead braking, the host moving left at 2.7 m/s): its
-/// longitudinal QP is infeasible (Clarabel), and the in-house solver, cold, swapped the input
+/// longitudinal QP was infeasible (Clarabel; kept in `data/infeasible_lon_qp.rs`), and the in-house solver, cold, swapped the input
 /// and rate rows of step 0 at multipliers near 1e15 until the cap of 100 changes, so the plan
 /// took three QPs and 122 changes. A dependent step that long is the proof of infeasibility.
 #[test]
@@ -156,12 +156,16 @@ fn an_infeasible_qp_whose_rows_cancel_in_rounding_is_proved_so_not_run_to_the_ca
         target,
         obstacles: &lead,
     };
-    let problems = p.problems(&scene).expect("valid");
+    // The QP itself, as the planner built it then: the planner now closes the lead's margin
+    // at a firmer deceleration there, and its QP of this scene is feasible. The solver's
+    // proof is what is tested, on the data that once ran it to the cap.
+    use rocmpc_core::qp::QpData;
+    let infeasible: QpData<f64, 20> = include!("data/infeasible_lon_qp.rs");
     let (lon, _) = p.axes();
-    let theirs = crosscheck::clarabel(&crosscheck::DenseQp::from_axis(lon, &problems.lon));
+    let theirs = crosscheck::clarabel(&crosscheck::DenseQp::from_axis(lon, &infeasible));
     assert_eq!(theirs.status, Verdict::Infeasible);
     let settings = SolverSettings::default();
-    let ours = lon.solve(&problems.lon, &mut WorkingSet::default(), &settings);
+    let ours = lon.solve(&infeasible, &mut WorkingSet::default(), &settings);
     assert_eq!(ours.status, SolveStatus::Infeasible);
     assert!(
         ours.iterations < settings.max_iterations / 4,

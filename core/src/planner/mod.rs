@@ -445,9 +445,13 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub a_lat_hi: T,
     pub reach_d: ([T; N], [T; N]),
     /// What the host can reach along the road (planning frame) braking at most at
-    /// `comfortable_braking` and no further than standstill: where a margin asks for more,
-    /// the margin gives (rule 5), down to the hard set.
+    /// `margin_braking` and no further than standstill: where a margin asks for more, the
+    /// margin gives (rule 5), down to the hard set.
     pub reach_s: ([T; N], [T; N]),
+    /// The deceleration a margin is closed at (> 0): `comfortable_braking`, or more where
+    /// closing at it would carry the host nearly onto a vehicle ahead in its lane
+    /// ([`firm_braking`]), up to the limit.
+    pub margin_braking: T,
     /// Lateral speed bounds of this cycle (coupled to the forward speed).
     pub v_lat: (T, T),
     pub half_s: T,
@@ -853,10 +857,14 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let mut followed = [false; M];
         let mut shown = [T::zero(); M];
         let mut threat: Option<Threat<T>> = None;
+        let mut margin_braking = set.comfortable_braking;
         for (j, o) in scene.obstacles.iter().enumerate().take(M) {
             let mut rel = *o;
             rel.s.p -= s0;
             let beside = (o.d.p - ego.d.p).abs() < half * (o.size.width + set.host.width);
+            if beside && rel.s.p > T::zero() {
+                margin_braking = margin_braking.max(firm_braking(set, &ego, &rel));
+            }
             shown[j] = self.braking_filtered(o, scene.time_ns);
             // Only braking beyond BRAKING_SHOWN is predicted: recorded speeds jitter by that.
             let predicted = if shown[j] < -T::lit(BRAKING_SHOWN) {
@@ -969,7 +977,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let reach_s = reach(
             ego.s,
             a_prev.a_s,
-            ((-set.comfortable_braking).max(lim.a_min), lim.a_max),
+            ((-margin_braking).max(lim.a_min), lim.a_max),
             du_s * rate_fraction,
             du_s,
             (lim.v_min, lim.v_max),
@@ -995,6 +1003,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             a_lat_hi,
             reach_d,
             reach_s,
+            margin_braking,
             v_lat,
             half_s,
             half_d,
@@ -1209,8 +1218,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             // to the physical limit, planning 0.87 m apart from f64) and are 1.2e-8 m/s^2 in
             // f64.
             a_lo: if margin_gives(&bx.s_lo, &bx.s_hi, &f.reach_s.0) {
-                (-self.settings.comfortable_braking * (T::one() + T::lit(4.0) * T::PRIMAL_TOL))
-                    .max(lim.a_min)
+                (-f.margin_braking * (T::one() + T::lit(4.0) * T::PRIMAL_TOL)).max(lim.a_min)
             } else {
                 lim.a_min
             },
@@ -1523,10 +1531,30 @@ pub(crate) fn in_path<T: Real, const N: usize, const M: usize>(
     })
 }
 
-/// True when rule 5 put an upper bound onto the comfortable-braking reach `r_lo` (a margin
-/// gives) and the comfortable greedy rollout, which is at `r_lo`, meets every bound: no
-/// upper bound below it (the hard set asks for no more), no lower bound above it. Then the
-/// plan brakes no harder than `comfortable_braking`, and that floor leaves the QP feasible;
+/// The deceleration that cancels the host's closing speed on `rel` (a vehicle ahead
+/// overlapping it across the road, in the planning frame) while a gap is left: half the
+/// margin a vehicle of the host's length gets, or half the gap there is now when that is
+/// less. Closing a margin at the comfortable deceleration is what a careful driver does when
+/// a lead brakes or a car cuts in close at about its speed; closing fast on a slower car, it
+/// carried the host to within centimetres of its bumper (the decision map's 40 km/h car from
+/// 14 m, on the bicycle: a pass then begun from 0.9 m touched it). O(1).
+fn firm_braking<T: Real>(set: &Settings<T>, ego: &EgoState<T>, rel: &Obstacle<T>) -> T {
+    let half = T::lit(0.5);
+    let closing = (ego.s.v - rel.s.v).max(T::zero());
+    let gap = rel.s.p - half * (rel.size.length + set.host.length);
+    let keep = half * set.output_box.margin_length_factor * set.host.length;
+    let room = (gap - keep).max(half * gap);
+    if room > T::zero() {
+        closing * closing / (T::lit(2.0) * room)
+    } else {
+        T::zero()
+    }
+}
+
+/// True when rule 5 put an upper bound onto the margin-braking reach `r_lo` (a margin
+/// gives) and the greedy rollout at `margin_braking`, which is at `r_lo`, meets every bound:
+/// no upper bound below it (the hard set asks for no more), no lower bound above it. Then
+/// the plan brakes no harder than `margin_braking`, and that floor leaves the QP feasible;
 /// without it the QP traded a little harder braking now for a smoother release later
 /// (-3.26 m/s^2 behind a lead stopping 3 m ahead in US-101). O(N).
 fn margin_gives<T: Real, const N: usize>(lo: &[T; N], hi: &[T; N], r_lo: &[T; N]) -> bool {
