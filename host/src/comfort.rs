@@ -20,6 +20,52 @@
 
 use std::f64::consts::PI;
 
+/// The lateral motion of a run's manoeuvres, in the road frame (so a curve's own sideways
+/// acceleration is not in it): what ride-comfort studies of lane changes compare, and what
+/// the standard's score cannot resolve (its W_d weighting is band-limited from 0.4 Hz, and a
+/// lane change of several seconds lies mostly below that).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Manoeuvre {
+    /// Largest |lateral acceleration|, m/s^2.
+    pub a_peak: f64,
+    /// Its r.m.s. over the run, m/s^2.
+    pub a_rms: f64,
+    /// Largest |lateral jerk|, m/s^3.
+    pub jerk_peak: f64,
+    /// Its r.m.s. over the run, m/s^3.
+    pub jerk_rms: f64,
+}
+
+/// [`Manoeuvre`] of lateral speeds `vd` sampled every `dt` s: the acceleration is the change
+/// of speed over each window of `window` samples (one planning step: a plan's input is held
+/// over it, so finer differences would see the hold's steps, not the ride), the jerk the
+/// change of that acceleration from one window to the next. O(n).
+pub fn manoeuvre(vd: &[f64], dt: f64, window: usize) -> Manoeuvre {
+    let w = window.max(1);
+    let span = dt * w as f64;
+    let accel: Vec<f64> = vd
+        .iter()
+        .step_by(w)
+        .zip(vd.iter().step_by(w).skip(1))
+        .map(|(a, b)| (b - a) / span)
+        .collect();
+    let jerk: Vec<f64> = accel.windows(2).map(|p| (p[1] - p[0]) / span).collect();
+    let peak = |v: &[f64]| v.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    let rms = |v: &[f64]| {
+        if v.is_empty() {
+            0.0
+        } else {
+            (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+        }
+    };
+    Manoeuvre {
+        a_peak: peak(&accel),
+        a_rms: rms(&accel),
+        jerk_peak: peak(&jerk),
+        jerk_rms: rms(&jerk),
+    }
+}
+
 /// Score of one a_w by Table 2, with the upper-limit rule above.
 pub fn score(a_w: f64) -> u8 {
     const BANDS: [(f64, u8); 5] = [(0.315, 10), (0.63, 8), (1.0, 6), (1.6, 4), (2.5, 2)];
@@ -64,6 +110,15 @@ impl Biquad {
         let y = self.b[0] * x + self.z[0];
         self.z[0] = self.b[1] * x - self.a[0] * y + self.z[1];
         self.z[1] = self.b[2] * x - self.a[1] * y;
+        y
+    }
+
+    /// Put the section in the steady state of a constant input `x` (the output is then
+    /// its DC gain times `x` from the first sample on); returns that output.
+    fn settle(&mut self, x: f64) -> f64 {
+        let y = x * (self.b[0] + self.b[1] + self.b[2]) / (1.0 + self.a[0] + self.a[1]);
+        self.z[1] = self.b[2] * x - self.a[1] * y;
+        self.z[0] = y - self.b[0] * x;
         y
     }
 
@@ -152,6 +207,13 @@ impl WeightingFilter {
         self.sections.iter_mut().fold(x, |acc, s| s.step(acc))
     }
 
+    /// Put the filter in the steady state of a constant input `x`, as if it had been
+    /// applied forever: a run that starts in a curve (a constant sideways acceleration)
+    /// opened with the high-pass's step response, a spike of a_w 0.70 at t = 0.225 s.
+    pub fn settle(&mut self, x: f64) {
+        self.sections.iter_mut().fold(x, |acc, s| s.settle(acc));
+    }
+
     /// Gain of the discrete filter at `f` Hz.
     pub fn gain(&self, f: f64) -> f64 {
         self.sections.iter().map(|s| s.gain(f, self.fs)).product()
@@ -223,6 +285,7 @@ pub struct Comfort {
     ry: RunningRms,
     rz: RunningRms,
     factors: Factors,
+    settled: bool,
 }
 
 /// a_w of one sample, both modes.
@@ -246,11 +309,19 @@ impl Comfort {
             ry: RunningRms::new(n),
             rz: RunningRms::new(n),
             factors,
+            settled: false,
         }
     }
 
     /// Feed one sample of the accelerations the passenger feels, m/s^2.
+    /// The first sample sets the filters' steady state (see [`WeightingFilter::settle`]).
     pub fn push(&mut self, ax: f64, ay: f64, az: f64) -> ComfortSample {
+        if !self.settled {
+            self.fx.settle(ax);
+            self.fy.settle(ay);
+            self.fz.settle(az);
+            self.settled = true;
+        }
         let wx = self.rx.push(self.fx.step(ax));
         let wy = self.ry.push(self.fy.step(ay));
         let wz = self.rz.push(self.fz.step(az));
@@ -288,6 +359,45 @@ mod tests {
         (12.5, 161.0),
         (16.0, 125.0),
     ];
+
+    #[test]
+    fn a_run_that_starts_in_a_steady_curve_starts_at_rest() {
+        // A constant 2 m/s^2 sideways from the first sample (a curve taken at constant
+        // speed): the filters start in its steady state, so a_w stays at the high-pass's
+        // DC response, zero, instead of the step response's spike.
+        let mut c = Comfort::new(400.0, Factors::COMFORT);
+        let peak = (0..800)
+            .map(|_| c.push(0.0, 2.0, 0.0).a_w)
+            .fold(0.0_f64, f64::max);
+        assert!(peak < 1e-9, "a_w peaked at {peak}");
+        // A step after the start is still seen.
+        let later = (0..400)
+            .map(|_| c.push(0.0, 3.0, 0.0).a_w)
+            .fold(0.0_f64, f64::max);
+        assert!(later > 0.1, "a step of 1 m/s^2 gave a_w {later}");
+    }
+
+    #[test]
+    fn manoeuvre_measures_acceleration_and_jerk_per_planning_step() {
+        // 40 Hz samples, 100 ms steps: 1 m/s^2 for 2 s, then 3 m/s^2 for 2 s.
+        let dt = 0.025;
+        let mut vd = vec![0.0];
+        for k in 0..160 {
+            let a = if k < 80 { 1.0 } else { 3.0 };
+            vd.push(vd[k] + a * dt);
+        }
+        let m = manoeuvre(&vd, dt, 4);
+        assert!((m.a_peak - 3.0).abs() < 1e-9, "{m:?}");
+        // Half the windows at 1, half at 3: r.m.s. sqrt(5).
+        assert!((m.a_rms - 5.0_f64.sqrt()).abs() < 1e-9, "{m:?}");
+        // One change of 2 m/s^2 over one 0.1 s step: 20 m/s^3, in 1 of 39 differences.
+        assert!((m.jerk_peak - 20.0).abs() < 1e-6, "{m:?}");
+        assert!(
+            (m.jerk_rms - (400.0_f64 / 39.0).sqrt()).abs() < 1e-6,
+            "{m:?}"
+        );
+        assert_eq!(manoeuvre(&[], dt, 4), Manoeuvre::default());
+    }
 
     #[test]
     fn discrete_weightings_match_the_standards_table_within_2_percent() {

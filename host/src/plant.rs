@@ -197,6 +197,70 @@ impl Profile {
             .map(|(a, k, ph)| a * (k * s + ph).sin())
             .sum()
     }
+
+    /// The quarter car's state (zs, vzs, zu, vzu) at `s = 0` in the steady state of driving
+    /// over this profile at constant speed `v`: each wave is a sinusoid of angular frequency
+    /// `k v` at the wheel, and the linear quarter car's response to it is its frequency
+    /// response times the wave. O(waves).
+    fn steady_quarter_car(&self, v: f64) -> [f64; 4] {
+        type C = (f64, f64);
+        let mul = |a: C, b: C| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
+        let div = |a: C, b: C| {
+            let d = b.0 * b.0 + b.1 * b.1;
+            ((a.0 * b.0 + a.1 * b.1) / d, (a.1 * b.0 - a.0 * b.1) / d)
+        };
+        let mut z = [0.0; 4];
+        for &(a, k, ph) in &self.waves {
+            let w = k * v;
+            // Zs = A Zu with A = (CS s + KS) / (MS s^2 + CS s + KS); Zu = KT Zr / (MU s^2
+            // + CS s + KS + KT - (CS s + KS) A), at s = j w.
+            let link: C = (KS, CS * w);
+            let body: C = (KS - MS * w * w, CS * w);
+            let ratio = div(link, body);
+            let wheel_den = (
+                KS + KT - MU * w * w - mul(link, ratio).0,
+                CS * w - mul(link, ratio).1,
+            );
+            let hu = div((KT, 0.0), wheel_den);
+            let hs = mul(ratio, hu);
+            // The wave a sin(w t + ph) is Im(a e^{j(w t + ph)}): at t = 0 a state is
+            // Im(H a e^{j ph}), its speed Im(j w H a e^{j ph}).
+            let e = (a * ph.cos(), a * ph.sin());
+            let (us, uu) = (mul(hs, e), mul(hu, e));
+            z[0] += us.1;
+            z[1] += w * us.0;
+            z[2] += uu.1;
+            z[3] += w * uu.0;
+        }
+        z
+    }
+}
+
+/// One RK4 step of the quarter car (zs, vzs, zu, vzu) over road height `zr`: the new state
+/// and the sprung mass's vertical acceleration.
+fn quarter_car_step(z0: [f64; 4], zr: f64, dt: f64) -> ([f64; 4], f64) {
+    let f = |z: &[f64; 4]| {
+        let fs = KS * (z[0] - z[2]) + CS * (z[1] - z[3]);
+        [z[1], -fs / MS, z[3], (fs - KT * (z[2] - zr)) / MU]
+    };
+    let add4 = |a: &[f64; 4], b: &[f64; 4], h: f64| {
+        [
+            a[0] + h * b[0],
+            a[1] + h * b[1],
+            a[2] + h * b[2],
+            a[3] + h * b[3],
+        ]
+    };
+    let q1 = f(&z0);
+    let q2 = f(&add4(&z0, &q1, dt / 2.0));
+    let q3 = f(&add4(&z0, &q2, dt / 2.0));
+    let q4 = f(&add4(&z0, &q3, dt));
+    let mut z = z0;
+    for i in 0..4 {
+        z[i] = z0[i] + dt / 6.0 * (q1[i] + 2.0 * q2[i] + 2.0 * q3[i] + q4[i]);
+    }
+    let az = f(&z)[1];
+    (z, az)
 }
 
 /// Dynamic bicycle plant with a tracking controller.
@@ -221,12 +285,17 @@ impl Bicycle {
         let psi = frame.heading(ego.s.p) + ego.d.v.atan2(ego.s.v.max(1e-6));
         let v = (ego.s.v * ego.s.v + ego.d.v * ego.d.v).sqrt();
         let yaw_rate = v * frame.k;
+        let profile = Profile::new(roughness, 7);
+        // The suspension starts in the steady state of the road at this speed, not at rest
+        // above it: it started compressed by the profile's height there, and a_z opened
+        // with a spike of 0.887 m/s^2 at t = 0.025 s.
+        let z = profile.steady_quarter_car(v);
         Bicycle {
             p: VehicleParams::default(),
             frame,
             x: [x, y, psi, v, 0.0, yaw_rate],
-            z: [0.0; 4],
-            profile: Profile::new(roughness, 7),
+            z,
+            profile,
             travelled: 0.0,
             steer: 0.0,
             last_acc: (0.0, 0.0, 0.0),
@@ -329,29 +398,8 @@ impl Bicycle {
         let ds = self.x[3] * dt;
         self.travelled += ds;
 
-        // Quarter car over the profile, RK4.
-        let zr = self.profile.height(self.travelled);
-        let f = |z: &[f64; 4]| {
-            let fs = KS * (z[0] - z[2]) + CS * (z[1] - z[3]);
-            [z[1], -fs / MS, z[3], (fs - KT * (z[2] - zr)) / MU]
-        };
-        let z0 = self.z;
-        let add4 = |a: &[f64; 4], b: &[f64; 4], h: f64| {
-            [
-                a[0] + h * b[0],
-                a[1] + h * b[1],
-                a[2] + h * b[2],
-                a[3] + h * b[3],
-            ]
-        };
-        let q1 = f(&z0);
-        let q2 = f(&add4(&z0, &q1, dt / 2.0));
-        let q3 = f(&add4(&z0, &q2, dt / 2.0));
-        let q4 = f(&add4(&z0, &q3, dt));
-        for i in 0..4 {
-            self.z[i] = z0[i] + dt / 6.0 * (q1[i] + 2.0 * q2[i] + 2.0 * q3[i] + q4[i]);
-        }
-        let az = f(&self.z)[1];
+        let az;
+        (self.z, az) = quarter_car_step(self.z, self.profile.height(self.travelled), dt);
         self.last_acc = (ax, ay, az);
     }
 
@@ -366,6 +414,35 @@ impl Bicycle {
             ay: self.last_acc.1,
             az: self.last_acc.2,
             steer: self.steer,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_quarter_car_starts_in_the_steady_state_of_its_road() {
+        // Driven from rest 400 m before s = 0 at 25 m/s, the transient is long gone when the
+        // wheel reaches s = 0 (16 s; the body's mode decays within about a second): the
+        // state there is the steady state the plant now starts in.
+        let profile = Profile::new(0.003, 7);
+        let (v, dt) = (25.0, 0.0025);
+        let mut z = [0.0; 4];
+        let steps = (400.0 / (v * dt)) as usize;
+        for k in 0..steps {
+            let s = -400.0 + k as f64 * v * dt;
+            z = quarter_car_step(z, profile.height(s), dt).0;
+        }
+        let steady = profile.steady_quarter_car(v);
+        // Positions to 0.1 mm and the body's speed to 1 mm/s. The wheel's speed only to
+        // 1 cm/s: at 25 m/s the profile's shortest waves reach the wheel at up to 250 Hz,
+        // above the 200 Hz the 400 Hz simulation can hold (issue 16's aliasing), and the
+        // exact response has them where the simulation cannot.
+        for (i, (a, b)) in z.iter().zip(&steady).enumerate() {
+            let tol = [1e-4, 1e-3, 1e-4, 1e-2][i];
+            assert!((a - b).abs() < tol, "state {i}: driven {a}, steady {b}");
         }
     }
 }

@@ -322,8 +322,8 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
                    names: &[&str]|
      -> std::fmt::Result {
         writeln!(md, "## {title}\n")?;
-        writeln!(md, "| scenario | controller | score (standard) | score (paper mode) | share 10 / 8 / 6 / 4 / 2 / 0, standard | share, paper mode |")?;
-        writeln!(md, "|---|---|---|---|---|---|")?;
+        writeln!(md, "| scenario | controller | score (standard) | score (paper mode) | share 10 / 8 / 6 / 4 / 2 / 0, standard | share, paper mode | lateral accel. peak / r.m.s. [m/s²] | lateral jerk peak / r.m.s. [m/s³] |")?;
+        writeln!(md, "|---|---|---|---|---|---|---|---|")?;
         for e in entries
             .iter()
             .filter(|e| names.contains(&e.sc.name.as_str()))
@@ -337,15 +337,20 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
                             .collect::<Vec<_>>()
                             .join(" / ")
                     };
+                    let m = &s.manoeuvre;
                     writeln!(
                         md,
-                        "| {} | {:?} | {:.2} | {:.2} | {} | {} |",
+                        "| {} | {:?} | {:.2} | {:.2} | {} | {} | {:.2} / {:.3} | {:.2} / {:.3} |",
                         s.scenario,
                         c,
                         s.comfort_score,
                         s.comfort_score_paper,
                         pct(&s.comfort_bands),
-                        pct(&s.comfort_bands_paper)
+                        pct(&s.comfort_bands_paper),
+                        m.a_peak,
+                        m.a_rms,
+                        m.jerk_peak,
+                        m.jerk_rms
                     )?;
                 }
             }
@@ -362,6 +367,11 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         &mut md,
         "Table 7: comfort, bicycle plant with vertical model (paper, CarSim: scenario 1 MPC 8.24 / ROCMPC 8.31; scenario 2 8.48 / 8.63)",
         PlantKind::Bicycle,
+        &["s1-stationary-car", "s2-straight-car-50"],
+    )?;
+    separation(
+        &mut md,
+        &entries,
         &["s1-stationary-car", "s2-straight-car-50"],
     )?;
     comfort(
@@ -549,5 +559,71 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         )?;
     }
     crate::output::write(&out.join("report.md"), md)?;
+    Ok(())
+}
+
+/// Which comfort measure tells the planners apart on the paper's comfort scenarios
+/// (`names`, both plants): for each measure, the median over the scenario-plant pairs of
+/// MPC's figure over ROCMPC's (a score is higher when better, so its ratio is inverted),
+/// and the measure furthest from 1 named.
+fn separation(md: &mut String, entries: &[Entry], names: &[&str]) -> std::fmt::Result {
+    type Measure = (&'static str, fn(&Summary) -> f64, bool);
+    let measures: [Measure; 6] = [
+        ("comfort score (standard)", |s| s.comfort_score, true),
+        (
+            "comfort score (paper mode)",
+            |s| s.comfort_score_paper,
+            true,
+        ),
+        ("peak lateral acceleration", |s| s.manoeuvre.a_peak, false),
+        ("r.m.s. lateral acceleration", |s| s.manoeuvre.a_rms, false),
+        ("peak lateral jerk", |s| s.manoeuvre.jerk_peak, false),
+        ("r.m.s. lateral jerk", |s| s.manoeuvre.jerk_rms, false),
+    ];
+    let mut rows = Vec::new();
+    for (name, f, higher_better) in measures {
+        let mut ratios: Vec<f64> = entries
+            .iter()
+            .filter(|e| names.contains(&e.sc.name.as_str()))
+            .flat_map(|e| {
+                [PlantKind::Linear, PlantKind::Bicycle].map(|p| {
+                    let (m, r) = (e.get(Controller::Mpc, p)?, e.get(Controller::Rocmpc, p)?);
+                    let (m, r) = (f(&m.summary), f(&r.summary));
+                    let ratio = if higher_better { r / m } else { m / r };
+                    ratio.is_finite().then_some(ratio)
+                })
+            })
+            .flatten()
+            .collect();
+        if ratios.is_empty() {
+            continue;
+        }
+        ratios.sort_by(f64::total_cmp);
+        let (lo, hi) = (ratios[0], ratios[ratios.len() - 1]);
+        let n = ratios.len();
+        let median = 0.5 * (ratios[(n - 1) / 2] + ratios[n / 2]);
+        rows.push((name, median, lo, hi, n));
+    }
+    writeln!(md, "### Which measure tells the planners apart\n")?;
+    writeln!(md, "Median over the scenario-plant pairs of Tables 6 and 7 of how much worse enumerated MPC is than ROCMPC (MPC / ROCMPC for the lateral measures; ROCMPC / MPC for the scores, which grow when better): 1 means no difference.\n")?;
+    writeln!(
+        md,
+        "| measure | MPC worse by (median ratio) | smallest / largest ratio | pairs |"
+    )?;
+    writeln!(md, "|---|---|---|---|")?;
+    for (name, ratio, lo, hi, n) in &rows {
+        writeln!(md, "| {name} | {ratio:.3} | {lo:.3} / {hi:.3} | {n} |")?;
+    }
+    if let Some((name, ratio, lo, _, _)) = rows
+        .iter()
+        .max_by(|a, b| a.1.ln().abs().total_cmp(&b.1.ln().abs()))
+    {
+        let uniform = if *lo < 1.0 {
+            format!(" It does not separate them uniformly: in one pair MPC's figure is {lo:.3} of ROCMPC's.")
+        } else {
+            String::new()
+        };
+        writeln!(md, "\nThe measure that separates them most is the {name} ({ratio:.3}).{uniform} The standard's score cannot: W_d weights the lateral axis from its 0.4 Hz band limit up, a lane change lasting seconds lies mostly below it, and in standard mode the road's roughness (bicycle plant) or nothing at all (linear plant) is what the score sees. The lateral measures are the road frame's lateral acceleration per planning step and its change per step: a curve's own sideways acceleration is not in them.\n")?;
+    }
     Ok(())
 }

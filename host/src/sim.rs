@@ -155,6 +155,8 @@ pub struct Summary {
     pub comfort_bands: [f64; 6],
     /// Share of samples per score, paper mode.
     pub comfort_bands_paper: [f64; 6],
+    /// Lateral acceleration and jerk of the manoeuvres (road frame, per planning step).
+    pub manoeuvre: crate::comfort::Manoeuvre,
     /// "brake" if any step braked, else "steer" if any steered, else "cruise".
     pub decision: &'static str,
     /// Steps that steered.
@@ -669,6 +671,11 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         comfort_score_paper: mean(&|s| s.score_paper),
         comfort_bands: bands(&|s| s.score),
         comfort_bands_paper: bands(&|s| s.score_paper),
+        manoeuvre: crate::comfort::manoeuvre(
+            &samples.iter().map(|s| s.vd).collect::<Vec<_>>(),
+            DT * RECORD_EVERY as f64,
+            ((set.ts / (DT * RECORD_EVERY as f64)).round() as usize).max(1),
+        ),
         decision: if brake > 0 {
             "brake"
         } else if steer > 0 {
