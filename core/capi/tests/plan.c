@@ -1,7 +1,8 @@
 /* A C program against the static library: plans scenario 1 (a stationary van 150 m ahead of
    a host at 80 km/h) in closed loop with the planner's own model, and checks the result:
    the host steers past the van without touching it and returns to its lane; a NaN input is
-   refused with the right code and field; uninitialised storage and NULL pointers are refused. Exit 0 on pass. */
+   refused with the right code and field; every other error code is produced by the input it
+   names, with its field; uninitialised storage and NULL pointers are refused. Exit 0 on pass. */
 #include "rocmpc.h"
 #include <math.h>
 #include <stdio.h>
@@ -82,6 +83,44 @@ int main(void) {
   if (rocmpc_plan(&planner, &scene, &plan) != RocmpcError_NonFinite || plan.error_field != 103) {
     printf("FAIL: NaN obstacle speed past the hold not refused as field 103 (got field %u)\n", plan.error_field);
     return 1;
+  }
+  /* Every input error code, each from a fresh planner and a scene spoiled in one place. */
+  RocmpcScene good = scene;
+  good.time_ns = 0;
+  good.ego = (RocmpcState){.s = 0.0f, .vs = v0, .d = 1.5f, .vd = 0.0f};
+  good.obstacles[0].state = (RocmpcState){.s = 150.0f, .vs = 0.0f, .d = 1.5f, .vd = 0.0f};
+  struct { const char *what; RocmpcError want; uint32_t field; } cases[] = {
+    {"ego speed 500 m/s", RocmpcError_OutOfRange, 3},
+    {"9 obstacles", RocmpcError_TooManyObstacles, 0},
+    {"one lane 1 m wide", RocmpcError_RoadTooNarrow, 0},
+    {"ego 1 m off the road", RocmpcError_EgoOffRoad, 0},
+    {"obstacle 0 on the host", RocmpcError_ObstacleOverlapsHost, 0},
+    {"the same time twice", RocmpcError_TimeNotIncreasing, 0},
+  };
+  for (unsigned i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
+    if (rocmpc_init(&planner) != RocmpcError_Ok) {
+      printf("FAIL: init for case %u\n", i);
+      return 1;
+    }
+    RocmpcScene bad = good;
+    switch (i) {
+      case 0: bad.ego.vs = 500.0f; break;
+      case 1: bad.obstacle_count = ROCMPC_MAX_OBSTACLES + 1; break;
+      case 2: bad.lanes = 1; bad.lane_width = 1.0f; break;
+      case 3: bad.ego.d = -1.0f; break;
+      case 4: bad.obstacles[0].state.s = 1.0f; break;
+      case 5:
+        if (rocmpc_plan(&planner, &good, &plan) != RocmpcError_Ok) {
+          printf("FAIL: the good scene of case %u\n", i);
+          return 1;
+        }
+        break;
+    }
+    RocmpcError e = rocmpc_plan(&planner, &bad, &plan);
+    if (e != cases[i].want || plan.error_field != cases[i].field) {
+      printf("FAIL: %s: error %d field %u, expected %d field %u\n", cases[i].what, (int)e, plan.error_field, (int)cases[i].want, cases[i].field);
+      return 1;
+    }
   }
   printf("PASS\n");
   return 0;

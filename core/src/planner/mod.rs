@@ -62,7 +62,9 @@ pub struct Settings<T> {
     /// Deceleration the host uses before it gives up part of a longitudinal margin, m/s^2
     /// (3 m/s^2, the hard-braking threshold of the traffic benchmark): a host inside a
     /// vehicle's margin closes the margin at this deceleration rather than restore it at
-    /// the limit, and brakes harder only to keep out of the set where footprints touch.
+    /// the limit, or at the firmer one that still leaves a gap when it closes fast on a
+    /// slower vehicle ahead (`Frame::margin_braking`), and brakes harder only to keep out
+    /// of the set where footprints touch.
     pub comfortable_braking: T,
     /// Time headway a host that moves in front of a vehicle leaves it, s (1 s): together
     /// with the gap in which the vehicle cancels its closing speed at
