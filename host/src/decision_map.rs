@@ -219,8 +219,11 @@ pub fn write(
     )?;
     let mut counts = String::new();
     for plant in [PlantKind::Linear, PlantKind::Bicycle] {
-        for (controller, name) in [(Controller::Mpc, "MPC"), (Controller::Rocmpc, "ROCMPC")] {
-            writeln!(md, "{name}, {plant:?} plant:\n\n```")?;
+        for (controller, name) in [
+            (Controller::Mpc, "enumerated MPC"),
+            (Controller::Rocmpc, "ROCMPC"),
+        ] {
+            writeln!(md, "{name}, {plant} plant:\n\n```")?;
             for v in speeds_kmh() {
                 let row: String = cells_of(cells, controller, plant, v)
                     .map(|c| c.outcome.mark())
@@ -237,7 +240,7 @@ pub fn write(
             let fallback: usize = mine().map(|c| c.fallback_steps).sum();
             writeln!(
                 counts,
-                "| {name} | {plant:?} | {} | {} | {} | {fallback} |",
+                "| {name} | {plant} | {} | {} | {} | {fallback} |",
                 of(Outcome::SteeredClear),
                 of(Outcome::BrakedClear),
                 of(Outcome::Collided)
@@ -338,13 +341,21 @@ fn figure(file: &Path, cells: &[Cell]) -> Result<(), Box<dyn std::error::Error>>
     root.fill(&WHITE)?;
     let panels = root.split_evenly((2, 2));
     let layout = [
-        (Controller::Mpc, PlantKind::Linear, "MPC, linear plant"),
+        (
+            Controller::Mpc,
+            PlantKind::Linear,
+            "enumerated MPC, linear plant",
+        ),
         (
             Controller::Rocmpc,
             PlantKind::Linear,
             "ROCMPC, linear plant",
         ),
-        (Controller::Mpc, PlantKind::Bicycle, "MPC, bicycle plant"),
+        (
+            Controller::Mpc,
+            PlantKind::Bicycle,
+            "enumerated MPC, bicycle plant",
+        ),
         (
             Controller::Rocmpc,
             PlantKind::Bicycle,

@@ -17,6 +17,16 @@ pub enum PlantKind {
     Bicycle,
 }
 
+/// As a reader writes it: "linear", "bicycle" (a caption adds "plant").
+impl std::fmt::Display for PlantKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            PlantKind::Linear => "linear",
+            PlantKind::Bicycle => "bicycle",
+        })
+    }
+}
+
 /// What the plant shows the world after a step.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PlantOutput {

@@ -193,7 +193,7 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
             collisions += usize::from(s.collision);
             writeln!(
                 md,
-                "| {} | {:?} | {:?} | {} | {:.2} | {} | {} | {:.2} | {:.2} | {} |",
+                "| {} | {} | {} | {} | {:.2} | {} | {} | {:.2} | {:.2} | {} |",
                 s.scenario,
                 s.controller,
                 s.plant,
@@ -227,7 +227,7 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         let worst = |f: &dyn Fn(&Summary) -> f64| sums.iter().map(|s| f(s)).fold(0.0, f64::max);
         writeln!(
             md,
-            "| {plant:?} | {:.3} | {:.3} |",
+            "| {plant} | {:.3} | {:.3} |",
             worst(&|s| s.tracking_error_d_m.p99),
             worst(&|s| s.tracking_error_d_m.max),
         )?;
@@ -340,7 +340,7 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
                     let m = &s.manoeuvre;
                     writeln!(
                         md,
-                        "| {} | {:?} | {:.2} | {:.2} | {} | {} | {:.2} / {:.3} | {:.2} / {:.3} |",
+                        "| {} | {} | {:.2} | {:.2} | {} | {} | {:.2} / {:.3} | {:.2} / {:.3} |",
                         s.scenario,
                         c,
                         s.comfort_score,
@@ -458,14 +458,16 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
                plant: PlantKind|
      -> Result<(), Box<dyn std::error::Error>> {
         if let Some(e) = entries.iter().find(|e| e.sc.name == name) {
-            let runs: Vec<(&str, &Run)> =
-                [(Controller::Rocmpc, "ROCMPC"), (Controller::Mpc, "MPC")]
-                    .iter()
-                    .filter_map(|(c, n)| e.get(*c, plant).map(|r| (*n, r)))
-                    .collect();
+            let runs: Vec<(&str, &Run)> = [
+                (Controller::Rocmpc, "ROCMPC"),
+                (Controller::Mpc, "enumerated MPC"),
+            ]
+            .iter()
+            .filter_map(|(c, n)| e.get(*c, plant).map(|r| (*n, r)))
+            .collect();
             plot::paths(
                 &figs.join(file),
-                &format!("{caption} ({name}, {plant:?} plant)"),
+                &format!("{caption} ({name}, {plant} plant)"),
                 &e.sc,
                 &runs,
                 cartesian,
@@ -486,17 +488,20 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         // One line per controller of `value` over time, on `plant`.
         let per_controller =
             |plant: PlantKind, value: fn(&sim::Sample) -> f64| -> Vec<(String, Vec<(f64, f64)>)> {
-                [(Controller::Rocmpc, "ROCMPC"), (Controller::Mpc, "MPC")]
-                    .iter()
-                    .filter_map(|(c, n)| {
-                        e.get(*c, plant).map(|r| {
-                            (
-                                n.to_string(),
-                                r.samples.iter().map(|s| (s.t, value(s))).collect(),
-                            )
-                        })
+                [
+                    (Controller::Rocmpc, "ROCMPC"),
+                    (Controller::Mpc, "enumerated MPC"),
+                ]
+                .iter()
+                .filter_map(|(c, n)| {
+                    e.get(*c, plant).map(|r| {
+                        (
+                            n.to_string(),
+                            r.samples.iter().map(|s| (s.t, value(s))).collect(),
+                        )
                     })
-                    .collect()
+                })
+                .collect()
             };
         let lines = per_controller(PlantKind::Linear, |s| s.vd);
         plot::series(

@@ -30,6 +30,16 @@ pub enum Controller {
     Mpc,
 }
 
+/// As a reader writes it: "ROCMPC", "enumerated MPC".
+impl std::fmt::Display for Controller {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Controller::Rocmpc => "ROCMPC",
+            Controller::Mpc => "enumerated MPC",
+        })
+    }
+}
+
 /// One recorded sample (every 25 ms).
 #[derive(Clone, Debug, Serialize)]
 pub struct Sample {
