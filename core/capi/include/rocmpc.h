@@ -56,7 +56,8 @@ typedef enum RocmpcError {
   RocmpcError_TimeNotIncreasing = 7,
   // The planner storage was not initialised by `rocmpc_init`.
   RocmpcError_NotInitialised = 8,
-  // The default settings were refused (should not happen).
+  // A setting of `rocmpc_init_with` is out of its range (its `RocmpcSettings` field
+  // number is written to `bad_field`), or the settings together were refused.
   RocmpcError_BadSettings = 9,
   // A pointer argument is NULL; nothing was read or written.
   RocmpcError_NullPointer = 10,
@@ -65,6 +66,35 @@ typedef enum RocmpcError {
 // Storage for one planner: declare it (static or on a large enough stack), pass it to
 // `rocmpc_init`, then to every `rocmpc_plan`. Opaque; 8-byte aligned.
 typedef struct RocmpcPlanner RocmpcPlanner;
+
+// What a C caller sets of the planner: the host's footprint, the sampling time and the
+// limits an integrator tunes; everything else is the paper's. Fill it with
+// `rocmpc_settings_paper`, change what differs, pass it to `rocmpc_init_with`.
+typedef struct RocmpcSettings {
+  // 1: sampling time, s, in [0.01, 1].
+  float ts;
+  // 2: host length, m, in [1, 30].
+  float host_length;
+  // 3: host width, m, in [0.5, 5].
+  float host_width;
+  // 4: comfort limit of the lateral acceleration, m/s^2, in [0.1, 10] (both signs).
+  float lateral_accel_limit;
+  // 5: hardest braking, m/s^2 (positive), in [1, 15].
+  float braking_limit;
+  // 6: strongest acceleration, m/s^2, in [0.1, 10].
+  float accel_limit;
+  // 7: highest speed, m/s, in [1, 100].
+  float speed_limit;
+  // 8: deceleration the host closes a margin at before braking harder, m/s^2, in
+  // [0.5, braking_limit].
+  float comfortable_braking;
+  // 9: time to collision under which the host must brake when it cannot steer (Table 3),
+  // s, in [0, 10].
+  float ttc_threshold;
+  // 10: lateral overlap above which a vehicle ahead is in the host's path (Table 3),
+  // fraction of the host's width, in [0, 1].
+  float overlap_threshold;
+} RocmpcSettings;
 
 // One axis of the host's state.
 typedef struct RocmpcState {
@@ -146,6 +176,13 @@ typedef struct RocmpcPlan {
   struct RocmpcState states[ROCMPC_HORIZON];
 } RocmpcPlan;
 
+// Fill `settings` with the paper's (a 4.30 m x 1.67 m car, 250 ms steps).
+// `RocmpcError_NullPointer` for a NULL `settings`.
+//
+// # Safety
+// `settings` is NULL or points to a writable `RocmpcSettings`.
+enum RocmpcError rocmpc_settings_paper(struct RocmpcSettings *settings);
+
 // Initialise `planner` with the paper's settings. Call once before `rocmpc_plan`; calling
 // again resets the planner. `RocmpcError_NullPointer` for a NULL `planner`.
 //
@@ -153,6 +190,20 @@ typedef struct RocmpcPlan {
 // `planner` is NULL or points to writable storage of type `RocmpcPlanner`, not accessed
 // by anything else during the call.
 enum RocmpcError rocmpc_init(struct RocmpcPlanner *planner);
+
+// Initialise `planner` with `settings` (see `RocmpcSettings` for each field's range).
+// `RocmpcError_BadSettings` with the field's number in `*bad_field` (1 to 10) when one is
+// out of its range, or 0 there when the settings together are refused; the planner is
+// then left as it was. `RocmpcError_NullPointer` when `planner` or `settings` is NULL;
+// `bad_field` may be NULL.
+//
+// # Safety
+// `planner` is NULL or points to writable storage of type `RocmpcPlanner`; `settings` is
+// NULL or points to a `RocmpcSettings`; `bad_field` is NULL or points to a writable
+// `uint32_t`; none is accessed by anything else during the call.
+enum RocmpcError rocmpc_init_with(struct RocmpcPlanner *planner,
+                                  const struct RocmpcSettings *settings,
+                                  uint32_t *bad_field);
 
 // Plan one cycle. On success `plan` holds the control and the prediction; on an error it
 // holds the failing field in `error_field` and the rest is zero.
@@ -164,6 +215,24 @@ enum RocmpcError rocmpc_init(struct RocmpcPlanner *planner);
 enum RocmpcError rocmpc_plan(struct RocmpcPlanner *planner,
                              const struct RocmpcScene *scene,
                              struct RocmpcPlan *plan);
+
+// Tell the planner that the vehicle applies `a_s`, `a_d` (m/s^2) since `since_ns` (the
+// scenes' clock) instead of the last plan's control: after a driver override, or a stop
+// commanded elsewhere. Its memory is reset, and the next plan ramps from that control
+// within the jerk of the time since. `RocmpcError_NonFinite` / `RocmpcError_OutOfRange`
+// (|a| up to 20 m/s^2) with the field in `*error_field` (11 a_s, 12 a_d; `error_field`
+// may be NULL): the planner is then reset from zero control. `RocmpcError_NullPointer`,
+// `RocmpcError_NotInitialised` as for `rocmpc_plan`.
+//
+// # Safety
+// `planner` is NULL or points to a `RocmpcPlanner` initialised by `rocmpc_init`;
+// `error_field` is NULL or points to a writable `uint32_t`; neither is accessed by anything
+// else during the call.
+enum RocmpcError rocmpc_reset_from(struct RocmpcPlanner *planner,
+                                   float a_s,
+                                   float a_d,
+                                   uint64_t since_ns,
+                                   uint32_t *error_field);
 
 // `sizeof(RocmpcPlanner)` as Rust sees it, for a C-side check against the header.
 size_t rocmpc_planner_bytes(void);

@@ -86,7 +86,8 @@ pub enum RocmpcError {
     TimeNotIncreasing = 7,
     /// The planner storage was not initialised by `rocmpc_init`.
     NotInitialised = 8,
-    /// The default settings were refused (should not happen).
+    /// A setting of `rocmpc_init_with` is out of its range (its `RocmpcSettings` field
+    /// number is written to `bad_field`), or the settings together were refused.
     BadSettings = 9,
     /// A pointer argument is NULL; nothing was read or written.
     NullPointer = 10,
@@ -180,6 +181,108 @@ pub struct RocmpcPlan {
     pub states: [RocmpcState; ROCMPC_HORIZON],
 }
 
+/// What a C caller sets of the planner: the host's footprint, the sampling time and the
+/// limits an integrator tunes; everything else is the paper's. Fill it with
+/// `rocmpc_settings_paper`, change what differs, pass it to `rocmpc_init_with`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RocmpcSettings {
+    /// 1: sampling time, s, in [0.01, 1].
+    pub ts: f32,
+    /// 2: host length, m, in [1, 30].
+    pub host_length: f32,
+    /// 3: host width, m, in [0.5, 5].
+    pub host_width: f32,
+    /// 4: comfort limit of the lateral acceleration, m/s^2, in [0.1, 10] (both signs).
+    pub lateral_accel_limit: f32,
+    /// 5: hardest braking, m/s^2 (positive), in [1, 15].
+    pub braking_limit: f32,
+    /// 6: strongest acceleration, m/s^2, in [0.1, 10].
+    pub accel_limit: f32,
+    /// 7: highest speed, m/s, in [1, 100].
+    pub speed_limit: f32,
+    /// 8: deceleration the host closes a margin at before braking harder, m/s^2, in
+    /// [0.5, braking_limit].
+    pub comfortable_braking: f32,
+    /// 9: time to collision under which the host must brake when it cannot steer (Table 3),
+    /// s, in [0, 10].
+    pub ttc_threshold: f32,
+    /// 10: lateral overlap above which a vehicle ahead is in the host's path (Table 3),
+    /// fraction of the host's width, in [0, 1].
+    pub overlap_threshold: f32,
+}
+
+impl RocmpcSettings {
+    fn paper() -> Self {
+        let p = Settings::<f32>::paper();
+        RocmpcSettings {
+            ts: p.ts,
+            host_length: p.host.length,
+            host_width: p.host.width,
+            lateral_accel_limit: p.lateral_limits.a_max,
+            braking_limit: -p.longitudinal_limits.a_min,
+            accel_limit: p.longitudinal_limits.a_max,
+            speed_limit: p.longitudinal_limits.v_max,
+            comfortable_braking: p.comfortable_braking,
+            ttc_threshold: p.decision.ttc_threshold,
+            overlap_threshold: p.decision.overlap_threshold,
+        }
+    }
+
+    /// The planner's settings, or the number of the first field out of its range.
+    fn settings(&self) -> Result<Settings<f32>, u32> {
+        let ranges = [
+            (self.ts, 0.01, 1.0),
+            (self.host_length, 1.0, 30.0),
+            (self.host_width, 0.5, 5.0),
+            (self.lateral_accel_limit, 0.1, 10.0),
+            (self.braking_limit, 1.0, 15.0),
+            (self.accel_limit, 0.1, 10.0),
+            (self.speed_limit, 1.0, 100.0),
+            (self.comfortable_braking, 0.5, self.braking_limit),
+            (self.ttc_threshold, 0.0, 10.0),
+            (self.overlap_threshold, 0.0, 1.0),
+        ];
+        for (i, (x, lo, hi)) in ranges.iter().enumerate() {
+            // NaN fails both comparisons, so it is out of range too.
+            if !(*x >= *lo && *x <= *hi) {
+                return Err(i as u32 + 1);
+            }
+        }
+        let mut s = Settings::<f32>::paper();
+        s.ts = self.ts;
+        s.host = Dimensions {
+            length: self.host_length,
+            width: self.host_width,
+        };
+        s.lateral_limits.a_min = -self.lateral_accel_limit;
+        s.lateral_limits.a_max = self.lateral_accel_limit;
+        s.longitudinal_limits.a_min = -self.braking_limit;
+        s.longitudinal_limits.a_max = self.accel_limit;
+        s.longitudinal_limits.v_max = self.speed_limit;
+        s.comfortable_braking = self.comfortable_braking;
+        s.decision.ttc_threshold = self.ttc_threshold;
+        s.decision.overlap_threshold = self.overlap_threshold;
+        Ok(s)
+    }
+}
+
+/// Fill `settings` with the paper's (a 4.30 m x 1.67 m car, 250 ms steps).
+/// `RocmpcError_NullPointer` for a NULL `settings`.
+///
+/// # Safety
+/// `settings` is NULL or points to a writable `RocmpcSettings`.
+#[allow(unsafe_code)]
+#[no_mangle]
+pub unsafe extern "C" fn rocmpc_settings_paper(settings: *mut RocmpcSettings) -> RocmpcError {
+    // SAFETY: the caller's contract above; NULL is refused here.
+    let Some(out) = (unsafe { settings.as_mut() }) else {
+        return RocmpcError::NullPointer;
+    };
+    *out = RocmpcSettings::paper();
+    RocmpcError::Ok
+}
+
 fn inner(p: &mut RocmpcPlanner) -> &mut Inner {
     // SAFETY: `RocmpcPlanner` is at least as large and as aligned as `Inner` (asserted at
     // compile time), and `rocmpc_init` (checked through `magic`) wrote an `Inner` there.
@@ -202,7 +305,51 @@ pub unsafe extern "C" fn rocmpc_init(planner: *mut RocmpcPlanner) -> RocmpcError
     let Some(planner) = (unsafe { planner.as_mut() }) else {
         return RocmpcError::NullPointer;
     };
-    let Ok(p) = Inner::new(Settings::paper()) else {
+    install(planner, Settings::paper())
+}
+
+/// Initialise `planner` with `settings` (see `RocmpcSettings` for each field's range).
+/// `RocmpcError_BadSettings` with the field's number in `*bad_field` (1 to 10) when one is
+/// out of its range, or 0 there when the settings together are refused; the planner is
+/// then left as it was. `RocmpcError_NullPointer` when `planner` or `settings` is NULL;
+/// `bad_field` may be NULL.
+///
+/// # Safety
+/// `planner` is NULL or points to writable storage of type `RocmpcPlanner`; `settings` is
+/// NULL or points to a `RocmpcSettings`; `bad_field` is NULL or points to a writable
+/// `uint32_t`; none is accessed by anything else during the call.
+#[allow(unsafe_code)]
+#[no_mangle]
+pub unsafe extern "C" fn rocmpc_init_with(
+    planner: *mut RocmpcPlanner,
+    settings: *const RocmpcSettings,
+    bad_field: *mut u32,
+) -> RocmpcError {
+    // SAFETY: the caller's contract above; NULL is refused here.
+    let (Some(planner), Some(settings)) =
+        (unsafe { planner.as_mut() }, unsafe { settings.as_ref() })
+    else {
+        return RocmpcError::NullPointer;
+    };
+    // SAFETY: the caller's contract above; NULL means the caller does not ask.
+    let bad = unsafe { bad_field.as_mut() };
+    let (code, field) = match settings.settings() {
+        Ok(s) => match install(planner, s) {
+            RocmpcError::Ok => (RocmpcError::Ok, 0),
+            e => (e, 0),
+        },
+        Err(field) => (RocmpcError::BadSettings, field),
+    };
+    if let Some(b) = bad {
+        *b = field;
+    }
+    code
+}
+
+/// Write a planner with `settings` into `planner`'s storage and mark it initialised.
+#[allow(unsafe_code)]
+fn install(planner: &mut RocmpcPlanner, settings: Settings<f32>) -> RocmpcError {
+    let Ok(p) = Inner::new(settings) else {
         return RocmpcError::BadSettings;
     };
     // SAFETY: as in `inner`: the storage is large and aligned enough; `write` does not read
@@ -345,17 +492,61 @@ pub unsafe extern "C" fn rocmpc_plan(
         }
         Err(e) => {
             plan.error_field = field_code(&e);
-            match e {
-                InputError::NonFinite(_) => RocmpcError::NonFinite,
-                InputError::OutOfRange(_) => RocmpcError::OutOfRange,
-                InputError::TooManyObstacles { .. } => RocmpcError::TooManyObstacles,
-                InputError::RoadTooNarrow => RocmpcError::RoadTooNarrow,
-                InputError::EgoOffRoad => RocmpcError::EgoOffRoad,
-                InputError::ObstacleOverlapsHost { .. } => RocmpcError::ObstacleOverlapsHost,
-                InputError::TimeNotIncreasing => RocmpcError::TimeNotIncreasing,
-            }
+            error_code(&e)
         }
     }
+}
+
+fn error_code(e: &InputError) -> RocmpcError {
+    match e {
+        InputError::NonFinite(_) => RocmpcError::NonFinite,
+        InputError::OutOfRange(_) => RocmpcError::OutOfRange,
+        InputError::TooManyObstacles { .. } => RocmpcError::TooManyObstacles,
+        InputError::RoadTooNarrow => RocmpcError::RoadTooNarrow,
+        InputError::EgoOffRoad => RocmpcError::EgoOffRoad,
+        InputError::ObstacleOverlapsHost { .. } => RocmpcError::ObstacleOverlapsHost,
+        InputError::TimeNotIncreasing => RocmpcError::TimeNotIncreasing,
+    }
+}
+
+/// Tell the planner that the vehicle applies `a_s`, `a_d` (m/s^2) since `since_ns` (the
+/// scenes' clock) instead of the last plan's control: after a driver override, or a stop
+/// commanded elsewhere. Its memory is reset, and the next plan ramps from that control
+/// within the jerk of the time since. `RocmpcError_NonFinite` / `RocmpcError_OutOfRange`
+/// (|a| up to 20 m/s^2) with the field in `*error_field` (11 a_s, 12 a_d; `error_field`
+/// may be NULL): the planner is then reset from zero control. `RocmpcError_NullPointer`,
+/// `RocmpcError_NotInitialised` as for `rocmpc_plan`.
+///
+/// # Safety
+/// `planner` is NULL or points to a `RocmpcPlanner` initialised by `rocmpc_init`;
+/// `error_field` is NULL or points to a writable `uint32_t`; neither is accessed by anything
+/// else during the call.
+#[allow(unsafe_code)]
+#[no_mangle]
+pub unsafe extern "C" fn rocmpc_reset_from(
+    planner: *mut RocmpcPlanner,
+    a_s: f32,
+    a_d: f32,
+    since_ns: u64,
+    error_field: *mut u32,
+) -> RocmpcError {
+    // SAFETY: the caller's contract above; NULL is refused here.
+    let Some(planner) = (unsafe { planner.as_mut() }) else {
+        return RocmpcError::NullPointer;
+    };
+    if planner.magic != MAGIC {
+        return RocmpcError::NotInitialised;
+    }
+    // SAFETY: the caller's contract above; NULL means the caller does not ask.
+    let field = unsafe { error_field.as_mut() };
+    let (code, f) = match inner(planner).reset_from(rocmpc_core::Control { a_s, a_d }, since_ns) {
+        Ok(()) => (RocmpcError::Ok, 0),
+        Err(e) => (error_code(&e), field_code(&e)),
+    };
+    if let Some(out) = field {
+        *out = f;
+    }
+    code
 }
 
 /// `sizeof(RocmpcPlanner)` as Rust sees it, for a C-side check against the header.

@@ -2,7 +2,9 @@
    a host at 80 km/h) in closed loop with the planner's own model, and checks the result:
    the host steers past the van without touching it and returns to its lane; a NaN input is
    refused with the right code and field; every other error code is produced by the input it
-   names, with its field; uninitialised storage and NULL pointers are refused. Exit 0 on pass. */
+   names, with its field; settings out of range are refused naming the field, and a longer
+   host passes the van with more room; reset_from ramps the next plan from the control it is
+   given; uninitialised storage and NULL pointers are refused. Exit 0 on pass. */
 #include "rocmpc.h"
 #include <math.h>
 #include <stdio.h>
@@ -121,6 +123,82 @@ int main(void) {
       printf("FAIL: %s: error %d field %u, expected %d field %u\n", cases[i].what, (int)e, plan.error_field, (int)cases[i].want, cases[i].field);
       return 1;
     }
+  }
+  /* Settings: the paper's, then each field out of its range refused with its number, the
+     planner left as it was. */
+  RocmpcSettings set;
+  uint32_t bad = 99;
+  if (rocmpc_settings_paper(NULL) != RocmpcError_NullPointer ||
+      rocmpc_init_with(NULL, &set, &bad) != RocmpcError_NullPointer ||
+      rocmpc_init_with(&planner, NULL, &bad) != RocmpcError_NullPointer ||
+      rocmpc_reset_from(NULL, 0.0f, 0.0f, 0, &bad) != RocmpcError_NullPointer) {
+    printf("FAIL: a NULL pointer not refused by the settings functions\n");
+    return 1;
+  }
+  if (rocmpc_settings_paper(&set) != RocmpcError_Ok || set.ts != 0.25f || set.host_length != 4.30f) {
+    printf("FAIL: the paper's settings (ts %f, length %f)\n", set.ts, set.host_length);
+    return 1;
+  }
+  for (uint32_t field = 1; field <= 10; ++field) {
+    RocmpcSettings wrong = set;
+    float *f = &wrong.ts + (field - 1); /* ten floats in field order */
+    *f = field == 8 ? wrong.braking_limit + 1.0f : -1.0f;
+    bad = 99;
+    if (rocmpc_init_with(&planner, &wrong, &bad) != RocmpcError_BadSettings || bad != field) {
+      printf("FAIL: setting %u out of range not refused naming it (field %u)\n", field, bad);
+      return 1;
+    }
+    *f = NAN;
+    if (rocmpc_init_with(&planner, &wrong, NULL) != RocmpcError_BadSettings) {
+      printf("FAIL: setting %u NaN accepted\n", field);
+      return 1;
+    }
+  }
+  /* A 6 m host steers past the van as the 4.3 m one did; its footprint is the one planned. */
+  set.host_length = 6.0f;
+  if (rocmpc_init_with(&planner, &set, &bad) != RocmpcError_Ok || bad != 0) {
+    printf("FAIL: init_with a 6 m host (field %u)\n", bad);
+    return 1;
+  }
+  scene = good;
+  min_gap = 1e9f;
+  for (int k = 0; k < 120; ++k) {
+    scene.time_ns = (uint64_t)k * ts_ns;
+    if (rocmpc_plan(&planner, &scene, &plan) != RocmpcError_Ok || plan.fallback != 0) {
+      printf("FAIL: 6 m host, step %d\n", k);
+      return 1;
+    }
+    RocmpcState *x = &scene.ego;
+    x->s += ts * x->vs + 0.5f * ts * ts * plan.a_s;
+    x->vs += ts * plan.a_s;
+    x->d += ts * x->vd + 0.5f * ts * ts * plan.a_d;
+    x->vd += ts * plan.a_d;
+    float ds = fabsf(x->s - 150.0f) - 0.5f * (6.0f + 4.57f);
+    float dd = fabsf(x->d - 1.5f) - 0.5f * (1.67f + 1.84f);
+    float gap = ds > dd ? ds : dd;
+    if (gap < min_gap) min_gap = gap;
+  }
+  if (min_gap <= 0.0f) {
+    printf("FAIL: the 6 m host touched the van (%.3f m)\n", min_gap);
+    return 1;
+  }
+  /* reset_from: 1.5 m/s^2 to the left applied since the last plan's time (the host is
+     cruising in its lane, its last plan's a_d about 0); the next plan starts within one
+     step's lateral jerk (4 m/s^3 x 0.25 s) of it, not of the last plan's control. */
+  uint64_t now = scene.time_ns;
+  if (rocmpc_reset_from(&planner, 0.0f, 1.5f, now, &bad) != RocmpcError_Ok || bad != 0) {
+    printf("FAIL: reset_from\n");
+    return 1;
+  }
+  scene.time_ns = now + ts_ns;
+  if (rocmpc_plan(&planner, &scene, &plan) != RocmpcError_Ok || plan.a_d < 1.5f - 4.0f * ts - 1e-3f) {
+    printf("FAIL: the plan after reset_from(a_d 1.5) commands a_d %f\n", plan.a_d);
+    return 1;
+  }
+  if (rocmpc_reset_from(&planner, NAN, 0.0f, now, &bad) != RocmpcError_NonFinite || bad != 11 ||
+      rocmpc_reset_from(&planner, 0.0f, 30.0f, now, &bad) != RocmpcError_OutOfRange || bad != 12) {
+    printf("FAIL: a bad applied control not refused naming it (field %u)\n", bad);
+    return 1;
   }
   printf("PASS\n");
   return 0;
