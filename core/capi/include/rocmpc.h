@@ -234,6 +234,27 @@ enum RocmpcError rocmpc_reset_from(struct RocmpcPlanner *planner,
                                    uint64_t since_ns,
                                    uint32_t *error_field);
 
+// The planner's safe stop from a state alone, for a cycle with no scene to plan (a sensor
+// frame that did not come, or was refused): braking at the limit and the lateral speed
+// damped, ramped from `applied_a_s` / `applied_a_d` (the control in force, commanded
+// `elapsed_s` seconds ago) within the jerk limits, on a road of `curvature` (1/m). Writes
+// the first control and the predicted states into `plan` with `fallback` 1 and `decision`
+// 2 (brake); the planner's memory is left alone (call `rocmpc_reset_from` with the stop's
+// control once it is applied). Non-finite inputs give zero controls, never NaN.
+// `RocmpcError_NullPointer`, `RocmpcError_NotInitialised` as for `rocmpc_plan`.
+//
+// # Safety
+// `planner` is NULL or points to a `RocmpcPlanner` initialised by `rocmpc_init`; `ego` is
+// NULL or points to the host's `RocmpcState` (as `RocmpcScene::ego`); `plan` is NULL or points to a writable `RocmpcPlan`; none overlaps another or is
+// accessed by anything else during the call.
+enum RocmpcError rocmpc_safe_stop(struct RocmpcPlanner *planner,
+                                  const struct RocmpcState *ego,
+                                  float applied_a_s,
+                                  float applied_a_d,
+                                  float elapsed_s,
+                                  float curvature,
+                                  struct RocmpcPlan *plan);
+
 // `sizeof(RocmpcPlanner)` as Rust sees it, for a C-side check against the header.
 size_t rocmpc_planner_bytes(void);
 

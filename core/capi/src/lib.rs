@@ -549,6 +549,66 @@ pub unsafe extern "C" fn rocmpc_reset_from(
     code
 }
 
+/// The planner's safe stop from a state alone, for a cycle with no scene to plan (a sensor
+/// frame that did not come, or was refused): braking at the limit and the lateral speed
+/// damped, ramped from `applied_a_s` / `applied_a_d` (the control in force, commanded
+/// `elapsed_s` seconds ago) within the jerk limits, on a road of `curvature` (1/m). Writes
+/// the first control and the predicted states into `plan` with `fallback` 1 and `decision`
+/// 2 (brake); the planner's memory is left alone (call `rocmpc_reset_from` with the stop's
+/// control once it is applied). Non-finite inputs give zero controls, never NaN.
+/// `RocmpcError_NullPointer`, `RocmpcError_NotInitialised` as for `rocmpc_plan`.
+///
+/// # Safety
+/// `planner` is NULL or points to a `RocmpcPlanner` initialised by `rocmpc_init`; `ego` is
+/// NULL or points to the host's `RocmpcState` (as `RocmpcScene::ego`); `plan` is NULL or points to a writable `RocmpcPlan`; none overlaps another or is
+/// accessed by anything else during the call.
+#[allow(unsafe_code)]
+#[no_mangle]
+pub unsafe extern "C" fn rocmpc_safe_stop(
+    planner: *mut RocmpcPlanner,
+    ego: *const RocmpcState,
+    applied_a_s: f32,
+    applied_a_d: f32,
+    elapsed_s: f32,
+    curvature: f32,
+    plan: *mut RocmpcPlan,
+) -> RocmpcError {
+    // SAFETY: the caller's contract above; NULL is refused here.
+    let (Some(planner), Some(ego), Some(plan)) = (
+        unsafe { planner.as_mut() },
+        unsafe { ego.as_ref() },
+        unsafe { plan.as_mut() },
+    ) else {
+        return RocmpcError::NullPointer;
+    };
+    if planner.magic != MAGIC {
+        return RocmpcError::NotInitialised;
+    }
+    let set = *inner(planner).settings();
+    let applied = rocmpc_core::Control {
+        a_s: applied_a_s,
+        a_d: applied_a_d,
+    };
+    let inputs: [rocmpc_core::Control<f32>; ROCMPC_HORIZON] =
+        rocmpc_core::planner::safe_stop(&set, state(ego), applied, elapsed_s, curvature);
+    *plan = RocmpcPlan::default();
+    plan.a_s = inputs[0].a_s;
+    plan.a_d = inputs[0].a_d;
+    plan.fallback = 1;
+    plan.decision = 2;
+    let mut z = state(ego);
+    for (row, u) in plan.states.iter_mut().zip(&inputs) {
+        z = z.step(*u, set.ts);
+        *row = RocmpcState {
+            s: z.s.p,
+            vs: z.s.v,
+            d: z.d.p,
+            vd: z.d.v,
+        };
+    }
+    RocmpcError::Ok
+}
+
 /// `sizeof(RocmpcPlanner)` as Rust sees it, for a C-side check against the header.
 #[allow(unsafe_code)]
 #[no_mangle]

@@ -200,6 +200,30 @@ int main(void) {
     printf("FAIL: a bad applied control not refused naming it (field %u)\n", bad);
     return 1;
   }
+  /* safe_stop: from 80 km/h with the host drifting left at 0.5 m/s and nothing applied, the
+     stop brakes within one step's longitudinal jerk (20 m/s^3 x 0.25 s), keeps braking
+     along the horizon, and damps the drift; NaN gives zeros, never NaN. */
+  RocmpcState moving = {.s = 0.0f, .vs = v0, .d = 1.5f, .vd = 0.5f};
+  if (rocmpc_safe_stop(NULL, &moving, 0.0f, 0.0f, ts, 0.0f, &plan) != RocmpcError_NullPointer ||
+      rocmpc_safe_stop(&planner, NULL, 0.0f, 0.0f, ts, 0.0f, &plan) != RocmpcError_NullPointer ||
+      rocmpc_safe_stop(&planner, &moving, 0.0f, 0.0f, ts, 0.0f, NULL) != RocmpcError_NullPointer) {
+    printf("FAIL: a NULL pointer not refused by rocmpc_safe_stop\n");
+    return 1;
+  }
+  if (rocmpc_safe_stop(&planner, &moving, 0.0f, 0.0f, ts, 0.0f, &plan) != RocmpcError_Ok ||
+      plan.fallback != 1 || plan.decision != 2 || !(plan.a_s < 0.0f) || plan.a_s < -5.0f - 1e-3f ||
+      !(plan.states[ROCMPC_HORIZON - 1].vs < plan.states[0].vs) ||
+      !(fabsf(plan.states[ROCMPC_HORIZON - 1].vd) < 0.5f)) {
+    printf("FAIL: safe stop a_s %f, speed %f -> %f, lateral speed at the end %f\n", plan.a_s,
+           plan.states[0].vs, plan.states[ROCMPC_HORIZON - 1].vs, plan.states[ROCMPC_HORIZON - 1].vd);
+    return 1;
+  }
+  moving.vs = NAN;
+  if (rocmpc_safe_stop(&planner, &moving, 0.0f, 0.0f, ts, 0.0f, &plan) != RocmpcError_Ok ||
+      isnan(plan.a_s) || isnan(plan.a_d)) {
+    printf("FAIL: a NaN state gave a NaN stop\n");
+    return 1;
+  }
   printf("PASS\n");
   return 0;
 }
