@@ -174,6 +174,18 @@ typedef struct RocmpcPlan {
   uint16_t qps;
   // Predicted host states at steps 1..=20.
   struct RocmpcState states[ROCMPC_HORIZON];
+  // Planned inputs of steps 0..19: `[k][0]` a_s, `[k][1]` a_d, m/s^2 (`[0]` is `a_s`,
+  // `a_d`).
+  float inputs[ROCMPC_HORIZON][2];
+  // The output box the plan was computed in, per step 1..=20: `s_lo`, `s_hi`, `d_lo`,
+  // `d_hi` of the host's centre (m, absolute road frame).
+  float output_box[ROCMPC_HORIZON][4];
+  // Side chosen for each obstacle, in the scene's order: 0 clear, 1 pass on its left, 2
+  // pass on its right, 3 stay behind (brake), 4 stay ahead, 5 it follows the host.
+  uint8_t sides[ROCMPC_MAX_OBSTACLES];
+  // For a pass (sides 1, 2): the step from which it applies (0 now; before it the host
+  // stays behind that obstacle).
+  uint8_t pass_from[ROCMPC_MAX_OBSTACLES];
 } RocmpcPlan;
 
 // Fill `settings` with the paper's (a 4.30 m x 1.67 m car, 250 ms steps).

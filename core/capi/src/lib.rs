@@ -15,7 +15,7 @@ fn halt(_: &core::panic::PanicInfo<'_>) -> ! {
 }
 
 use core::mem::{align_of, size_of};
-use rocmpc_core::planner::{Decision, FallbackReason, InputError, PlanStatus};
+use rocmpc_core::planner::{Decision, FallbackReason, InputError, PlanStatus, Side};
 use rocmpc_core::{
     AxisState, Dimensions, EgoState, Obstacle, Planner, Road, Rocmpc, Scene, Settings, Target,
 };
@@ -179,6 +179,18 @@ pub struct RocmpcPlan {
     pub qps: u16,
     /// Predicted host states at steps 1..=20.
     pub states: [RocmpcState; ROCMPC_HORIZON],
+    /// Planned inputs of steps 0..19: `[k][0]` a_s, `[k][1]` a_d, m/s^2 (`[0]` is `a_s`,
+    /// `a_d`).
+    pub inputs: [[f32; 2]; ROCMPC_HORIZON],
+    /// The output box the plan was computed in, per step 1..=20: `s_lo`, `s_hi`, `d_lo`,
+    /// `d_hi` of the host's centre (m, absolute road frame).
+    pub output_box: [[f32; 4]; ROCMPC_HORIZON],
+    /// Side chosen for each obstacle, in the scene's order: 0 clear, 1 pass on its left, 2
+    /// pass on its right, 3 stay behind (brake), 4 stay ahead, 5 it follows the host.
+    pub sides: [u8; ROCMPC_MAX_OBSTACLES],
+    /// For a pass (sides 1, 2): the step from which it applies (0 now; before it the host
+    /// stays behind that obstacle).
+    pub pass_from: [u8; ROCMPC_MAX_OBSTACLES],
 }
 
 /// What a C caller sets of the planner: the host's footprint, the sampling time and the
@@ -488,6 +500,24 @@ pub unsafe extern "C" fn rocmpc_plan(
                     vd: z.d.v,
                 };
             }
+            for (o, u) in plan.inputs.iter_mut().zip(&p.inputs) {
+                *o = [u.a_s, u.a_d];
+            }
+            let b = &p.output_box;
+            for (k, o) in plan.output_box.iter_mut().enumerate() {
+                *o = [b.s_lo[k], b.s_hi[k], b.d_lo[k], b.d_hi[k]];
+            }
+            for (o, (_, side)) in plan.sides.iter_mut().zip(&p.sides) {
+                *o = match side {
+                    Side::Clear => 0,
+                    Side::Left => 1,
+                    Side::Right => 2,
+                    Side::Behind => 3,
+                    Side::Ahead => 4,
+                    Side::Followed => 5,
+                };
+            }
+            plan.pass_from = p.pass_from;
             RocmpcError::Ok
         }
         Err(e) => {
@@ -596,6 +626,9 @@ pub unsafe extern "C" fn rocmpc_safe_stop(
     plan.a_d = inputs[0].a_d;
     plan.fallback = 1;
     plan.decision = 2;
+    for (o, u) in plan.inputs.iter_mut().zip(&inputs) {
+        *o = [u.a_s, u.a_d];
+    }
     let mut z = state(ego);
     for (row, u) in plan.states.iter_mut().zip(&inputs) {
         z = z.step(*u, set.ts);

@@ -45,7 +45,7 @@ int main(void) {
   scene.obstacle_count = 1;
   scene.obstacles[0] = (RocmpcObstacle){.id = 7, .length = 4.57f, .width = 1.84f, .state = {.s = 150.0f, .vs = 0.0f, .d = 1.5f, .vd = 0.0f}};
   float max_d = 0.0f, min_gap = 1e9f;
-  int steered = 0, fallbacks = 0;
+  int steered = 0, fallbacks = 0, passed_left = 0;
   for (int k = 0; k < 120; ++k) {
     scene.time_ns = (uint64_t)k * ts_ns;
     RocmpcError e = rocmpc_plan(&planner, &scene, &plan);
@@ -55,6 +55,22 @@ int main(void) {
     }
     fallbacks += plan.fallback;
     steered += plan.decision == 1;
+    passed_left += plan.sides[0] == 1;
+    /* The plan carries its horizon: inputs (the first is the control), and the box every
+       predicted state is in. */
+    if (plan.inputs[0][0] != plan.a_s || plan.inputs[0][1] != plan.a_d) {
+      printf("FAIL: step %d: inputs[0] is not the control\n", k);
+      return 1;
+    }
+    for (int j = 0; j < ROCMPC_HORIZON; ++j) {
+      const float *b = plan.output_box[j];
+      const RocmpcState *z = &plan.states[j];
+      if (z->s < b[0] - 1e-2f || z->s > b[1] + 1e-2f || z->d < b[2] - 1e-2f || z->d > b[3] + 1e-2f) {
+        printf("FAIL: step %d: state %d (%.3f, %.3f) outside its box [%.3f, %.3f] x [%.3f, %.3f]\n",
+               k, j, z->s, z->d, b[0], b[1], b[2], b[3]);
+        return 1;
+      }
+    }
     RocmpcState *x = &scene.ego;
     x->s += ts * x->vs + 0.5f * ts * ts * plan.a_s;
     x->vs += ts * plan.a_s;
@@ -66,8 +82,8 @@ int main(void) {
     float gap = ds > dd ? ds : dd;
     if (gap < min_gap) min_gap = gap;
   }
-  printf("steered %d steps, fallbacks %d, max d %.3f m, min gap %.3f m, final d %.3f m\n", steered, fallbacks, max_d, min_gap, scene.ego.d);
-  if (fallbacks != 0 || steered < 10 || min_gap <= 0.0f || max_d < 3.0f || fabsf(scene.ego.d - 1.5f) > 0.1f) {
+  printf("steered %d steps, van passed on its left in %d, fallbacks %d, max d %.3f m, min gap %.3f m, final d %.3f m\n", steered, passed_left, fallbacks, max_d, min_gap, scene.ego.d);
+  if (fallbacks != 0 || steered < 10 || passed_left < 10 || min_gap <= 0.0f || max_d < 3.0f || fabsf(scene.ego.d - 1.5f) > 0.1f) {
     printf("FAIL: closed loop\n");
     return 1;
   }
