@@ -253,3 +253,79 @@ fn table_11_rocmpc_steers_past_from_a_gap_where_mpc_stays_behind() {
         }
     }
 }
+
+/// Every shipped scenario, both controllers, both plants (issue 16: the seven scenarios of the
+/// tests above let a regression elsewhere stay green). What a careful driver would insist on in
+/// each: the scenario's expectations (`meets_expectations`: no contact and a safe gap where it
+/// can be avoided, the road kept, the decision, overtaking, fallback and braking limits), the
+/// lateral comfort limit on the manoeuvre and the physical one on the total, and no NaN.
+#[test]
+fn every_shipped_scenario_on_both_plants_meets_its_expectations() {
+    use rayon::prelude::*;
+    let shipped = scenario::shipped().expect("shipped");
+    let cases: Vec<(&Scenario, Controller, PlantKind)> = shipped
+        .iter()
+        .flat_map(|(_, sc)| {
+            [PlantKind::Linear, PlantKind::Bicycle]
+                .into_iter()
+                .flat_map(move |p| {
+                    [Controller::Rocmpc, Controller::Mpc]
+                        .into_iter()
+                        .map(move |c| (sc, c, p))
+                })
+        })
+        .collect();
+    let runs: Vec<(String, Vec<String>, f64, f64)> = cases
+        .par_iter()
+        .map(|&(sc, controller, plant)| {
+            let r = simulate(sc, controller, plant);
+            let s = &r.summary;
+            let mut problems = meets_expectations(sc, s);
+            // The comfort limit bounds the manoeuvre (the road frame's lateral acceleration
+            // over a planning step, the curve's part removed); the total, the curve's part
+            // included, is bounded by what the tyres can do. A curve tighter than comfort at
+            // the host's speed (curve-too-fast) takes more than the comfort limit until the
+            // host has slowed: physics wins there, by design.
+            let comfort = if plant == PlantKind::Linear {
+                1.98 + 1e-6
+            } else {
+                1.98 * 1.1
+            };
+            if s.manoeuvre.a_peak > comfort {
+                problems.push(format!("manoeuvre lateral accel {:.3}", s.manoeuvre.a_peak));
+            }
+            if s.max_abs_lateral_accel > sim::settings(sc).lateral_physical_limit {
+                problems.push(format!("lateral accel {:.3}", s.max_abs_lateral_accel));
+            }
+            if !r.samples.iter().all(|x| x.s.is_finite() && x.d.is_finite()) {
+                problems.push("non-finite state".into());
+            }
+            let tag = format!("{} {controller} {plant}", sc.name);
+            (tag, problems, s.min_clearance_m, s.manoeuvre.a_peak)
+        })
+        .collect();
+    let closest = runs
+        .iter()
+        .filter(|r| r.2.is_finite())
+        .min_by(|a, b| a.2.total_cmp(&b.2))
+        .expect("runs with obstacles");
+    let hardest = runs
+        .iter()
+        .max_by(|a, b| a.3.total_cmp(&b.3))
+        .expect("runs");
+    println!(
+        "{} runs; closest {:.3} m ({}); largest manoeuvre lateral accel {:.3} m/s^2 ({})",
+        runs.len(),
+        closest.2,
+        closest.0,
+        hardest.3,
+        hardest.0
+    );
+    let failures: Vec<String> = runs
+        .iter()
+        .filter(|r| !r.1.is_empty())
+        .map(|r| format!("{}: {}", r.0, r.1.join(", ")))
+        .collect();
+    assert!(cases.len() >= 4 * 40, "{} runs", cases.len());
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

@@ -25,11 +25,26 @@ impl Entry {
     }
 }
 
-/// Does a run show what its scenario expects?
+/// The smallest gap between the host's footprint and another car's that counts as clear in a
+/// scenario that can be avoided, m: about what a door mirror reaches beyond the body (the
+/// footprints are the bodies' rectangles, mirrors left out), so a smaller gap is a touch in a
+/// real car.
+pub const SAFE_CLEARANCE_M: f64 = 0.2;
+
+/// Does a run show what its scenario expects? The problems found, none when it does: contact
+/// or a gap under [`SAFE_CLEARANCE_M`] where the scenario can be avoided, leaving the road, the
+/// expected decision never taken (or a stationary blockage not stopped for), overtaking where
+/// it should not (or not where it should), and more fallback steps or harder braking than the
+/// scenario allows.
 pub fn meets_expectations(sc: &Scenario, s: &Summary) -> Vec<String> {
     let mut problems = Vec::new();
     if sc.expect.avoidable && s.collision {
         problems.push("collision".to_string());
+    } else if sc.expect.avoidable && s.min_clearance_m < SAFE_CLEARANCE_M {
+        problems.push(format!(
+            "clearance {:.2} m (at least {SAFE_CLEARANCE_M})",
+            s.min_clearance_m
+        ));
     }
     if let Some(k) = s.left_road_at_step {
         problems.push(format!("left the road at step {k}"));
@@ -213,7 +228,13 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
     }
     writeln!(
         md,
-        "\n{met} of {total} runs meet their scenario's expectations; {collisions} collisions.\n"
+        "\n{met} of {total} runs meet their scenario's expectations; {collisions} collisions. \
+         A run meets them when, in a scenario that can be avoided, the host never touches another \
+         car and keeps at least {SAFE_CLEARANCE_M} m from every one (clearance: the smallest gap \
+         between footprints over the run, 0 at contact), stays on the road, takes the decision \
+         the scenario expects (and stops short of a blockage it must brake for), overtakes \
+         exactly where it should, and stays within the scenario's fallback and braking limits \
+         where it sets them.\n"
     )?;
     // What a margin must cover: how far each plant ends up from its plan one planning step
     // later (issue 13, item 4).
