@@ -6,7 +6,8 @@
 //!   high-pass at 0.4 Hz and low-pass at 100 Hz), the acceleration-velocity transition and,
 //!   for W_k, the upward step, with the parameters of the standard's Table 3 (annex A). Each
 //!   second-order section is discretised by the bilinear transform with the frequency
-//!   pre-warped to the section's own corner, at the simulation rate. The weighted signals give
+//!   pre-warped to the section's own corner, at the simulation rate (1600 Hz for z, where
+//!   W_k's band reaches 80 Hz; 400 Hz for x and y). The weighted signals give
 //!   a running r.m.s. over 1 s (the standard's running r.m.s. method), and a_w combines the
 //!   axes by eq. 10 with the multiplying factors k (seated comfort: 1, 1, 1; the paper's 1.4 is
 //!   the standard's factor for health, a setting here).
@@ -143,6 +144,8 @@ pub enum Weighting {
     Wd,
     /// Vertical (z), seated.
     Wk,
+    /// Motion sickness (the standard's for vertical motion, 0.1-0.5 Hz; see [`Comfort`]).
+    Wf,
 }
 
 /// A frequency-weighting filter at sampling rate `fs`.
@@ -156,7 +159,11 @@ impl WeightingFilter {
     /// Build `w` for sampling rate `fs` (Hz). Parameters: ISO 2631-1 Table 3 / annex A.
     pub fn new(w: Weighting, fs: f64) -> Self {
         let om = |f: f64| 2.0 * PI * f;
-        let (w1, w2) = (om(0.4), om(100.0));
+        // Band limits (annex A): 0.4-100 Hz for comfort, 0.08-0.63 Hz for motion sickness.
+        let (w1, w2) = match w {
+            Weighting::Wf => (om(0.08), om(0.63)),
+            Weighting::Wd | Weighting::Wk => (om(0.4), om(100.0)),
+        };
         let sqrt2 = std::f64::consts::SQRT_2;
         let mut sections = vec![
             // Band limit: high-pass s^2 / (s^2 + sqrt2 w1 s + w1^2).
@@ -164,7 +171,7 @@ impl WeightingFilter {
             // Band limit: low-pass w2^2 / (s^2 + sqrt2 w2 s + w2^2). Above Nyquist it cannot be
             // represented; it is then left out (its gain below 20 Hz differs from 1 by < 0.02 %).
         ];
-        if fs > 2.0 * 100.0 {
+        if fs > 2.0 * w2 / (2.0 * PI) {
             sections.push(Biquad::bilinear(
                 [w2 * w2, 0.0, 0.0],
                 [w2 * w2, sqrt2 * w2, 1.0],
@@ -187,6 +194,24 @@ impl WeightingFilter {
                 let (w5, q5, w6, q6) = (om(2.37), 0.91, om(3.35), 0.91);
                 sections.push(Biquad::bilinear(
                     [w4 * w4, w4 * w4 / w3, 0.0],
+                    [w4 * w4, w4 / q4, 1.0],
+                    w4,
+                    fs,
+                ));
+                sections.push(Biquad::bilinear(
+                    [w5 * w5, w5 / q5, 1.0],
+                    [w6 * w6, w6 / q6, 1.0],
+                    (w5 * w6).sqrt(),
+                    fs,
+                ));
+            }
+            Weighting::Wf => {
+                // No acceleration-velocity transition's zero (f3 infinite): 1 / (1 + s /
+                // (w4 q4) + s^2 / w4^2).
+                let (w4, q4) = (om(0.25), 0.86);
+                let (w5, q5, w6, q6) = (om(0.0625), 0.80, om(0.1), 0.80);
+                sections.push(Biquad::bilinear(
+                    [w4 * w4, 0.0, 0.0],
                     [w4 * w4, w4 / q4, 1.0],
                     w4,
                     fs,
@@ -275,12 +300,24 @@ impl Factors {
     };
 }
 
-/// Both comfort measures, sample by sample.
+/// Both comfort measures, sample by sample, and a lateral motion sickness dose.
+///
+/// The dose is ISO 2631-1's motion sickness dose value (section 9, MSDV = (integral of
+/// a_w(t)^2 dt)^(1/2), m/s^1.5) with the W_f weighting, taken of the *lateral* acceleration
+/// the passenger feels. Its limits: the standard defines W_f and the dose for vertical motion
+/// only (0.1-0.5 Hz, where seated people are most sensitive to heave) and relates the dose
+/// to the share of people who may vomit only for that axis. Lateral motion of lane changes
+/// lies in the same band (0.1-0.3 Hz), and studies of lateral sickness weight it alike, so the
+/// dose is used here as an index to compare two planners on the same run, not as a
+/// prediction of sickness.
 #[derive(Clone, Debug)]
 pub struct Comfort {
     fx: WeightingFilter,
     fy: WeightingFilter,
     fz: WeightingFilter,
+    fy_sickness: WeightingFilter,
+    dose_y: f64,
+    dt: f64,
     rx: RunningRms,
     ry: RunningRms,
     rz: RunningRms,
@@ -298,33 +335,54 @@ pub struct ComfortSample {
 }
 
 impl Comfort {
-    /// At sampling rate `fs` with factors `factors` for the standard mode.
-    pub fn new(fs: f64, factors: Factors) -> Self {
+    /// At sampling rate `fs` for x and y and `z_per_sample` times that for z (W_k reaches
+    /// 80 Hz, where the bilinear filter needs well over 400 Hz; see the table test), with
+    /// factors `factors` for the standard mode.
+    pub fn new(fs: f64, z_per_sample: usize, factors: Factors) -> Self {
         let n = (fs * 1.0).round() as usize;
+        let z_per_sample = z_per_sample.max(1);
         Comfort {
             fx: WeightingFilter::new(Weighting::Wd, fs),
             fy: WeightingFilter::new(Weighting::Wd, fs),
-            fz: WeightingFilter::new(Weighting::Wk, fs),
+            fz: WeightingFilter::new(Weighting::Wk, fs * z_per_sample as f64),
+            fy_sickness: WeightingFilter::new(Weighting::Wf, fs),
+            dose_y: 0.0,
+            dt: 1.0 / fs,
             rx: RunningRms::new(n),
             ry: RunningRms::new(n),
-            rz: RunningRms::new(n),
+            rz: RunningRms::new(n * z_per_sample),
             factors,
             settled: false,
         }
     }
 
-    /// Feed one sample of the accelerations the passenger feels, m/s^2.
-    /// The first sample sets the filters' steady state (see [`WeightingFilter::settle`]).
-    pub fn push(&mut self, ax: f64, ay: f64, az: f64) -> ComfortSample {
+    /// The lateral motion sickness dose value so far, m/s^1.5 (see [`Comfort`]).
+    pub fn lateral_msdv(&self) -> f64 {
+        self.dose_y.sqrt()
+    }
+
+    /// Feed one sample of the accelerations the passenger feels, m/s^2: `az` holds the
+    /// vertical samples since the last call, `z_per_sample` of them (more are taken as they
+    /// come, the window then spanning less than 1 s). The first sample sets the filters'
+    /// steady state (see [`WeightingFilter::settle`]).
+    pub fn push(&mut self, ax: f64, ay: f64, az: &[f64]) -> ComfortSample {
+        let az_last = az.last().copied().unwrap_or(0.0);
         if !self.settled {
             self.fx.settle(ax);
             self.fy.settle(ay);
-            self.fz.settle(az);
+            self.fy_sickness.settle(ay);
+            self.fz.settle(az.first().copied().unwrap_or(0.0));
             self.settled = true;
         }
         let wx = self.rx.push(self.fx.step(ax));
         let wy = self.ry.push(self.fy.step(ay));
-        let wz = self.rz.push(self.fz.step(az));
+        let sick = self.fy_sickness.step(ay);
+        self.dose_y += sick * sick * self.dt;
+        let mut wz = 0.0;
+        for &a in az {
+            wz = self.rz.push(self.fz.step(a));
+        }
+        let az = az_last;
         let k = self.factors;
         let p = Factors::PAPER;
         ComfortSample {
@@ -338,26 +396,58 @@ impl Comfort {
 mod tests {
     use super::*;
 
-    /// ISO 2631-1 Table 3, weighting factors (x 1000) at one-third-octave centres.
-    const WK: [(f64, f64); 8] = [
+    /// ISO 2631-1 Table 3, weighting factors (x 1000) at one-third-octave centres, the whole
+    /// band the standard evaluates (0.5-80 Hz). W_d at 10 Hz is 202, what the standard's
+    /// analogue definition (annex A) gives; a transcription with 212 circulates.
+    const WK: [(f64, f64); 23] = [
         (0.5, 418.0),
+        (0.63, 459.0),
+        (0.8, 477.0),
         (1.0, 482.0),
+        (1.25, 484.0),
+        (1.6, 494.0),
         (2.0, 531.0),
+        (2.5, 631.0),
+        (3.15, 804.0),
         (4.0, 967.0),
+        (5.0, 1039.0),
         (6.3, 1054.0),
         (8.0, 1036.0),
+        (10.0, 988.0),
         (12.5, 902.0),
         (16.0, 768.0),
+        (20.0, 636.0),
+        (25.0, 513.0),
+        (31.5, 405.0),
+        (40.0, 314.0),
+        (50.0, 246.0),
+        (63.0, 186.0),
+        (80.0, 132.0),
     ];
-    const WD: [(f64, f64); 8] = [
+    const WD: [(f64, f64); 23] = [
         (0.5, 853.0),
+        (0.63, 944.0),
+        (0.8, 992.0),
         (1.0, 1011.0),
+        (1.25, 1008.0),
         (1.6, 968.0),
         (2.0, 890.0),
+        (2.5, 776.0),
+        (3.15, 642.0),
         (4.0, 512.0),
+        (5.0, 409.0),
+        (6.3, 323.0),
         (8.0, 253.0),
+        (10.0, 202.0),
         (12.5, 161.0),
         (16.0, 125.0),
+        (20.0, 100.0),
+        (25.0, 80.0),
+        (31.5, 63.2),
+        (40.0, 49.4),
+        (50.0, 38.8),
+        (63.0, 29.5),
+        (80.0, 21.1),
     ];
 
     #[test]
@@ -365,14 +455,14 @@ mod tests {
         // A constant 2 m/s^2 sideways from the first sample (a curve taken at constant
         // speed): the filters start in its steady state, so a_w stays at the high-pass's
         // DC response, zero, instead of the step response's spike.
-        let mut c = Comfort::new(400.0, Factors::COMFORT);
+        let mut c = Comfort::new(400.0, 4, Factors::COMFORT);
         let peak = (0..800)
-            .map(|_| c.push(0.0, 2.0, 0.0).a_w)
+            .map(|_| c.push(0.0, 2.0, &[0.0; 4]).a_w)
             .fold(0.0_f64, f64::max);
         assert!(peak < 1e-9, "a_w peaked at {peak}");
         // A step after the start is still seen.
         let later = (0..400)
-            .map(|_| c.push(0.0, 3.0, 0.0).a_w)
+            .map(|_| c.push(0.0, 3.0, &[0.0; 4]).a_w)
             .fold(0.0_f64, f64::max);
         assert!(later > 0.1, "a step of 1 m/s^2 gave a_w {later}");
     }
@@ -399,22 +489,105 @@ mod tests {
         assert_eq!(manoeuvre(&[], dt, 4), Manoeuvre::default());
     }
 
+    /// ISO 2631-1 Table 3, W_f (motion sickness), x 1000, 0.02-4 Hz.
+    const WF: [(f64, f64); 24] = [
+        (0.02, 24.2),
+        (0.025, 37.7),
+        (0.0315, 59.7),
+        (0.04, 97.1),
+        (0.05, 157.0),
+        (0.063, 267.0),
+        (0.08, 461.0),
+        (0.1, 695.0),
+        (0.125, 895.0),
+        (0.16, 1006.0),
+        (0.2, 992.0),
+        (0.25, 854.0),
+        (0.315, 619.0),
+        (0.4, 384.0),
+        (0.5, 224.0),
+        (0.63, 116.0),
+        (0.8, 53.0),
+        (1.0, 23.5),
+        (1.25, 9.98),
+        (1.6, 3.77),
+        (2.0, 1.55),
+        (2.5, 0.64),
+        (3.15, 0.25),
+        (4.0, 0.097),
+    ];
+
     #[test]
-    fn discrete_weightings_match_the_standards_table_within_2_percent() {
-        for fs in [400.0, 1000.0] {
-            for (w, table) in [(Weighting::Wk, &WK), (Weighting::Wd, &WD)] {
-                let filter = WeightingFilter::new(w, fs);
-                for &(f, want) in table.iter() {
-                    let got = filter.gain(f) * 1000.0;
-                    let err = (got - want).abs() / want;
-                    assert!(
-                        err < 0.02,
-                        "{w:?} at {f} Hz, fs {fs}: {got:.1} vs {want} ({:.2} %)",
-                        err * 100.0
-                    );
-                }
+    fn motion_sickness_weighting_matches_the_standards_table() {
+        let filter = WeightingFilter::new(Weighting::Wf, 1.0 / crate::sim::DT);
+        for &(f, want) in &WF {
+            let got = filter.gain(f) * 1000.0;
+            let err = (got - want).abs() / want;
+            assert!(
+                err < 0.01,
+                "W_f at {f} Hz: {got:.3} vs {want} ({:.2} %)",
+                err * 100.0
+            );
+        }
+    }
+
+    #[test]
+    fn the_lateral_dose_of_a_sinusoid_is_its_weighted_rms_times_root_time() {
+        // 1 m/s^2 sideways at 0.2 Hz for 100 s (20 periods): W_f(0.2 Hz) = 0.992, so
+        // MSDV = 0.992 / sqrt(2) * sqrt(100) = 7.01 m/s^1.5; the vertical axis adds nothing.
+        let fs = 400.0;
+        let mut c = Comfort::new(fs, 4, Factors::COMFORT);
+        for k in 0..(100.0 * fs) as usize {
+            let t = k as f64 / fs;
+            c.push(0.0, (2.0 * PI * 0.2 * t).sin(), &[0.3; 4]);
+        }
+        let want = 0.992 / 2.0_f64.sqrt() * 10.0;
+        let got = c.lateral_msdv();
+        assert!((got - want).abs() / want < 0.02, "{got} vs {want}");
+        // At 2 Hz, a lane-keeping wobble rather than a manoeuvre, the weighting leaves 0.16 %.
+        let mut c = Comfort::new(fs, 4, Factors::COMFORT);
+        for k in 0..(100.0 * fs) as usize {
+            let t = k as f64 / fs;
+            c.push(0.0, (2.0 * PI * 2.0 * t).sin(), &[0.0; 4]);
+        }
+        assert!(c.lateral_msdv() < 0.01 * want, "{}", c.lateral_msdv());
+    }
+
+    /// At the rates the simulation runs them: W_k (vertical) at 1600 Hz within 0.5 % of the
+    /// table over the whole band, 0.5-80 Hz (at 400 Hz it was -8.8 % at 80 Hz); W_d
+    /// (horizontal, at the planar model's 400 Hz) within 0.7 % up to 20 Hz and 2 % up to
+    /// 31.5 Hz, falling to -9.4 % at 80 Hz, where its weight is 2 % of its peak and the
+    /// plants' horizontal motion (steering, braking) has next to nothing.
+    #[test]
+    fn discrete_weightings_match_the_standards_table_over_its_whole_band() {
+        let fs = 1.0 / crate::sim::DT;
+        let fz = fs * crate::plant::VERTICAL_SUBSTEPS as f64;
+        let cases = [
+            (Weighting::Wk, fz, &WK, [0.005, 0.005, 0.005]),
+            (Weighting::Wd, fs, &WD, [0.007, 0.02, 0.10]),
+        ];
+        for (w, rate, table, tol) in cases {
+            let filter = WeightingFilter::new(w, rate);
+            for &(f, want) in table.iter() {
+                let got = filter.gain(f) * 1000.0;
+                let err = (got - want).abs() / want;
+                let allowed = if f <= 20.0 {
+                    tol[0]
+                } else if f <= 31.5 {
+                    tol[1]
+                } else {
+                    tol[2]
+                };
+                assert!(
+                    err < allowed,
+                    "{w:?} at {f} Hz, fs {rate}: {got:.1} vs {want} ({:.2} %)",
+                    err * 100.0
+                );
             }
         }
+        // The rate matters: at 400 Hz, W_k misses the table at 80 Hz by more than 8 %.
+        let at_400 = WeightingFilter::new(Weighting::Wk, 400.0).gain(80.0) * 1000.0;
+        assert!((at_400 - 132.0).abs() / 132.0 > 0.08, "{at_400}");
     }
 
     #[test]

@@ -42,8 +42,9 @@ pub struct PlantOutput {
     pub ax: f64,
     /// Lateral.
     pub ay: f64,
-    /// Vertical.
-    pub az: f64,
+    /// Vertical, at [`VERTICAL_SUBSTEPS`] instants evenly through the step, the last at its
+    /// end.
+    pub az: [f64; VERTICAL_SUBSTEPS],
     /// Front wheel steering angle, rad (bicycle only).
     pub steer: f64,
 }
@@ -116,7 +117,7 @@ impl Linear {
             heading: self.frame.heading(e.s.p) + rel,
             ax: self.last.a_s,
             ay: self.last.a_d + self.frame.k * e.s.v * e.s.v,
-            az: 0.0,
+            az: [0.0; VERTICAL_SUBSTEPS],
             steer: 0.0,
         }
     }
@@ -161,6 +162,19 @@ const KS: f64 = 20_000.0;
 const CS: f64 = 1_500.0;
 const KT: f64 = 180_000.0;
 
+/// Steps of the vertical model (profile, quarter car) per plant step. The planar motion
+/// needs 400 Hz; the vertical chain is judged by W_k up to 80 Hz, which the bilinear filter
+/// matches at 400 Hz only to -8.8 % there and at 1600 Hz to 0.3 % (`comfort`'s table test),
+/// and the wheel's response to the profile's shortest waves (200 Hz at 40 m/s) needs more
+/// than the 400 Hz rate's 200 Hz Nyquist limit.
+pub const VERTICAL_SUBSTEPS: usize = 4;
+
+/// Shortest road wave, cycles per metre: 0.2 m, about a passenger car tyre's contact length.
+/// A tyre envelopes waves shorter than its contact patch (it rolls over them, averaging the
+/// profile along it), so they do not reach the wheel; the profile ran to 10 cycles per metre,
+/// 278-361 Hz at 100-130 km/h, above what even the vertical model's rate can hold.
+const SHORTEST_WAVE_PER_M: f64 = 5.0;
+
 /// A deterministic road profile: sinusoids with an ISO 8608-like spectrum (`G(n) ~ n^-2`),
 /// scaled to the given r.m.s. height.
 #[derive(Clone, Debug)]
@@ -180,7 +194,7 @@ impl Profile {
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
         let count = 60;
-        let (n0, n1) = (0.05f64, 10.0f64);
+        let (n0, n1) = (0.05f64, SHORTEST_WAVE_PER_M);
         let mut waves = Vec::with_capacity(count);
         let mut power = 0.0;
         for i in 0..count {
@@ -285,7 +299,7 @@ pub struct Bicycle {
     profile: Profile,
     travelled: f64,
     steer: f64,
-    last_acc: (f64, f64, f64),
+    last_acc: (f64, f64, [f64; VERTICAL_SUBSTEPS]),
 }
 
 impl Bicycle {
@@ -308,7 +322,7 @@ impl Bicycle {
             profile,
             travelled: 0.0,
             steer: 0.0,
-            last_acc: (0.0, 0.0, 0.0),
+            last_acc: (0.0, 0.0, [0.0; VERTICAL_SUBSTEPS]),
         }
     }
 
@@ -405,11 +419,14 @@ impl Bicycle {
             self.x[4] = 0.0;
             self.x[5] = 0.0;
         }
-        let ds = self.x[3] * dt;
-        self.travelled += ds;
-
-        let az;
-        (self.z, az) = quarter_car_step(self.z, self.profile.height(self.travelled), dt);
+        // The wheel rolls the step's distance at the speed's mean over it.
+        let h = dt / VERTICAL_SUBSTEPS as f64;
+        let ds = 0.5 * (s0[3] + self.x[3]) * h;
+        let mut az = [0.0; VERTICAL_SUBSTEPS];
+        for a in &mut az {
+            self.travelled += ds;
+            (self.z, *a) = quarter_car_step(self.z, self.profile.height(self.travelled), h);
+        }
         self.last_acc = (ax, ay, az);
     }
 
@@ -438,7 +455,7 @@ mod tests {
         // wheel reaches s = 0 (16 s; the body's mode decays within about a second): the
         // state there is the steady state the plant now starts in.
         let profile = Profile::new(0.003, 7);
-        let (v, dt) = (25.0, 0.0025);
+        let (v, dt) = (25.0, 0.0025 / VERTICAL_SUBSTEPS as f64);
         let mut z = [0.0; 4];
         let steps = (400.0 / (v * dt)) as usize;
         for k in 0..steps {
@@ -446,12 +463,12 @@ mod tests {
             z = quarter_car_step(z, profile.height(s), dt).0;
         }
         let steady = profile.steady_quarter_car(v);
-        // Positions to 0.1 mm and the body's speed to 1 mm/s. The wheel's speed only to
-        // 1 cm/s: at 25 m/s the profile's shortest waves reach the wheel at up to 250 Hz,
-        // above the 200 Hz the 400 Hz simulation can hold (issue 16's aliasing), and the
-        // exact response has them where the simulation cannot.
+        // Positions to 0.1 mm, speeds to 1 mm/s: driven at the vertical model's rate over a
+        // profile whose shortest waves reach the wheel at 125 Hz at 25 m/s, the simulation
+        // holds what the exact response has (at 400 Hz over waves up to 250 Hz, the wheel's
+        // speed was off by 7.5 mm/s, issue 16's aliasing).
         for (i, (a, b)) in z.iter().zip(&steady).enumerate() {
-            let tol = [1e-4, 1e-3, 1e-4, 1e-2][i];
+            let tol = [1e-4, 1e-3, 1e-4, 1e-3][i];
             assert!((a - b).abs() < tol, "state {i}: driven {a}, steady {b}");
         }
     }

@@ -343,8 +343,8 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
                    names: &[&str]|
      -> std::fmt::Result {
         writeln!(md, "## {title}\n")?;
-        writeln!(md, "| scenario | controller | score (standard) | score (paper mode) | share 10 / 8 / 6 / 4 / 2 / 0, standard | share, paper mode | lateral accel. peak / r.m.s. [m/s²] | lateral jerk peak / r.m.s. [m/s³] |")?;
-        writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+        writeln!(md, "| scenario | controller | score (standard) | score (paper mode) | share 10 / 8 / 6 / 4 / 2 / 0, standard | share, paper mode | lateral accel. peak / r.m.s. [m/s²] | lateral jerk peak / r.m.s. [m/s³] | lateral sickness dose [m/s^1.5] |")?;
+        writeln!(md, "|---|---|---|---|---|---|---|---|---|")?;
         for e in entries
             .iter()
             .filter(|e| names.contains(&e.sc.name.as_str()))
@@ -361,7 +361,7 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
                     let m = &s.manoeuvre;
                     writeln!(
                         md,
-                        "| {} | {} | {:.2} | {:.2} | {} | {} | {:.2} / {:.3} | {:.2} / {:.3} |",
+                        "| {} | {} | {:.2} | {:.2} | {} | {} | {:.2} / {:.3} | {:.2} / {:.3} | {:.3} |",
                         s.scenario,
                         c,
                         s.comfort_score,
@@ -371,7 +371,8 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
                         m.a_peak,
                         m.a_rms,
                         m.jerk_peak,
-                        m.jerk_rms
+                        m.jerk_rms,
+                        s.lateral_msdv
                     )?;
                 }
             }
@@ -594,7 +595,7 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
 /// and the measure furthest from 1 named.
 fn separation(md: &mut String, entries: &[Entry], names: &[&str]) -> std::fmt::Result {
     type Measure = (&'static str, fn(&Summary) -> f64, bool);
-    let measures: [Measure; 6] = [
+    let measures: [Measure; 7] = [
         ("comfort score (standard)", |s| s.comfort_score, true),
         (
             "comfort score (paper mode)",
@@ -605,6 +606,7 @@ fn separation(md: &mut String, entries: &[Entry], names: &[&str]) -> std::fmt::R
         ("r.m.s. lateral acceleration", |s| s.manoeuvre.a_rms, false),
         ("peak lateral jerk", |s| s.manoeuvre.jerk_peak, false),
         ("r.m.s. lateral jerk", |s| s.manoeuvre.jerk_rms, false),
+        ("lateral sickness dose (W_f)", |s| s.lateral_msdv, false),
     ];
     let mut rows = Vec::new();
     for (name, f, higher_better) in measures {
@@ -649,7 +651,7 @@ fn separation(md: &mut String, entries: &[Entry], names: &[&str]) -> std::fmt::R
         } else {
             String::new()
         };
-        writeln!(md, "\nThe measure that separates them most is the {name} ({ratio:.3}).{uniform} The standard's score cannot: W_d weights the lateral axis from its 0.4 Hz band limit up, a lane change lasting seconds lies mostly below it, and in standard mode the road's roughness (bicycle plant) or nothing at all (linear plant) is what the score sees. The lateral measures are the road frame's lateral acceleration per planning step and its change per step: a curve's own sideways acceleration is not in them.\n")?;
+        writeln!(md, "\nThe measure that separates them most is the {name} ({ratio:.3}).{uniform} The standard's score cannot: W_d weights the lateral axis from its 0.4 Hz band limit up, a lane change lasting seconds lies mostly below it, and in standard mode the road's roughness (bicycle plant) or nothing at all (linear plant) is what the score sees. The lateral measures are the road frame's lateral acceleration per planning step and its change per step: a curve's own sideways acceleration is not in them. The sickness dose is ISO 2631-1's motion sickness dose value (square root of the time integral of the squared W_f-weighted acceleration) of the lateral acceleration felt: W_f weights 0.1-0.5 Hz, where a lane change lies, but the standard defines it for vertical motion only and relates it to sickness only there, so here it is an index to compare the planners on the same run, not a prediction of how many passengers would be sick.\n")?;
     }
     Ok(())
 }

@@ -1,12 +1,12 @@
 //! The closed-loop simulator: a scenario, a controller, a plant; every planning step timed.
 //!
-//! The plant is integrated at 400 Hz (fast enough for the ISO 2631-1 band limit at 100 Hz),
-//! the planner runs every `Ts`, and the trajectory is recorded at 40 Hz (CarSim's 25 ms).
+//! The plant is integrated at 400 Hz, its vertical model (road profile, quarter car) at 1600 Hz
+//! (`plant::VERTICAL_SUBSTEPS`: W_k's band reaches 80 Hz), the planner runs every `Ts`, and the trajectory is recorded at 40 Hz (CarSim's 25 ms).
 
 use crate::comfort::{score, Comfort, Factors};
 use crate::crosscheck::{self, DenseQp, Deviation};
 use crate::geometry::{clearance, Footprint, Frame};
-use crate::plant::{Bicycle, Linear, PlantKind, PlantOutput, Reference};
+use crate::plant::{Bicycle, Linear, PlantKind, PlantOutput, Reference, VERTICAL_SUBSTEPS};
 use crate::scenario::{Behaviour, Scenario, CAPACITY};
 use rocmpc_core::input::{Field, InputError, ObstacleField};
 use rocmpc_core::planner::{Decision, OutputBox, PlanStatus, Planner, Settings};
@@ -167,6 +167,9 @@ pub struct Summary {
     pub comfort_bands_paper: [f64; 6],
     /// Lateral acceleration and jerk of the manoeuvres (road frame, per planning step).
     pub manoeuvre: crate::comfort::Manoeuvre,
+    /// Lateral motion sickness dose value, m/s^1.5 ([`Comfort`]: W_f of the lateral
+    /// acceleration felt, an index to compare planners on one run).
+    pub lateral_msdv: f64,
     /// "brake" if any step braked, else "steer" if any steered, else "cruise".
     pub decision: &'static str,
     /// Steps that steered.
@@ -482,7 +485,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         }
     };
     let sub = (set.ts / DT).round().max(1.0) as usize;
-    let mut comfort = Comfort::new(1.0 / DT, Factors::COMFORT);
+    let mut comfort = Comfort::new(1.0 / DT, VERTICAL_SUBSTEPS, Factors::COMFORT);
     let mut samples = Vec::new();
     let mut steps = Vec::with_capacity(sc.steps);
     let mut qps = Vec::new();
@@ -604,7 +607,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
             }
             let out = output(&linear, &bicycle);
             let tk = t + (k + 1) as f64 * DT;
-            let c = comfort.push(out.ax, out.ay, out.az);
+            let c = comfort.push(out.ax, out.ay, &out.az);
             max_lat = max_lat.max(out.ay.abs());
             min_speed = min_speed.min(out.ego.s.v);
             let host_fp = Footprint {
@@ -642,7 +645,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
                     y: out.y,
                     ax: out.ax,
                     ay: out.ay,
-                    az: out.az,
+                    az: out.az[VERTICAL_SUBSTEPS - 1],
                     a_w: c.a_w,
                     score: score(c.a_w),
                     a_w_paper: c.a_w_paper,
@@ -681,6 +684,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         comfort_score_paper: mean(&|s| s.score_paper),
         comfort_bands: bands(&|s| s.score),
         comfort_bands_paper: bands(&|s| s.score_paper),
+        lateral_msdv: comfort.lateral_msdv(),
         manoeuvre: crate::comfort::manoeuvre(
             &samples.iter().map(|s| s.vd).collect::<Vec<_>>(),
             DT * RECORD_EVERY as f64,

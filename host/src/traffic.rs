@@ -638,7 +638,7 @@ pub fn run(
     };
     let sub = (ts / DT).round().max(1.0) as usize;
     let steps = ((rec.end - track.t0) / ts).floor() as usize;
-    let mut comfort = Comfort::new(1.0 / DT, Factors::COMFORT);
+    let mut comfort = Comfort::new(1.0 / DT, crate::plant::VERTICAL_SUBSTEPS, Factors::COMFORT);
     let mut out = TrafficRun {
         scenario: rec.name.clone(),
         replaced: track.id,
@@ -717,7 +717,7 @@ pub fn run(
             }
             let o = output(&linear, &bicycle);
             let tk = t + (k + 1) as f64 * DT;
-            let c = comfort.push(o.ax, o.ay, o.az);
+            let c = comfort.push(o.ax, o.ay, &o.az);
             out.max_abs_lateral_accel = out.max_abs_lateral_accel.max(o.ay.abs());
             out.max_abs_longitudinal_accel = out.max_abs_longitudinal_accel.max(o.ax.abs());
             if out.distance_m.is_none() && tk >= recorded_end - 1e-9 {
