@@ -179,50 +179,29 @@ impl WeightingFilter {
                 fs,
             ));
         }
-        match w {
-            Weighting::Wd => {
-                let (w3, w4, q4) = (om(2.0), om(2.0), 0.63);
-                sections.push(Biquad::bilinear(
-                    [w4 * w4, w4 * w4 / w3, 0.0],
-                    [w4 * w4, w4 / q4, 1.0],
-                    w4,
-                    fs,
-                ));
-            }
-            Weighting::Wk => {
-                let (w3, w4, q4) = (om(12.5), om(12.5), 0.63);
-                let (w5, q5, w6, q6) = (om(2.37), 0.91, om(3.35), 0.91);
-                sections.push(Biquad::bilinear(
-                    [w4 * w4, w4 * w4 / w3, 0.0],
-                    [w4 * w4, w4 / q4, 1.0],
-                    w4,
-                    fs,
-                ));
-                sections.push(Biquad::bilinear(
-                    [w5 * w5, w5 / q5, 1.0],
-                    [w6 * w6, w6 / q6, 1.0],
-                    (w5 * w6).sqrt(),
-                    fs,
-                ));
-            }
-            Weighting::Wf => {
-                // No acceleration-velocity transition's zero (f3 infinite): 1 / (1 + s /
-                // (w4 q4) + s^2 / w4^2).
-                let (w4, q4) = (om(0.25), 0.86);
-                let (w5, q5, w6, q6) = (om(0.0625), 0.80, om(0.1), 0.80);
-                sections.push(Biquad::bilinear(
-                    [w4 * w4, 0.0, 0.0],
-                    [w4 * w4, w4 / q4, 1.0],
-                    w4,
-                    fs,
-                ));
-                sections.push(Biquad::bilinear(
-                    [w5 * w5, w5 / q5, 1.0],
-                    [w6 * w6, w6 / q6, 1.0],
-                    (w5 * w6).sqrt(),
-                    fs,
-                ));
-            }
+        // Acceleration-velocity transition (f3, f4, Q4) and upward step (f5, Q5, f6, Q6) of
+        // annex A, Table A.2; W_f has no transition zero (f3 infinite) and W_d no step.
+        let (f3, f4, q4, step) = match w {
+            Weighting::Wd => (2.0, 2.0, 0.63, None),
+            Weighting::Wk => (12.5, 12.5, 0.63, Some((2.37, 0.91, 3.35, 0.91))),
+            Weighting::Wf => (f64::INFINITY, 0.25, 0.86, Some((0.0625, 0.80, 0.1, 0.80))),
+        };
+        let (w3, w4) = (om(f3), om(f4));
+        // (1 + s / w3) / (1 + s / (w4 q4) + s^2 / w4^2).
+        sections.push(Biquad::bilinear(
+            [w4 * w4, w4 * w4 / w3, 0.0],
+            [w4 * w4, w4 / q4, 1.0],
+            w4,
+            fs,
+        ));
+        if let Some((f5, q5, f6, q6)) = step {
+            let (w5, w6) = (om(f5), om(f6));
+            sections.push(Biquad::bilinear(
+                [w5 * w5, w5 / q5, 1.0],
+                [w6 * w6, w6 / q6, 1.0],
+                (w5 * w6).sqrt(),
+                fs,
+            ));
         }
         WeightingFilter { sections, fs }
     }
