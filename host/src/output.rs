@@ -158,12 +158,15 @@ pub fn write_run(dir: &Path, sc: &Scenario, r: &Run) -> Result<(), Box<dyn std::
     }
     w.flush()?;
     let title = format!("{} ({})", sc.name, stem);
+    let controller = r.summary.controller.to_string();
     plot::paths(
         &dir.join(format!("{stem}-path.svg")),
-        &title,
+        &format!(
+            "{}: {controller}, {} plant, road frame",
+            sc.name, r.summary.plant
+        ),
         sc,
-        &[(&stem, r)],
-        sc.road.curvature_per_m != 0.0,
+        &[(&controller, r)],
     )?;
     plot::series(
         &dir.join(format!("{stem}-lateral-velocity.svg")),

@@ -476,7 +476,6 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
                name: &str,
                file: &str,
                caption: &str,
-               cartesian: bool,
                plant: PlantKind|
      -> Result<(), Box<dyn std::error::Error>> {
         if let Some(e) = entries.iter().find(|e| e.sc.name == name) {
@@ -489,12 +488,25 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
             .collect();
             plot::paths(
                 &figs.join(file),
-                &format!("{caption} ({name}, {plant} plant)"),
+                &format!("{caption}: {name}, {plant} plant, road frame"),
                 &e.sc,
                 &runs,
-                cartesian,
             )?;
-            writeln!(md, "![{caption}](figures/{file})\n")?;
+            writeln!(
+                md,
+                "![{caption}](figures/{file})\n\n*{caption}. Scenario `{name}` ({}), {plant} plant. \
+                 The host's centre path under ROCMPC and under enumerated MPC in the road frame \
+                 (s along the road, d across it{}), ROCMPC's output boxes, the footprints of \
+                 ROCMPC's host (outline) and of every obstacle (filled) at five instants, one \
+                 colour per instant, and a marker at every contact and fallback step (the \
+                 legend gives their counts).*\n",
+                e.sc.description,
+                if e.sc.road.curvature_per_m != 0.0 {
+                    "; the curve unrolled, so the manoeuvres stay visible"
+                } else {
+                    ""
+                }
+            )?;
         }
         Ok(())
     };
@@ -503,7 +515,6 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         "s1-stationary-car",
         "fig10-11-stationary-paths.svg",
         "Figs. 10-11: stationary obstacle, paths and output boxes",
-        false,
         PlantKind::Linear,
     )?;
     if let Some(e) = entries.iter().find(|e| e.sc.name == "s1-stationary-car") {
@@ -552,7 +563,6 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
             name,
             file,
             "Fig. 13: dynamic obstacle",
-            false,
             PlantKind::Linear,
         )?;
     }
@@ -566,7 +576,6 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
             name,
             file,
             "Figs. 15-16: curved road",
-            true,
             PlantKind::Bicycle,
         )?;
     }
@@ -581,13 +590,15 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
             name,
             file,
             "Fig. 17: three obstacles",
-            false,
             PlantKind::Linear,
         )?;
     }
     crate::output::write(&out.join("report.md"), md)?;
     Ok(())
 }
+
+/// What the lateral sickness dose is, and what it is not.
+const DOSE_NOTE: &str = "The sickness dose is ISO 2631-1's motion sickness dose value (square root of the time integral of the squared W_f-weighted acceleration) of the lateral acceleration felt: W_f weights 0.1-0.5 Hz, where a lane change lies, but the standard defines it for vertical motion only and relates it to sickness only there, so here it is an index to compare planners on the same run, not a prediction of how many passengers would be sick.";
 
 /// Which comfort measure tells the planners apart on the paper's comfort scenarios
 /// (`names`, both plants): for each measure, the median over the scenario-plant pairs of
@@ -642,6 +653,14 @@ fn separation(md: &mut String, entries: &[Entry], names: &[&str]) -> std::fmt::R
     for (name, ratio, lo, hi, n) in &rows {
         writeln!(md, "| {name} | {ratio:.3} | {lo:.3} / {hi:.3} | {n} |")?;
     }
+    // Within half a percent everywhere, the two planners drove alike.
+    let alike = rows
+        .iter()
+        .all(|r| (r.2 - 1.0).abs() < 0.005 && (r.3 - 1.0).abs() < 0.005);
+    if alike {
+        writeln!(md, "\nNo measure separates them here: every ratio is within half a percent of 1. With one obstacle in each of these scenarios, both planners pass on the same side towards the same lateral reference (the target lane, or the corridor the obstacle leaves where that excludes it) and solve the same QPs; ROCMPC's box about its previous plan does not bind, so the plans coincide. The paper's differences (Table 6: 6.81 against 7.15 and 7.52 against 8.13) are not reproduced. Where the planners can differ is the decision: see Table 11's map below. {DOSE_NOTE}\n")?;
+        return Ok(());
+    }
     if let Some((name, ratio, lo, _, _)) = rows
         .iter()
         .max_by(|a, b| a.1.ln().abs().total_cmp(&b.1.ln().abs()))
@@ -651,7 +670,7 @@ fn separation(md: &mut String, entries: &[Entry], names: &[&str]) -> std::fmt::R
         } else {
             String::new()
         };
-        writeln!(md, "\nThe measure that separates them most is the {name} ({ratio:.3}).{uniform} The standard's score cannot: W_d weights the lateral axis from its 0.4 Hz band limit up, a lane change lasting seconds lies mostly below it, and in standard mode the road's roughness (bicycle plant) or nothing at all (linear plant) is what the score sees. The lateral measures are the road frame's lateral acceleration per planning step and its change per step: a curve's own sideways acceleration is not in them. The sickness dose is ISO 2631-1's motion sickness dose value (square root of the time integral of the squared W_f-weighted acceleration) of the lateral acceleration felt: W_f weights 0.1-0.5 Hz, where a lane change lies, but the standard defines it for vertical motion only and relates it to sickness only there, so here it is an index to compare the planners on the same run, not a prediction of how many passengers would be sick.\n")?;
+        writeln!(md, "\nThe measure that separates them most is the {name} ({ratio:.3}).{uniform} The standard's score cannot: W_d weights the lateral axis from its 0.4 Hz band limit up, a lane change lasting seconds lies mostly below it, and in standard mode the road's roughness (bicycle plant) or nothing at all (linear plant) is what the score sees. The lateral measures are the road frame's lateral acceleration per planning step and its change per step: a curve's own sideways acceleration is not in them. {DOSE_NOTE}\n")?;
     }
     Ok(())
 }

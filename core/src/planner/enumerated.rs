@@ -98,14 +98,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
                     Side::Right
                 };
             }
-            let bx = e.output_box(&f, &Sides::of(sides), false);
-            let mut d_ref = [f.lane_d; N];
-            let (cut_lo, cut_hi) = (bx.d_lo, bx.d_hi);
-            for step in 0..N {
-                if cut_lo[step] > f.d_min || cut_hi[step] < f.d_max {
-                    d_ref[step] = (cut_lo[step] + cut_hi[step]) * T::lit(0.5);
-                }
-            }
+            let (bx, d_ref) = e.output_box(&f, &Sides::of(sides), false);
             let mut warm = self.warm.clone();
             if let Ok(sol) = e.solve(&f, &bx, &d_ref, &mut warm, &mut stats) {
                 if best.as_ref().is_none_or(|b| sol.cost < b.0.cost) {
@@ -135,8 +128,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
                     };
                 }
                 let sides = e.braking_sides(&f, &Sides::of(sides));
-                let bx = e.output_box(&f, &Sides::of(sides), false);
-                let d_ref = [f.lane_d; N];
+                let (bx, d_ref) = e.output_box(&f, &Sides::of(sides), false);
                 let out = e.solve(&f, &bx, &d_ref, &mut self.warm, &mut stats);
                 if out.is_err() {
                     self.warm.clear();

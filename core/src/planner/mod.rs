@@ -304,6 +304,13 @@ pub trait Planner<T: Real, const N: usize, const M: usize> {
 /// Deceleration an obstacle must show before it is predicted to go on braking, m/s^2.
 const BRAKING_SHOWN: f64 = 1.0;
 
+/// How far inside the corridor the obstacles leave the lateral reference is put where the
+/// corridor excludes the target lane's centre, m ([`Cuts::reference`]): room for a pass's
+/// drift (the bicycle plant's one-cycle tracking error stays under 4 cm, but a pass lasts
+/// seconds). In recorded traffic the corridor's middle instead brought one run of hard
+/// braking the situation did not require (US-101, a start 2 m behind a slower car).
+const CORRIDOR_INSET: f64 = 0.5;
+
 /// Lateral speed always allowed, m/s: what a plant's tracking error leaves at a standstill.
 const LATERAL_CREEP: f64 = 0.3;
 
@@ -1110,24 +1117,26 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         c
     }
 
-    /// The whole box. With `feedback` (ROCMPC) the lateral box is the nominal box about the
-    /// previous plan, cut and pushed; without it (enumerated MPC) it is the road between the
-    /// cuts; both relaxed to what the host can reach (rule 5).
+    /// The whole box, and the lateral reference that goes with it ([`Cuts::reference`]).
+    /// With `feedback` (ROCMPC) the lateral box is the nominal box about the previous plan,
+    /// cut and pushed; without it (enumerated MPC) it is the road between the cuts; both
+    /// relaxed to what the host can reach (rule 5).
     pub fn output_box(
         &self,
         f: &Frame<'_, T, N, M>,
         sides: &Sides<M>,
         feedback: bool,
-    ) -> OutputBox<T, N> {
+    ) -> (OutputBox<T, N>, [T; N]) {
         let (s_lo, s_hi) = self.longitudinal_box(f, sides);
         let cuts = self.lateral_cuts(f, sides, &s_lo, &s_hi);
         let (d_lo, d_hi) = cuts.lateral_box(f, feedback);
-        OutputBox {
+        let bx = OutputBox {
             s_lo,
             s_hi,
             d_lo,
             d_hi,
-        }
+        };
+        (bx, cuts.reference(f.lane_d))
     }
 
     /// Solve both axis QPs in the box `bx` with lateral reference `d_ref`. O(N^2) set-up plus
@@ -1472,6 +1481,31 @@ impl<T: Real, const N: usize> Cuts<T, N> {
                 _ => {}
             }
         }
+    }
+
+    /// The lateral reference over the horizon: the target lane's centre, except at the steps
+    /// where the corridor the obstacles leave excludes it; there the point nearest to it
+    /// [`CORRIDOR_INSET`] inside the corridor (the corridor's middle where it is narrower than
+    /// twice that). A driver passes with room to spare, not along the edge of the margin:
+    /// with the target lane's centre as the reference throughout, ROCMPC's plans pressed on
+    /// the margin's edge for the whole pass (s2-straight-car-50: at 3.59 m, the edge), so each
+    /// cycle's tracking error on the bicycle took the host across it and the next plan pushed
+    /// it back (a lateral jerk of 2.5 m/s^3 against MPC's 1.0). Enumerated MPC steered for the
+    /// middle of its box wherever any cut narrowed it; both planners now use this rule. O(N).
+    pub fn reference(&self, lane_d: T) -> [T; N] {
+        let inset = T::lit(CORRIDOR_INSET);
+        let mut d_ref = [lane_d; N];
+        for (k, r) in d_ref.iter_mut().enumerate() {
+            let (lo, hi) = (self.lo[k], self.hi[k]);
+            if lane_d < lo || lane_d > hi {
+                *r = if hi - lo < inset + inset {
+                    (lo + hi) * T::lit(0.5)
+                } else {
+                    lane_d.max(lo + inset).min(hi - inset)
+                };
+            }
+        }
+        d_ref
     }
 
     /// The lateral box: with `feedback` (ROCMPC) the nominal box about the previous plan,

@@ -90,9 +90,9 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
     pub fn problems(&self, scene: &Scene<'_, T>) -> Result<Problems<T, N, M>, InputError> {
         let f = self.engine.frame(scene)?;
         let sides = self.choose_sides(&f);
-        let output_box = self.engine.output_box(&f, &sides, true);
+        let (output_box, d_ref) = self.engine.output_box(&f, &sides, true);
         let sides = sides.side;
-        let (lon_step, lat_step) = self.engine.axis_steps(&f, &output_box, &[f.lane_d; N]);
+        let (lon_step, lat_step) = self.engine.axis_steps(&f, &output_box, &d_ref);
         Ok(Problems {
             lon: self.engine.lon.data(&lon_step),
             lat: self.engine.lat.data(&lat_step),
@@ -402,9 +402,8 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
         self.warm.advance(&self.engine, &f);
         let mut sides = self.choose_sides(&f);
         let mut stats = PlanStats::default();
-        let d_ref = [f.lane_d; N];
         self.forget_moved_sides(&f, &sides);
-        let mut bx = self.engine.output_box(&f, &sides, true);
+        let (mut bx, mut d_ref) = self.engine.output_box(&f, &sides, true);
         let mut outcome = self
             .engine
             .solve(&f, &bx, &d_ref, &mut self.warm, &mut stats);
@@ -415,10 +414,10 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
             // following.
             let whole = self.choose_sides_from(&f, [None; M], true);
             if whole != sides {
-                let bx_whole = self.engine.output_box(&f, &whole, true);
-                let retry = self
-                    .engine
-                    .solve(&f, &bx_whole, &d_ref, &mut self.warm, &mut stats);
+                let (bx_whole, ref_whole) = self.engine.output_box(&f, &whole, true);
+                let retry =
+                    self.engine
+                        .solve(&f, &bx_whole, &ref_whole, &mut self.warm, &mut stats);
                 if retry.is_ok() {
                     (sides, bx, outcome) = (whole, bx_whole, retry);
                 }
@@ -434,7 +433,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
                     }
                 }
                 sides = self.choose_sides_from(&f, fixed, false);
-                bx = self.engine.output_box(&f, &sides, true);
+                (bx, d_ref) = self.engine.output_box(&f, &sides, true);
                 outcome = self
                     .engine
                     .solve(&f, &bx, &d_ref, &mut self.warm, &mut stats);
