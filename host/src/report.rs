@@ -8,7 +8,7 @@ use crate::output;
 use crate::plant::PlantKind;
 use crate::plot;
 use crate::scenario::{self, Family, Scenario};
-use crate::sim::{self, Controller, Options, Run, Summary};
+use crate::sim::{self, Controller, Options, Run, Summary, PREEMPTED_OVER_P99};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -98,6 +98,13 @@ fn cpu() -> String {
                 .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
         })
         .unwrap_or_else(|| "unknown CPU".to_string())
+}
+
+/// `p50 / p99 / max` of a run's step times, the maximum marked * where it looks preempted.
+fn times(s: &Summary) -> String {
+    let t = &s.solve_us;
+    let mark = if s.max_looks_preempted { "*" } else { "" };
+    format!("{:.1} / {:.1} / {:.1}{mark}", t.p50, t.p99, t.max)
 }
 
 fn fmt_ratio(a: f64, b: f64) -> String {
@@ -256,11 +263,13 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
     writeln!(md)?;
 
     // Timing tables.
+    writeln!(md, "## Step times\n\nThe tables below time each planning call of a run once, wall clock: the maximum of a single call on a shared machine is often a preemption, not the planner's cost. A maximum marked * looks like one: over {PREEMPTED_OVER_P99} times the run's p99 while its solver iterations were no more than the run's p99. The worst case is measured by `cargo bench --bench latency` (fastest of 5 replays per step) and, free of timing noise, by `cargo bench --bench counts` (instructions).\n")?;
+    ratio_by_qps(&mut md, &entries)?;
     let timing = |md: &mut String, title: &str, fam: &[Family]| -> std::fmt::Result {
         writeln!(md, "## {title}\n")?;
         writeln!(
             md,
-            "| case | paper MPC [ms] | paper ROCMPC [ms] | paper ratio | MPC p50 / max [us] | ROCMPC p50 / max [us] | ratio of medians | QPs per step MPC / ROCMPC |"
+            "| case | paper MPC [ms] | paper ROCMPC [ms] | paper ratio | MPC p50 / p99 / max [us] | ROCMPC p50 / p99 / max [us] | ratio of medians | QPs per step MPC / ROCMPC |"
         )?;
         writeln!(md, "|---|---|---|---|---|---|---|---|")?;
         for e in entries.iter().filter(|e| fam.contains(&e.sc.family)) {
@@ -277,7 +286,7 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
             );
             writeln!(
                 md,
-                "| {} | {} | {} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {} | {:.1} / {:.1} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {:.1} / {:.1} |",
                 e.sc.name,
                 if pm.is_nan() {
                     "-".into()
@@ -294,10 +303,8 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
                 } else {
                     fmt_ratio(pm, pr)
                 },
-                m.summary.solve_us.p50,
-                m.summary.solve_us.max,
-                r.summary.solve_us.p50,
-                r.summary.solve_us.max,
+                times(&m.summary),
+                times(&r.summary),
                 fmt_ratio(m.summary.solve_us.p50, r.summary.solve_us.p50),
                 m.summary.qps_per_step,
                 r.summary.qps_per_step,
@@ -595,6 +602,44 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
     }
     crate::output::write(&out.join("report.md"), md)?;
     Ok(())
+}
+
+/// Why the measured MPC / ROCMPC step-time ratio is what it is: over the linear-plant runs,
+/// the median ratio of median step times, and for each planner the share of planning steps
+/// that solved more than one pair of axis QPs (for MPC: more than one path to enumerate).
+fn ratio_by_qps(md: &mut String, entries: &[Entry]) -> std::fmt::Result {
+    let mut ratios = Vec::new();
+    let (mut steps, mut multi) = ([0usize; 2], [0usize; 2]);
+    for e in entries {
+        let (Some(m), Some(r)) = (
+            e.get(Controller::Mpc, PlantKind::Linear),
+            e.get(Controller::Rocmpc, PlantKind::Linear),
+        ) else {
+            continue;
+        };
+        if r.summary.solve_us.p50 > 0.0 {
+            ratios.push(m.summary.solve_us.p50 / r.summary.solve_us.p50);
+        }
+        for (i, run) in [m, r].into_iter().enumerate() {
+            steps[i] += run.steps.len();
+            multi[i] += run.steps.iter().filter(|s| s.qps > 2).count();
+        }
+    }
+    ratios.sort_by(f64::total_cmp);
+    let n = ratios.len();
+    if n == 0 {
+        return Ok(());
+    }
+    let share = |i: usize| 100.0 * multi[i] as f64 / steps[i].max(1) as f64;
+    writeln!(
+        md,
+        "Over the {n} linear-plant runs, the median MPC / ROCMPC ratio of median step times is {:.2} (from {:.2} to {:.2}). Enumerated MPC solved more than one pair of axis QPs (more than one path) in {:.1} % of its planning steps, ROCMPC (its retries) in {:.1} %: in most steps of these scenarios no obstacle is in range of a side choice, so enumerated MPC has a single path, both planners solve one pair of QPs and share the rest of the step's work (prediction, the box, the side choice), and the ratio stays near 1. The paper's 1.3-1.5 (MATLAB, milliseconds) is not reproduced.\n",
+        0.5 * (ratios[(n - 1) / 2] + ratios[n / 2]),
+        ratios[0],
+        ratios[n - 1],
+        share(0),
+        share(1),
+    )
 }
 
 /// What the lateral sickness dose is, and what it is not.

@@ -107,6 +107,24 @@ pub struct Step {
     pub qps: u16,
 }
 
+/// How many times the p99 a step must take before [`Summary::max_looks_preempted`] may call
+/// it a preemption.
+pub const PREEMPTED_OVER_P99: f64 = 3.0;
+
+/// [`Summary::max_looks_preempted`] of these steps. O(n log n).
+fn looks_preempted(steps: &[Step]) -> bool {
+    let Some(slowest) = steps
+        .iter()
+        .max_by(|a, b| a.solve_us.total_cmp(&b.solve_us))
+    else {
+        return false;
+    };
+    let times: Vec<f64> = steps.iter().map(|s| s.solve_us).collect();
+    let iterations: Vec<f64> = steps.iter().map(|s| f64::from(s.iterations)).collect();
+    slowest.solve_us > PREEMPTED_OVER_P99 * Percentiles::of(&times).p99
+        && f64::from(slowest.iterations) <= Percentiles::of(&iterations).p99
+}
+
 /// Percentiles of the step times.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct Percentiles {
@@ -180,6 +198,11 @@ pub struct Summary {
     pub fallback_steps: usize,
     /// Planning time per step, us.
     pub solve_us: Percentiles,
+    /// The slowest step looks preempted rather than costly: it took over
+    /// [`PREEMPTED_OVER_P99`] times the p99 while its solver iterations were no more than the
+    /// p99 of the run's (a single wall-clock call on a shared machine; `cargo bench --bench
+    /// latency` replays each step and keeps the fastest of five).
+    pub max_looks_preempted: bool,
     /// Largest active-set changes in one step.
     pub max_iterations: u16,
     /// Mean axis QPs per step.
@@ -701,6 +724,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         brake_steps: brake,
         fallback_steps: fallbacks,
         solve_us: Percentiles::of(&times),
+        max_looks_preempted: looks_preempted(&steps),
         max_iterations: max_it,
         qps_per_step: qp_count as f64 / sc.steps.max(1) as f64,
         final_lane_error_m: (end.ego.d.p - road.lane_centre(sc.host.lane)).abs(),
