@@ -289,7 +289,8 @@ pub fn paths(file: &Path, title: &str, sc: &Scenario, runs: &[(&str, &Run)]) -> 
     Ok(())
 }
 
-/// Time series of several runs.
+/// Time series of several runs, the legend beside the chart (never on the data), each later
+/// line thinner so that one another coincides with still shows beneath it.
 pub fn series(
     file: &Path,
     title: &str,
@@ -298,13 +299,14 @@ pub fn series(
 ) -> PlotResult {
     // Named when it cannot be written (plotters' error would not say which file).
     crate::output::create(file)?;
-    let root = SVGBackend::new(file, (1000, 380)).into_drawing_area();
+    let root = SVGBackend::new(file, (1200, 380)).into_drawing_area();
     root.fill(&WHITE)?;
+    let (plot_area, legend_area) = root.split_horizontally(900);
     let (x0, x1) = range(lines.iter().flat_map(|(_, l)| l.iter().map(|p| p.0)));
     let (y0, y1) = range(lines.iter().flat_map(|(_, l)| l.iter().map(|p| p.1)));
     let pad = 0.05 * (y1 - y0);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
+    let mut chart = ChartBuilder::on(&plot_area)
+        .caption(title, ("sans-serif", 17))
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(55)
@@ -314,18 +316,15 @@ pub fn series(
         .x_desc("t [s]")
         .y_desc(y_desc)
         .draw()?;
+    let font = ("sans-serif", 14).into_font();
     for (i, (name, l)) in lines.iter().enumerate() {
         let c = COLOURS[i % COLOURS.len()];
-        chart
-            .draw_series(LineSeries::new(l.iter().copied(), c.stroke_width(2)))?
-            .label(name.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        let w = 2 + 2 * (lines.len() - 1 - i) as u32;
+        chart.draw_series(LineSeries::new(l.iter().copied(), c.stroke_width(w)))?;
+        let y = 40 + 22 * i as i32;
+        legend_area.draw(&PathElement::new(vec![(10, y), (40, y)], c.stroke_width(w)))?;
+        legend_area.draw(&Text::new(name.as_str(), (48, y - 7), font.clone()))?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
     root.present()?;
     Ok(())
 }

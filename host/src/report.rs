@@ -546,19 +546,19 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         let lines = per_controller(PlantKind::Linear, |s| s.vd);
         plot::series(
             &figs.join("fig12-lateral-velocity.svg"),
-            "Fig. 12: lateral velocity, scenario 1",
+            "Fig. 12: lateral velocity, s1-stationary-car, linear plant",
             "v_d [m/s]",
             &lines,
         )?;
-        writeln!(md, "![Fig. 12](figures/fig12-lateral-velocity.svg)\n")?;
+        writeln!(md, "![Fig. 12](figures/fig12-lateral-velocity.svg)\n\n*Fig. 12. Scenario `s1-stationary-car`, linear plant: the host's lateral speed in the road frame under ROCMPC and under enumerated MPC (where the two coincide, the thinner line lies on the thicker one).*\n")?;
         let lines = per_controller(PlantKind::Bicycle, |s| s.a_w);
         plot::series(
             &figs.join("comfort-scenario1-bicycle.svg"),
-            "a_w (ISO 2631-1), scenario 1, bicycle plant",
+            "a_w (ISO 2631-1 filters, 1 s running r.m.s.), s1-stationary-car, bicycle plant",
             "a_w [m/s^2]",
             &lines,
         )?;
-        writeln!(md, "![comfort](figures/comfort-scenario1-bicycle.svg)\n")?;
+        writeln!(md, "![comfort](figures/comfort-scenario1-bicycle.svg)\n\n*Scenario `s1-stationary-car`, bicycle plant with the quarter car over the road profile: the standard's a_w (W_d, W_d, W_k filters, 1 s running r.m.s., seated-comfort factors) under ROCMPC and under enumerated MPC.*\n")?;
     }
     for (name, file) in [
         ("s2-straight-car-50", "fig13-scenario2-paths.svg"),
