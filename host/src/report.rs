@@ -409,6 +409,7 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         PlantKind::Bicycle,
         &["curved-s2-van", "curved-s3-van", "curved-s4-van"],
     )?;
+    writeln!(md, "In paper mode the accelerations are not filtered, so on the curve the constant sideways acceleration the curve itself asks for (v^2 times the curvature) counts in full, sample after sample: that, not the manoeuvres, is what scores the curved runs near 2 in paper mode. The standard's W_d removes it (a constant lies below its 0.4 Hz band limit), and the lateral measures are taken in the road frame, without it.\n")?;
 
     // Decisions.
     writeln!(
@@ -642,6 +643,9 @@ fn ratio_by_qps(md: &mut String, entries: &[Entry]) -> std::fmt::Result {
     )
 }
 
+/// Why the standard's score cannot tell the planners apart.
+const SCORE_NOTE: &str = "The standard's score cannot tell planners apart on these runs: W_d weights the lateral axis from its 0.4 Hz band limit up, and a lane change lasting seconds (0.2-0.3 Hz) lies mostly below it, so what the score sees is the road's roughness through W_k on the bicycle plant (a_w between 0.315 and 0.63: a score of 8) and next to nothing on the linear plant, which has no vertical motion (a_w under 0.315: 10). That is why most runs score 10.00 on the linear plant and 8.00 on the bicycle in standard mode (the shares in the tables above).";
+
 /// What the lateral sickness dose is, and what it is not.
 const DOSE_NOTE: &str = "The sickness dose is ISO 2631-1's motion sickness dose value (square root of the time integral of the squared W_f-weighted acceleration) of the lateral acceleration felt: W_f weights 0.1-0.5 Hz, where a lane change lies, but the standard defines it for vertical motion only and relates it to sickness only there, so here it is an index to compare planners on the same run, not a prediction of how many passengers would be sick.";
 
@@ -703,6 +707,7 @@ fn separation(md: &mut String, entries: &[Entry], names: &[&str]) -> std::fmt::R
         .iter()
         .all(|r| (r.2 - 1.0).abs() < 0.005 && (r.3 - 1.0).abs() < 0.005);
     if alike {
+        writeln!(md, "\n{SCORE_NOTE}")?;
         writeln!(md, "\nNo measure separates them here: every ratio is within half a percent of 1. With one obstacle in each of these scenarios, both planners pass on the same side towards the same lateral reference (the target lane, or the corridor the obstacle leaves where that excludes it) and solve the same QPs; ROCMPC's box about its previous plan does not bind, so the plans coincide. The paper's differences (Table 6: 6.81 against 7.15 and 7.52 against 8.13) are not reproduced. Where the planners can differ is the decision: see Table 11's map below. {DOSE_NOTE}\n")?;
         return Ok(());
     }
@@ -715,7 +720,7 @@ fn separation(md: &mut String, entries: &[Entry], names: &[&str]) -> std::fmt::R
         } else {
             String::new()
         };
-        writeln!(md, "\nThe measure that separates them most is the {name} ({ratio:.3}).{uniform} The standard's score cannot: W_d weights the lateral axis from its 0.4 Hz band limit up, a lane change lasting seconds lies mostly below it, and in standard mode the road's roughness (bicycle plant) or nothing at all (linear plant) is what the score sees. The lateral measures are the road frame's lateral acceleration per planning step and its change per step: a curve's own sideways acceleration is not in them. {DOSE_NOTE}\n")?;
+        writeln!(md, "\nThe measure that separates them most is the {name} ({ratio:.3}).{uniform} {SCORE_NOTE} The lateral measures are the road frame's lateral acceleration per planning step and its change per step: a curve's own sideways acceleration is not in them. {DOSE_NOTE}\n")?;
     }
     Ok(())
 }
