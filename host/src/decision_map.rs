@@ -327,7 +327,12 @@ pub fn write(
     figure(&figs.join("table11-decision-map.svg"), cells)?;
     writeln!(
         md,
-        "![Table 11 as a decision map](figures/table11-decision-map.svg)\n"
+        "![Table 11 as a decision map](figures/table11-decision-map.svg)\n\n*Table 11 as a \
+         decision map: one cell per run, the initial gap across and the obstacle's speed up, \
+         for enumerated MPC (left) and ROCMPC (right) on the linear plant (top) and the \
+         bicycle plant (bottom); green where the host steered past without contact, blue \
+         where it braked and stayed behind without contact, red where it collided. Each \
+         planner's boundary is where green begins.*\n"
     )?;
     Ok(())
 }
