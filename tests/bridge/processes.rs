@@ -303,6 +303,14 @@ fn answer_ms(obs: &Observer, sequence: u64, answer: Answer) -> String {
         })
 }
 
+/// Milliseconds between consecutive frames, by their publication stamps.
+fn gaps_ms(frames: &[&PlanFrame]) -> Vec<f64> {
+    frames
+        .windows(2)
+        .map(|pair| (pair[1].published_ns - pair[0].published_ns) as f64 * 1e-6)
+        .collect()
+}
+
 fn percentile(v: &mut [f64], p: f64) -> f64 {
     v.sort_by(f64::total_cmp);
     v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
@@ -502,10 +510,7 @@ fn perception_killed_is_noticed_within_two_periods_and_a_new_one_is_picked_up() 
     // first stop asks for it); the removal must not hold a stop back: none is later than
     // two deadlines after the one before.
     let deadline_ms = NodeSettings::for_period(PERIOD_NS).deadline_ns() as f64 * 1e-6;
-    let mut gaps: Vec<f64> = stops
-        .windows(2)
-        .map(|pair| (pair[1].published_ns - pair[0].published_ns) as f64 * 1e-6)
-        .collect();
+    let mut gaps = gaps_ms(&stops);
     let max_gap = percentile(&mut gaps, 1.0);
     eprintln!(
         "perception killed: {} stops, the longest gap between them {max_gap:.1} ms (deadline {deadline_ms:.1} ms)",
@@ -600,10 +605,7 @@ fn a_hung_perception_gets_safe_stops_for_as_long_as_it_is_silent() {
     // as long as two deadlines (a stop skipped).
     let deadline_ms = NodeSettings::for_period(PERIOD_NS).deadline_ns() as f64 * 1e-6;
     assert!(stops.len() >= 10, "{} safe stops in 600 ms", stops.len());
-    let mut gaps: Vec<f64> = stops
-        .windows(2)
-        .map(|pair| (pair[1].published_ns - pair[0].published_ns) as f64 * 1e-6)
-        .collect();
+    let mut gaps = gaps_ms(&stops);
     for pair in stops.windows(2) {
         assert!(
             pair[1].a_s <= pair[0].a_s.max(-8.0) + 1e-9,

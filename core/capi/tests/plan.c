@@ -12,6 +12,15 @@
 
 static RocmpcPlanner planner; /* caller-provided storage, no heap */
 
+/* The planner's own model: the double integrator of eq. 1 under the plan's first control for
+   one step of ts seconds. */
+static void step(RocmpcState *x, const RocmpcPlan *plan, float ts) {
+  x->s += ts * x->vs + 0.5f * ts * ts * plan->a_s;
+  x->vs += ts * plan->a_s;
+  x->d += ts * x->vd + 0.5f * ts * ts * plan->a_d;
+  x->vd += ts * plan->a_d;
+}
+
 int main(void) {
   if (sizeof(RocmpcPlanner) != rocmpc_planner_bytes()) {
     printf("FAIL: sizeof(RocmpcPlanner) %zu, library says %zu\n", sizeof(RocmpcPlanner), rocmpc_planner_bytes());
@@ -72,10 +81,7 @@ int main(void) {
       }
     }
     RocmpcState *x = &scene.ego;
-    x->s += ts * x->vs + 0.5f * ts * ts * plan.a_s;
-    x->vs += ts * plan.a_s;
-    x->d += ts * x->vd + 0.5f * ts * ts * plan.a_d;
-    x->vd += ts * plan.a_d;
+    step(x, &plan, ts);
     if (x->d > max_d) max_d = x->d;
     float ds = fabsf(x->s - 150.0f) - 0.5f * (4.30f + 4.57f);
     float dd = fabsf(x->d - 1.5f) - 0.5f * (1.67f + 1.84f);
@@ -185,10 +191,7 @@ int main(void) {
       return 1;
     }
     RocmpcState *x = &scene.ego;
-    x->s += ts * x->vs + 0.5f * ts * ts * plan.a_s;
-    x->vs += ts * plan.a_s;
-    x->d += ts * x->vd + 0.5f * ts * ts * plan.a_d;
-    x->vd += ts * plan.a_d;
+    step(x, &plan, ts);
     float ds = fabsf(x->s - 150.0f) - 0.5f * (6.0f + 4.57f);
     float dd = fabsf(x->d - 1.5f) - 0.5f * (1.67f + 1.84f);
     float gap = ds > dd ? ds : dd;
