@@ -24,6 +24,18 @@ fn simulate(sc: &Scenario, controller: Controller, plant: PlantKind) -> sim::Run
     .expect("runs")
 }
 
+/// The lateral comfort limit (1.98 m/s^2) as each plant must keep it: the planner's own model
+/// obeys it exactly; the bicycle tracks it, with its tyres and tracking feedback, within a
+/// tenth of it (the ceiling was 3.0, half as much again as the design limit, so it could not
+/// catch a plan that asked for too much).
+fn lateral_ceiling(plant: PlantKind) -> f64 {
+    if plant == PlantKind::Linear {
+        1.98 + 1e-6
+    } else {
+        1.98 * 1.1
+    }
+}
+
 fn check(name: &str, lane_return: bool) {
     let sc = scenario::resolve(name).expect("shipped");
     for plant in [PlantKind::Linear, PlantKind::Bicycle] {
@@ -50,15 +62,7 @@ fn check(name: &str, lane_return: bool) {
                     s.final_lane_error_m
                 );
             }
-            // The planner's own model obeys the lateral limit exactly; the bicycle tracks it,
-            // with its tyres and tracking feedback, within a tenth of it (the ceiling was
-            // 3.0, half as much again as the design limit, so it could not catch a plan that
-            // asked for too much).
-            let limit = if plant == PlantKind::Linear {
-                1.98 + 1e-6
-            } else {
-                1.98 * 1.1
-            };
+            let limit = lateral_ceiling(plant);
             assert!(
                 s.max_abs_lateral_accel <= limit,
                 "{tag}: lateral accel {}",
@@ -286,11 +290,7 @@ fn every_shipped_scenario_on_both_plants_meets_its_expectations() {
             // included, is bounded by what the tyres can do. A curve tighter than comfort at
             // the host's speed (curve-too-fast) takes more than the comfort limit until the
             // host has slowed: physics wins there, by design.
-            let comfort = if plant == PlantKind::Linear {
-                1.98 + 1e-6
-            } else {
-                1.98 * 1.1
-            };
+            let comfort = lateral_ceiling(plant);
             if s.manoeuvre.a_peak > comfort {
                 problems.push(format!("manoeuvre lateral accel {:.3}", s.manoeuvre.a_peak));
             }
