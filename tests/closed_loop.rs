@@ -219,6 +219,54 @@ fn no_steer_brake_steer_flip_flop_after_a_cut_in() {
     }
 }
 
+/// Decision changes from steering to braking and back within a second (four 0.25 s cycles):
+/// a pass begun, given up and begun again.
+fn reversals(d: &[Decision]) -> Vec<usize> {
+    (1..d.len())
+        .filter(|&k| d[k - 1] == Decision::Steer && d[k] == Decision::Brake)
+        .filter(|&k| d[k..].iter().take(4).any(|x| *x == Decision::Steer))
+        .collect()
+}
+
+/// A careful driver commits: a pass given up because the lane it leads into is blocked is not
+/// begun again the next cycle. Before the planner remembered why it gave a pass up, ROCMPC
+/// steered, steered and braked every 0.75 s for 6 s behind the staggered parked vans (the box
+/// that follows the first van does not reach the second, so the pass looked open again),
+/// drifted into lane 1 at walking pace and stopped there behind the second van; in multi-s2 it
+/// began and gave up the pass of the 50 km/h car into the lane of the 60 km/h van on
+/// alternate cycles for 1.5 s. Not covered: multi-s2's return to lane 0 (step 149, 37.25 s,
+/// linear plant), where one cycle's QP fails and the braking second chance follows the van
+/// while the host moves right: a different cause, left for later.
+#[test]
+fn a_pass_given_up_for_a_blocked_lane_stays_given_up() {
+    for (name, steps) in [("staggered-parked-vans", 120), ("multi-s2", 140)] {
+        let sc = scenario::resolve(name).expect("shipped");
+        for plant in [PlantKind::Linear, PlantKind::Bicycle] {
+            let r = simulate(&sc, Controller::Rocmpc, plant);
+            let d: Vec<Decision> = r.steps.iter().take(steps).map(|s| s.decision).collect();
+            let flips = reversals(&d);
+            assert!(flips.is_empty(), "{name} {plant:?}: reversals at {flips:?}");
+            assert!(!r.summary.collision, "{name} {plant:?}: collision");
+        }
+    }
+    // The scenario's own words: 25 m is too short to swerve round both at 80 km/h, so the
+    // host stops behind the first van, in its lane.
+    let sc = scenario::resolve("staggered-parked-vans").expect("shipped");
+    for plant in [PlantKind::Linear, PlantKind::Bicycle] {
+        let s = simulate(&sc, Controller::Rocmpc, plant).summary;
+        assert!(
+            s.final_lane_error_m < 0.3,
+            "{plant:?}: ends {} m off its lane's centre",
+            s.final_lane_error_m
+        );
+        assert_eq!(
+            s.steer_steps, 0,
+            "{plant:?}: steered {} steps",
+            s.steer_steps
+        );
+    }
+}
+
 #[test]
 fn closing_fast_on_a_slower_car_leaves_a_gap_to_pass_from() {
     // The decision map's one avoidable collision: host at 80 km/h, a car at 40 km/h from

@@ -418,12 +418,20 @@ impl<T: Real, const N: usize, const M: usize> Memory<T, N, M> {
 pub(crate) struct Sides<const M: usize> {
     pub side: [Side; M],
     pub from: [usize; M],
+    /// For an obstacle followed because its pass was given up: the id of the vehicle beside
+    /// the host's path that the pass left no side (ROCMPC remembers it, so that the pass is
+    /// not begun again next cycle only to be given up once more).
+    pub blocked_by: [Option<(u32, Side)>; M],
 }
 
 impl<const M: usize> Sides<M> {
     /// Every pass from the first step.
     pub fn of(side: [Side; M]) -> Self {
-        Sides { side, from: [0; M] }
+        Sides {
+            side,
+            from: [0; M],
+            blocked_by: [None; M],
+        }
     }
 }
 
@@ -1574,7 +1582,7 @@ pub(crate) fn in_path<T: Real, const N: usize, const M: usize>(
 /// a lead brakes or a car cuts in close at about its speed; closing fast on a slower car, it
 /// carried the host to within centimetres of its bumper (the decision map's 40 km/h car from
 /// 14 m, on the bicycle: a pass then begun from 0.9 m touched it). O(1).
-fn firm_braking<T: Real>(set: &Settings<T>, ego: &EgoState<T>, rel: &Obstacle<T>) -> T {
+pub(crate) fn firm_braking<T: Real>(set: &Settings<T>, ego: &EgoState<T>, rel: &Obstacle<T>) -> T {
     let half = T::lit(0.5);
     let closing = (ego.s.v - rel.s.v).max(T::zero());
     let gap = rel.s.p - half * (rel.size.length + set.host.length);

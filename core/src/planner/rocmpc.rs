@@ -1,15 +1,41 @@
 //! ROCMPC (eq. 5, 8): one side per obstacle, chosen by rule, so one convex QP per axis.
 
 use super::{
-    in_path, Cuts, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side, Sides,
-    WarmStart,
+    firm_braking, in_path, Cuts, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError,
+    Side, Sides, WarmStart,
 };
 use crate::input::InputError;
 use crate::model::Scene;
 use crate::model::{Control, Obstacle};
 use crate::output_box::{reachable_steps, traversable};
 use crate::qp::{AxisQp, AxisStep, QpData};
-use crate::real::Real;
+use crate::real::{seconds_between, Real};
+
+/// How much faster than the vehicles in the host's path, m/s, a vehicle in the next lane must
+/// be for the host to pass them and follow it there, when passing it is impossible: a lane
+/// change that buys no speed is not worth making (two parked vans staggered over both lanes:
+/// swerving round the first only to stop behind the second).
+pub const FASTER_LANE: f64 = 1.0;
+
+/// How long, s, a pass given up because the lane it leads into is blocked stays given up while
+/// the two vehicles move apart or together (relative speed along the road above
+/// [`STEADY_GAP`]): then the gap between them has changed, and the pass is tried again.
+pub const BLOCKED_HOLD: f64 = 2.0;
+
+/// Relative speed along the road, m/s, below which the gap between a vehicle in the host's
+/// path and the one that blocks its pass is taken as steady: the pass stays given up for as
+/// long as both are ahead of the host, the first in its path.
+pub const STEADY_GAP: f64 = 0.5;
+
+/// A pass given up: `passed` (in the host's path) on `side` leaves `by` (beside the path)
+/// no side. Ids, the side, and the time it was given up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Blocked {
+    passed: u32,
+    side: Side,
+    by: u32,
+    since_ns: u64,
+}
 
 /// One cycle's QPs, as [`Rocmpc::problems`] returns them.
 #[derive(Clone, Copy, Debug)]
@@ -53,7 +79,12 @@ pub struct Problems<T, const N: usize, const M: usize> {
 ///    tried. If neither fits, the obstacle is followed (`Behind`) when it is ahead, or left to
 ///    answer for the gap (`Followed`) when it is behind, and the choice of every pass
 ///    restarts, since the new longitudinal box changes which tubes it meets: at most `M + 1`
-///    passes.
+///    passes. A vehicle ahead beside the host's path that the passes of vehicles in the path
+///    leave no side is followed instead of them only if it is [`FASTER_LANE`] faster and can
+///    be followed comfortably; otherwise those passes are given up, and the side they were on
+///    stays barred while the gap between the two vehicles holds ([`BLOCKED_HOLD`],
+///    [`STEADY_GAP`]): a careful driver who has given up a pass does not begin it again the
+///    next cycle.
 ///
 /// If the single QP fails, the passes of obstacles ahead are chosen again with their margins
 /// whole and a tenth of a lane to spare (rule 5 may have put a bound on the very edge of the
@@ -66,6 +97,7 @@ pub struct Problems<T, const N: usize, const M: usize> {
 pub struct Rocmpc<T: Real, const N: usize, const M: usize> {
     engine: Engine<T, N, M>,
     warm: WarmStart<T, N>,
+    blocked: heapless::Vec<Blocked, M>,
 }
 
 impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
@@ -77,6 +109,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         Ok(Rocmpc {
             engine: Engine::new(settings)?,
             warm: WarmStart::default(),
+            blocked: heapless::Vec::new(),
         })
     }
 
@@ -89,7 +122,8 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
     /// The same [`InputError`]s as `plan`.
     pub fn problems(&self, scene: &Scene<'_, T>) -> Result<Problems<T, N, M>, InputError> {
         let f = self.engine.frame(scene)?;
-        let sides = self.choose_sides(&f);
+        let barred = self.barred(&f, scene.time_ns);
+        let sides = self.choose_sides_from(&f, [None; M], &barred, false);
         let (output_box, d_ref) = self.engine.output_box(&f, &sides, true);
         let sides = sides.side;
         let (lon_step, lat_step) = self.engine.axis_steps(&f, &output_box, &d_ref);
@@ -108,13 +142,81 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         (&self.engine.lon, &self.engine.lat)
     }
 
-    fn choose_sides(&self, f: &Frame<'_, T, N, M>) -> Sides<M> {
-        self.choose_sides_from(f, [None; M], false)
+    /// The side each obstacle may not be passed on this cycle, because a pass on it was given
+    /// up ([`Blocked`]) and stays given up: while both vehicles are present and ahead of the
+    /// host, the passed one still overlapping the host's footprint across the road, and the
+    /// gap between them steady or the hold ([`BLOCKED_HOLD`]) not yet over. The other side
+    /// may still be taken. Without it the pass is begun again at once: a box that follows the
+    /// first vehicle (rule 1: about the previous plan) does not reach the second, so the pass
+    /// looks open; one cycle into it the box reaches the second, and the pass is given up
+    /// again (the staggered parked vans: steer, steer, brake, every 0.75 s for 6 s, drifting
+    /// sideways at walking pace). O(M^2).
+    fn barred(&self, f: &Frame<'_, T, N, M>, time_ns: u64) -> [Option<Side>; M] {
+        let mut barred = [None; M];
+        let host = &self.engine.settings.host;
+        let find = |id: u32| f.obstacles.iter().position(|o| o.id == id);
+        for b in &self.blocked {
+            let (Some(i), Some(j)) = (find(b.passed), find(b.by)) else {
+                continue;
+            };
+            let (Some(passed), Some(by)) = (f.obstacles.get(i), f.obstacles.get(j)) else {
+                continue;
+            };
+            let ahead = passed.s.p > f.s0 && by.s.p > f.s0;
+            let in_path =
+                (passed.d.p - f.ego.d.p).abs() < T::lit(0.5) * (passed.size.width + host.width);
+            let steady = (by.s.v - passed.s.v).abs() <= T::lit(STEADY_GAP);
+            let recent = seconds_between::<T>(time_ns, b.since_ns)
+                .is_some_and(|age| age < T::lit(BLOCKED_HOLD));
+            if ahead && in_path && (steady || recent) {
+                if let Some(slot) = barred.get_mut(i) {
+                    *slot = Some(b.side);
+                }
+            }
+        }
+        barred
+    }
+
+    /// True when the host, rather than give up the passes of the vehicles in its path
+    /// (the slowest at `slowest`, m/s), should follow `by`, the vehicle beside its path that
+    /// those passes leave no side: it is at least [`FASTER_LANE`] faster, and following it
+    /// asks for no more than the comfortable deceleration. O(1).
+    fn follow_instead(&self, f: &Frame<'_, T, N, M>, by: &Obstacle<T>, slowest: T) -> bool {
+        let set = &self.engine.settings;
+        let mut rel = *by;
+        rel.s.p -= f.s0;
+        by.s.v >= slowest + T::lit(FASTER_LANE)
+            && firm_braking(set, &f.ego, &rel) <= set.comfortable_braking
+    }
+
+    /// Remember the passes given up this cycle, and keep those still held. O(M^2).
+    fn remember_blocked(&mut self, f: &Frame<'_, T, N, M>, sides: &Sides<M>, time_ns: u64) {
+        let held = self.barred(f, time_ns);
+        let mut kept: heapless::Vec<Blocked, M> = heapless::Vec::new();
+        for b in &self.blocked {
+            let i = f.obstacles.iter().position(|o| o.id == b.passed);
+            if i.is_some_and(|i| held.get(i).is_some_and(|h| h.is_some())) {
+                // Capacity: at most one entry per obstacle of the scene, at most M.
+                let _ = kept.push(*b);
+            }
+        }
+        for (o, blocked) in f.obstacles.iter().zip(sides.blocked_by) {
+            let Some((by, side)) = blocked else { continue };
+            if kept.iter().all(|b| b.passed != o.id) {
+                let _ = kept.push(Blocked {
+                    passed: o.id,
+                    side,
+                    by,
+                    since_ns: time_ns,
+                });
+            }
+        }
+        self.blocked = kept;
     }
 
     /// The side choice with some sides fixed beforehand (the braking second chance fixes
     /// the obstacles in the host's path to `Behind` and lets the others be chosen anew on
-    /// the box that leaves).
+    /// the box that leaves), and some sides barred ([`Rocmpc::barred`]).
     ///
     /// With `whole_margins`, a pass of an obstacle ahead is planned only with its margins
     /// whole and a tenth of a lane to spare (the rule of a pass that begins by following),
@@ -124,10 +226,12 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         &self,
         f: &Frame<'_, T, N, M>,
         fixed: [Option<Side>; M],
+        barred: &[Option<Side>; M],
         whole_margins: bool,
     ) -> Sides<M> {
         let mut sides = [Side::Clear; M];
         let mut from = [0usize; M];
+        let mut blocked_by = [None; M];
         // `.min(M)`, `get` and the clamps below restate what validation guarantees (at most M
         // obstacles, indices below M) so that the compiler needs no bounds check: no panic
         // path (tests/firmware's panic-check links with panic-never).
@@ -151,13 +255,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         for (j, slot) in order.iter_mut().enumerate() {
             *slot = j;
         }
-        let (b_lo, b_hi) = self.engine.longitudinal_box(
-            f,
-            &Sides {
-                side: sides,
-                from: [0; M],
-            },
-        );
+        let (b_lo, b_hi) = self.engine.longitudinal_box(f, &Sides::of(sides));
         let key = |j: usize| {
             let meets = f
                 .tubes
@@ -191,9 +289,14 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     *k0 = 0;
                 }
             }
-            let (s_lo, s_hi) = self
-                .engine
-                .longitudinal_box(f, &Sides { side: sides, from });
+            let (s_lo, s_hi) = self.engine.longitudinal_box(
+                f,
+                &Sides {
+                    side: sides,
+                    from,
+                    blocked_by,
+                },
+            );
             let mut cuts = Cuts::road(f);
             for &j in order.iter().take(n_obs) {
                 let j = j.min(last);
@@ -237,6 +340,9 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 let ahead = obstacle.s.p > f.s0;
                 let mut chosen = None;
                 for side in [first_choice, other] {
+                    if barred.get(j) == Some(&Some(side)) {
+                        continue;
+                    }
                     if let Some((k0, trial)) =
                         self.pass(f, &cuts, tube, &meets, side, ahead, whole_margins)
                     {
@@ -251,25 +357,43 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                         from[j] = k0;
                     }
                     // Neither side fits. A vehicle ahead beside the host's path (the next
-                    // lane) is not braked for: the passes already chosen of vehicles in the
-                    // path, which leave it no side, become following, and it is chosen anew
-                    // (in US-101 stop-and-go, a pass of the lead into the next lane left a
-                    // car two lanes over no side, and the host braked at 4 m/s^2 behind
-                    // it). Otherwise follow it if it is ahead; if it is behind, the host
-                    // will be in its lane, and it answers for the gap.
+                    // lane) is not braked for unless it is worth following: the passes
+                    // already chosen of vehicles in the path, which leave it no side, become
+                    // following, and it is chosen anew (in US-101 stop-and-go, a pass of the
+                    // lead into the next lane left a car two lanes over no side, and the
+                    // host braked at 4 m/s^2 behind it); the planner remembers why
+                    // ([`Rocmpc::held`]). If it is faster than those vehicles and can be
+                    // followed comfortably, the host passes them and follows it: the lane
+                    // change a driver makes to leave a slow lane (multi-s2: the pass of a
+                    // 50 km/h car into a lane with a 60 km/h van was begun and given up on
+                    // alternate cycles). Otherwise follow it if it is ahead; if it is
+                    // behind, the host will be in its lane, and it answers for the gap.
                     None => {
                         if ahead && !in_path(f, tube, &meets) {
-                            let mut changed = false;
-                            let each = sides.iter_mut().zip(from.iter_mut()).enumerate();
-                            for (i, (side, k0)) in each.take(n_obs) {
+                            let mut in_path_passes = [false; M];
+                            let mut slowest = None;
+                            for (i, side) in sides.iter().enumerate().take(n_obs) {
                                 let passed = matches!(side, Side::Left | Side::Right);
                                 if passed && i != j && self.passed_in_path(f, i, &s_lo, &s_hi) {
-                                    *side = Side::Behind;
-                                    *k0 = 0;
-                                    changed = true;
+                                    in_path_passes[i] = true;
+                                    let v = f.obstacles.get(i).map_or(T::zero(), |o| o.s.v);
+                                    slowest = Some(slowest.map_or(v, |s: T| s.min(v)));
                                 }
                             }
-                            if changed {
+                            if let Some(slowest) = slowest {
+                                if self.follow_instead(f, obstacle, slowest) {
+                                    sides[j] = Side::Behind;
+                                    from[j] = 0;
+                                    continue 'pass;
+                                }
+                                let each = sides.iter_mut().zip(from.iter_mut());
+                                for (i, (side, k0)) in each.enumerate().take(n_obs) {
+                                    if in_path_passes[i] {
+                                        blocked_by[i] = Some((obstacle.id, *side));
+                                        *side = Side::Behind;
+                                        *k0 = 0;
+                                    }
+                                }
                                 continue 'pass;
                             }
                         }
@@ -281,7 +405,11 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
             }
             break;
         }
-        Sides { side: sides, from }
+        Sides {
+            side: sides,
+            from,
+            blocked_by,
+        }
     }
 
     /// A working set rests on the bounds of the sides it was solved for: where an obstacle
@@ -400,7 +528,8 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
         let (held_scene, f) = self.engine.accept(scene, &mut buf)?;
         let scene = &held_scene;
         self.warm.advance(&self.engine, &f);
-        let mut sides = self.choose_sides(&f);
+        let barred = self.barred(&f, scene.time_ns);
+        let mut sides = self.choose_sides_from(&f, [None; M], &barred, false);
         let mut stats = PlanStats::default();
         self.forget_moved_sides(&f, &sides);
         let (mut bx, mut d_ref) = self.engine.output_box(&f, &sides, true);
@@ -412,7 +541,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
             // put on the very edge of the reachable set can be out of reach of the QP, whose
             // limits act jointly over the steps), which may mean beginning a pass by
             // following.
-            let whole = self.choose_sides_from(&f, [None; M], true);
+            let whole = self.choose_sides_from(&f, [None; M], &barred, true);
             if whole != sides {
                 let (bx_whole, ref_whole) = self.engine.output_box(&f, &whole, true);
                 let retry =
@@ -432,7 +561,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
                         *slot = Some(side);
                     }
                 }
-                sides = self.choose_sides_from(&f, fixed, false);
+                sides = self.choose_sides_from(&f, fixed, &barred, false);
                 (bx, d_ref) = self.engine.output_box(&f, &sides, true);
                 outcome = self
                     .engine
@@ -442,16 +571,19 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
         if outcome.is_err() {
             self.warm.clear();
         }
+        self.remember_blocked(&f, &sides, scene.time_ns);
         Ok(self.engine.finish(scene, &f, &bx, &sides, outcome, stats))
     }
 
     fn reset(&mut self) {
         self.engine.reset();
         self.warm.clear();
+        self.blocked.clear();
     }
 
     fn reset_from(&mut self, applied: Control<T>, since_ns: u64) -> Result<(), InputError> {
         self.warm.clear();
+        self.blocked.clear();
         self.engine.reset_from(applied, since_ns)
     }
 
