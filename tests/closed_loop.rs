@@ -264,6 +264,15 @@ fn a_pass_given_up_for_a_blocked_lane_stays_given_up() {
             "{plant:?}: steered {} steps",
             s.steer_steps
         );
+        // From 80 km/h to a stop at the first van's margin is 3.4 m/s^2 held evenly. With the
+        // cruise speed as the only speed reference each plan reached the margin still moving
+        // and the next braked harder, up to 7.8 m/s^2; the reference now falls at the
+        // deceleration that stops it there (`Engine::speed_reference`).
+        assert!(
+            s.max_braking_mps2 < 5.0,
+            "{plant:?}: braked at {} m/s^2",
+            s.max_braking_mps2
+        );
     }
 }
 

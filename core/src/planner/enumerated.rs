@@ -98,9 +98,9 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
                     Side::Right
                 };
             }
-            let (bx, d_ref) = e.output_box(&f, &Sides::of(sides), false);
+            let (bx, refs) = e.output_box(&f, &Sides::of(sides), false);
             let mut warm = self.warm.clone();
-            if let Ok(sol) = e.solve(&f, &bx, &d_ref, &mut warm, &mut stats) {
+            if let Ok(sol) = e.solve(&f, &bx, &refs, &mut warm, &mut stats) {
                 if best.as_ref().is_none_or(|b| sol.cost < b.0.cost) {
                     best = Some((sol, sides, bx, warm));
                 }
@@ -128,8 +128,8 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
                     };
                 }
                 let sides = e.braking_sides(&f, &Sides::of(sides));
-                let (bx, d_ref) = e.output_box(&f, &Sides::of(sides), false);
-                let out = e.solve(&f, &bx, &d_ref, &mut self.warm, &mut stats);
+                let (bx, refs) = e.output_box(&f, &Sides::of(sides), false);
+                let out = e.solve(&f, &bx, &refs, &mut self.warm, &mut stats);
                 if out.is_err() {
                     self.warm.clear();
                 }

@@ -435,6 +435,13 @@ impl<const M: usize> Sides<M> {
     }
 }
 
+/// The references a box's QPs track: lateral position and speed along the road, per step.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct References<T, const N: usize> {
+    pub d: [T; N],
+    pub v: [T; N],
+}
+
 /// One cycle's inputs, in the planning frame (`s` relative to the host), prepared once and
 /// shared by every QP the cycle solves.
 pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
@@ -1134,7 +1141,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         f: &Frame<'_, T, N, M>,
         sides: &Sides<M>,
         feedback: bool,
-    ) -> (OutputBox<T, N>, [T; N]) {
+    ) -> (OutputBox<T, N>, References<T, N>) {
         let (s_lo, s_hi) = self.longitudinal_box(f, sides);
         let cuts = self.lateral_cuts(f, sides, &s_lo, &s_hi);
         let (d_lo, d_hi) = cuts.lateral_box(f, feedback);
@@ -1144,16 +1151,64 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             d_lo,
             d_hi,
         };
-        (bx, cuts.reference(f.lane_d))
+        let refs = References {
+            d: cuts.reference(f.lane_d),
+            v: self.speed_reference(f, sides),
+        };
+        (bx, refs)
     }
 
-    /// Solve both axis QPs in the box `bx` with lateral reference `d_ref`. O(N^2) set-up plus
-    /// two capped solves.
+    /// The speed reference over the horizon. A cruise speed below the present one (a curve, a
+    /// lower target) is approached at half the comfortable deceleration, not as fast as the
+    /// cost would brake for it. Behind a vehicle the host follows ([`Side::Behind`]) and is
+    /// closing on, the reference falls at the constant deceleration that cancels the closing
+    /// speed at the rear of its margin (at most `margin_braking`), as a careful driver brakes
+    /// early and evenly. With the cruise speed as the reference and only the box to stop it,
+    /// the QP held speed as long as the box allowed: for a van parked 80 m ahead at 80 km/h
+    /// (3.4 m/s^2 would stop the host at its margin) each plan reached the margin at the
+    /// horizon's end still moving, and the next, a step later, braked harder, up to
+    /// 7.8 m/s^2. O(M N).
+    fn speed_reference(&self, f: &Frame<'_, T, N, M>, sides: &Sides<M>) -> [T; N] {
+        let ts = self.settings.ts;
+        let comfortable = self.settings.comfortable_braking;
+        let step_time = |k: usize| T::from_int(k as u32 + 1) * ts;
+        let mut v_ref = [f.speed; N];
+        if f.speed < f.ego.s.v {
+            let ramp = T::lit(0.5) * self.settings.comfortable_braking;
+            for (k, v) in v_ref.iter_mut().enumerate() {
+                *v = (f.ego.s.v - ramp * step_time(k)).max(f.speed);
+            }
+        }
+        let each = f.tubes.iter().zip(&sides.side).zip(f.obstacles);
+        for ((tube, side), o) in each {
+            let Some(tube) = tube.as_ref().filter(|_| *side == Side::Behind) else {
+                continue;
+            };
+            let closing = f.ego.s.v - o.s.v;
+            // The rear of the margin now: the tube's first point is a step ahead.
+            let room = tube.s_lo.first().map_or(T::zero(), |s| *s - o.s.v * ts);
+            if closing <= T::zero() || room <= T::zero() {
+                continue;
+            }
+            let a = closing * closing / (T::lit(2.0) * room);
+            if a < T::lit(0.5) * comfortable {
+                continue;
+            }
+            let a = a.min(comfortable);
+            for (k, v) in v_ref.iter_mut().enumerate() {
+                *v = v.min((f.ego.s.v - a * step_time(k)).max(o.s.v));
+            }
+        }
+        v_ref
+    }
+
+    /// Solve both axis QPs in the box `bx` with references `refs`. O(N^2) set-up plus two
+    /// capped solves.
     pub fn solve(
         &self,
         f: &Frame<'_, T, N, M>,
         bx: &OutputBox<T, N>,
-        d_ref: &[T; N],
+        refs: &References<T, N>,
         warm: &mut WarmStart<T, N>,
         stats: &mut PlanStats,
     ) -> Result<Solved<T, N>, FallbackReason> {
@@ -1171,7 +1226,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             warm.lat.clear();
             return Err(FallbackReason::Infeasible);
         }
-        let (mut lon_step, lat_step) = self.axis_steps(f, bx, d_ref);
+        let (mut lon_step, lat_step) = self.axis_steps(f, bx, refs);
         let (mut lon_qp, lat_qp) = (self.lon.data(&lon_step), self.lat.data(&lat_step));
         let mut lon_sol = self
             .lon
@@ -1212,23 +1267,14 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         &self,
         f: &Frame<'_, T, N, M>,
         bx: &OutputBox<T, N>,
-        d_ref: &[T; N],
+        refs: &References<T, N>,
     ) -> (AxisStep<T, N>, AxisStep<T, N>) {
         let lim = &self.settings.longitudinal_limits;
-        // A cruise speed below the present one (a curve, a lower target) is approached at
-        // half the comfortable deceleration, not as fast as the cost would brake for it.
-        let mut v_ref = [f.speed; N];
-        if f.speed < f.ego.s.v {
-            let ramp = T::lit(0.5) * self.settings.comfortable_braking * self.settings.ts;
-            for (k, v) in v_ref.iter_mut().enumerate() {
-                *v = (f.ego.s.v - ramp * T::from_int(k as u32 + 1)).max(f.speed);
-            }
-        }
         let lon = AxisStep {
             z0: f.ego.s,
             a_prev: f.a_prev.a_s,
             p_ref: [T::zero(); N],
-            v_ref,
+            v_ref: refs.v,
             p_lo: bx.s_lo,
             p_hi: bx.s_hi,
             // The floor sits where the box rides the comfortable rollout, so the QP is
@@ -1249,7 +1295,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let lat = AxisStep {
             z0: f.ego.d,
             a_prev: f.a_prev.a_d,
-            p_ref: *d_ref,
+            p_ref: refs.d,
             v_ref: [T::zero(); N],
             p_lo: bx.d_lo,
             p_hi: bx.d_hi,

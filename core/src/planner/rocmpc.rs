@@ -124,9 +124,9 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         let f = self.engine.frame(scene)?;
         let barred = self.barred(&f, scene.time_ns);
         let sides = self.choose_sides_from(&f, [None; M], &barred, false);
-        let (output_box, d_ref) = self.engine.output_box(&f, &sides, true);
+        let (output_box, refs) = self.engine.output_box(&f, &sides, true);
         let sides = sides.side;
-        let (lon_step, lat_step) = self.engine.axis_steps(&f, &output_box, &d_ref);
+        let (lon_step, lat_step) = self.engine.axis_steps(&f, &output_box, &refs);
         Ok(Problems {
             lon: self.engine.lon.data(&lon_step),
             lat: self.engine.lat.data(&lat_step),
@@ -532,10 +532,10 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
         let mut sides = self.choose_sides_from(&f, [None; M], &barred, false);
         let mut stats = PlanStats::default();
         self.forget_moved_sides(&f, &sides);
-        let (mut bx, mut d_ref) = self.engine.output_box(&f, &sides, true);
+        let (mut bx, mut refs) = self.engine.output_box(&f, &sides, true);
         let mut outcome = self
             .engine
-            .solve(&f, &bx, &d_ref, &mut self.warm, &mut stats);
+            .solve(&f, &bx, &refs, &mut self.warm, &mut stats);
         if outcome.is_err() {
             // Before braking: the same passes planned with their margins whole (a pass rule 5
             // put on the very edge of the reachable set can be out of reach of the QP, whose
@@ -543,10 +543,10 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
             // following.
             let whole = self.choose_sides_from(&f, [None; M], &barred, true);
             if whole != sides {
-                let (bx_whole, ref_whole) = self.engine.output_box(&f, &whole, true);
+                let (bx_whole, refs_whole) = self.engine.output_box(&f, &whole, true);
                 let retry =
                     self.engine
-                        .solve(&f, &bx_whole, &ref_whole, &mut self.warm, &mut stats);
+                        .solve(&f, &bx_whole, &refs_whole, &mut self.warm, &mut stats);
                 if retry.is_ok() {
                     (sides, bx, outcome) = (whole, bx_whole, retry);
                 }
@@ -562,10 +562,10 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
                     }
                 }
                 sides = self.choose_sides_from(&f, fixed, &barred, false);
-                (bx, d_ref) = self.engine.output_box(&f, &sides, true);
+                (bx, refs) = self.engine.output_box(&f, &sides, true);
                 outcome = self
                     .engine
-                    .solve(&f, &bx, &d_ref, &mut self.warm, &mut stats);
+                    .solve(&f, &bx, &refs, &mut self.warm, &mut stats);
             }
         }
         if outcome.is_err() {
