@@ -27,13 +27,13 @@
 #if defined(ROCMPC_POINTER_64)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 28640
+#define ROCMPC_PLANNER_BYTES 28840
 #endif
 
 #if defined(ROCMPC_POINTER_32)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 28616
+#define ROCMPC_PLANNER_BYTES 28816
 #endif
 
 // Result codes. Zero is success.
