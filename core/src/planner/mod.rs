@@ -435,6 +435,10 @@ impl<const M: usize> Sides<M> {
     }
 }
 
+/// Speed along the road, m/s, below which a vehicle ahead counts as standing for the speed
+/// reference behind a vehicle the host follows.
+pub const STANDING: f64 = 0.5;
+
 /// The references a box's QPs track: lateral position and speed along the road, per step.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct References<T, const N: usize> {
@@ -1187,6 +1191,21 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             let closing = f.ego.s.v - o.s.v;
             // The rear of the margin now: the tube's first point is a step ahead.
             let room = tube.s_lo.first().map_or(T::zero(), |s| *s - o.s.v * ts);
+            // Behind a standing vehicle, no faster than what still stops at the margin's rear
+            // at the comfortable deceleration (zero at the margin), reached at no more than
+            // half of it, like a lower cruise speed. A host stopped behind a parked van asked
+            // for the cruise speed pressed on every position bound with its speed at zero, a
+            // degenerate working set that took the longitudinal QP up to 38 iterations per
+            // cycle (the costliest calls of the counts harness). Not for a moving lead: capped
+            // at its speed, a host inside the margin of a lead stopping at 1.5 m/s^2 braked at
+            // 3.1 m/s^2, beyond the comfortable deceleration.
+            if o.s.v < T::lit(STANDING) {
+                let cap = (T::lit(2.0) * comfortable * room.max(T::zero())).sqrt();
+                let half = T::lit(0.5) * comfortable;
+                for (k, v) in v_ref.iter_mut().enumerate() {
+                    *v = v.min(cap.max(f.ego.s.v - half * step_time(k)));
+                }
+            }
             if closing <= T::zero() || room <= T::zero() {
                 continue;
             }
