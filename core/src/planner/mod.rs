@@ -18,7 +18,7 @@ mod tests;
 
 pub use enumerated::EnumeratedMpc;
 pub use fallback::safe_stop;
-pub use rocmpc::{Problems, Rocmpc};
+pub use rocmpc::{Problems, Rocmpc, BLOCKED_HOLD, FASTER_LANE, STEADY_GAP};
 
 pub use crate::decision::{Decision, DecisionSettings};
 pub use crate::input::InputError;
