@@ -96,10 +96,21 @@ fn f32_verdicts_and_plans_match_f64_on_every_shipped_scenario() {
                 .iter()
                 .any(|(a, b)| (f64::from(*a) - *b).abs() > 0.01)
             });
+            // The longitudinal QP's comfortable floor sits four solver tolerances below the
+            // comfortable deceleration, 6e-4 m/s^2 lower in f32 than in f64 (by design, so
+            // that f32 stays feasible there): plans that ride it differ by more than rounding
+            // (three-lane-straight step 14, on both floors over the horizon: 4 cm at its end).
+            let floor = s64.comfortable_braking;
+            let on_floor = plan64.inputs.iter().any(|u| (u.a_s + floor).abs() < 1e-3)
+                && plan32
+                    .inputs
+                    .iter()
+                    .any(|u| (f64::from(u.a_s) + floor).abs() < 1e-3);
             if plan32.decision != plan64.decision
                 || plan32.sides != plan64.sides
                 || plan32.pass_from != plan64.pass_from
                 || box_differs
+                || on_floor
             {
                 decision_differs += 1;
             } else {
