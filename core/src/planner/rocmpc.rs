@@ -189,9 +189,15 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
             && firm_braking(set, &f.ego, &rel) <= set.comfortable_braking
     }
 
-    /// Remember the passes given up this cycle, and keep those still held. O(M^2).
-    fn remember_blocked(&mut self, f: &Frame<'_, T, N, M>, sides: &Sides<M>, time_ns: u64) {
-        let held = self.barred(f, time_ns);
+    /// Remember the passes given up this cycle, and keep those still held (`held`: this
+    /// cycle's [`Rocmpc::barred`]). O(M^2).
+    fn remember_blocked(
+        &mut self,
+        f: &Frame<'_, T, N, M>,
+        sides: &Sides<M>,
+        held: &[Option<Side>; M],
+        time_ns: u64,
+    ) {
         let mut kept: heapless::Vec<Blocked, M> = heapless::Vec::new();
         for b in &self.blocked {
             let i = f.obstacles.iter().position(|o| o.id == b.passed);
@@ -362,7 +368,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     // following, and it is chosen anew (in US-101 stop-and-go, a pass of the
                     // lead into the next lane left a car two lanes over no side, and the
                     // host braked at 4 m/s^2 behind it); the planner remembers why
-                    // ([`Rocmpc::held`]). If it is faster than those vehicles and can be
+                    // ([`Rocmpc::barred`]). If it is faster than those vehicles and can be
                     // followed comfortably, the host passes them and follows it: the lane
                     // change a driver makes to leave a slow lane (multi-s2: the pass of a
                     // 50 km/h car into a lane with a 60 km/h van was begun and given up on
@@ -571,7 +577,7 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
         if outcome.is_err() {
             self.warm.clear();
         }
-        self.remember_blocked(&f, &sides, scene.time_ns);
+        self.remember_blocked(&f, &sides, &barred, scene.time_ns);
         Ok(self.engine.finish(scene, &f, &bx, &sides, outcome, stats))
     }
 
