@@ -53,8 +53,10 @@ pub const HARD_BRAKING: f64 = 3.0;
 /// exactly 3 m/s^2 where a margin gives way (`comfortable_braking`), and its solver meets
 /// that bound to within 1e-9 relative, which is rounding, not harder braking; the bicycle
 /// plant's body, commanded that, reads up to 3.02 m/s^2 (its tracking and tyres: recorded
-/// US-101, car 399), which is the plant, not harder braking either. 0.05 m/s^2 covers both
-/// and is a sixtieth of the threshold.
+/// US-101-3, car 399: passing its braking lead from 0.2 s behind, held behind it by the box
+/// until the lateral move clears it; the recorded driver braked at 3.6 m/s^2 on average
+/// there), which is the plant, not harder braking either. 0.05 m/s^2 covers both and is a
+/// sixtieth of the threshold.
 pub const HARD_BRAKING_ROUNDING: f64 = 0.05;
 /// How far back a collision looks for a lane change or unjustified braking, s.
 pub const LOOK_BACK: f64 = 3.0;
