@@ -234,12 +234,14 @@ fn reversals(d: &[Decision]) -> Vec<usize> {
 /// that follows the first van does not reach the second, so the pass looked open again),
 /// drifted into lane 1 at walking pace and stopped there behind the second van; in multi-s2 it
 /// began and gave up the pass of the 50 km/h car into the lane of the 60 km/h van on
-/// alternate cycles for 1.5 s. Not covered: multi-s2's return to lane 0 (step 149, 37.25 s,
-/// linear plant), where one cycle's QP fails and the braking second chance follows the van
-/// while the host moves right: a different cause, left for later.
+/// alternate cycles for 1.5 s. A pass is not broken off for one cycle either: on multi-s2's
+/// return to lane 0 (step 149, 37.25 s, linear plant) one cycle's QP failed, its retry with
+/// whole margins started the pass one step later than the previous plan had, and the braking
+/// second chance followed the van at 3 m/s^2 while the host moved right ("reversals at
+/// [149]"); the retry now keeps the previous plan's start.
 #[test]
 fn a_pass_given_up_for_a_blocked_lane_stays_given_up() {
-    for (name, steps) in [("staggered-parked-vans", 120), ("multi-s2", 140)] {
+    for (name, steps) in [("staggered-parked-vans", 120), ("multi-s2", usize::MAX)] {
         let sc = scenario::resolve(name).expect("shipped");
         for plant in [PlantKind::Linear, PlantKind::Bicycle] {
             let r = simulate(&sc, Controller::Rocmpc, plant);

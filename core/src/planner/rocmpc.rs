@@ -89,8 +89,9 @@ pub struct Problems<T, const N: usize, const M: usize> {
 /// If the single QP fails, the passes of obstacles ahead are chosen again with their margins
 /// whole and a tenth of a lane to spare (rule 5 may have put a bound on the very edge of the
 /// per-step reach, which the QP's limits, acting jointly over the steps, cannot meet): a pass
-/// may then begin by following. If that fails too, the braking second chance follows the
-/// obstacles ahead in the host's path and chooses the other sides anew; if that fails too,
+/// may then begin by following, no later than the previous plan's pass of it did. If that
+/// fails too, the braking second chance follows the obstacles ahead in the host's path and
+/// chooses the other sides anew; if that fails too,
 /// the last solved plan is continued while it stays clear
 /// ([`PlanStatus::Continued`](super::PlanStatus)), then the minimal-risk fallback.
 #[derive(Clone, Debug)]
@@ -349,8 +350,9 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     if barred.get(j) == Some(&Some(side)) {
                         continue;
                     }
+                    let prior = self.engine.previous_side(obstacle.id) == Some(side);
                     if let Some((k0, trial)) =
-                        self.pass(f, &cuts, tube, &meets, side, ahead, whole_margins)
+                        self.pass(f, &cuts, tube, &meets, side, ahead, whole_margins, prior)
                     {
                         cuts = trial;
                         chosen = Some((side, k0));
@@ -477,6 +479,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         side: Side,
         ahead: bool,
         whole_margins: bool,
+        prior: bool,
     ) -> Option<(usize, Cuts<T, N>)> {
         let (r_lo, r_hi) = (&f.reach_d.0, &f.reach_d.1);
         let (bl, bh) = cuts.lateral_box(f, true);
@@ -502,12 +505,31 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         // with a tenth of a lane to spare.
         let (nl, nh) = all.nominal_box(f, true);
         let spare = T::lit(0.1) * f.road.lane_width;
-        let mut k0 = 0;
+        let (mut k0, mut k0_bare) = (0, 0);
         for k in 0..N {
             let fits = nl[k] <= nh[k] && nl[k] <= r_hi[k] - spare && nh[k] >= r_lo[k] + spare;
+            let fits_bare = nl[k] <= nh[k] && nl[k] <= r_hi[k] && nh[k] >= r_lo[k];
             if meets[k] && !fits {
                 k0 = k + 1;
             }
+            if meets[k] && !fits_bare {
+                k0_bare = k + 1;
+            }
+        }
+        // The pass the previous plan made on this side: it stayed behind the obstacle until
+        // the first step at which it is not behind its tube, and met the cut from there on.
+        // That plan, shifted, answers this cycle's box, so in the retry its start is kept
+        // where the tenth to spare would put the start later and the host could no longer
+        // stay behind until then (multi-s2, 37.25 s: the spare moved the start one step on,
+        // the longitudinal QP failed, and the braking second chance braked at 3 m/s^2 for
+        // one cycle on the return to the right lane). Not in the first choice: there it
+        // started passes the cut's reach had put later (multi-s2 on the bicycle, 29.5 s:
+        // full lateral acceleration, 1 m past lane 1's centre and a failed cycle).
+        if prior && whole_margins {
+            let held = (0..N)
+                .find(|&k| meets[k] && f.centre_s[k] > tube.s_lo[k])
+                .unwrap_or(N);
+            k0 = k0.min(held.max(k0_bare));
         }
         // Something left to pass. Staying behind until `k0` asks for no more braking than
         // following all the way (`Behind`, the alternative), so a wait that needs more than
