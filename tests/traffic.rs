@@ -9,7 +9,7 @@ use rocmpc_host::commonroad::{CommonRoad, ReadError};
 use rocmpc_host::plant::PlantKind;
 use rocmpc_host::road_frame::RoadFrame;
 use rocmpc_host::sim::Controller;
-use rocmpc_host::traffic::{self, classify, CollisionKind, EgoSample, Recording};
+use rocmpc_host::traffic::{self, classify, CollisionKind, EgoSample, Forecasting, Recording};
 use rocmpc_host::traffic_report::{self, Options};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -464,6 +464,7 @@ fn the_batch_is_deterministic_whatever_the_number_of_threads_and_shards_partitio
         controllers: vec![Controller::Rocmpc],
         plants: vec![PlantKind::Linear],
         shard,
+        forecasting: Forecasting::ConstantVelocity,
     };
     let key = |b: &traffic_report::Batch| -> Vec<String> {
         b.runs
@@ -512,6 +513,7 @@ fn rocmpc_is_never_at_fault_in_recorded_traffic() {
         controllers: vec![Controller::Rocmpc],
         plants: vec![PlantKind::Linear, PlantKind::Bicycle],
         shard: (1, 1),
+        forecasting: Forecasting::ConstantVelocity,
     };
     let batch = traffic_report::run_batch(&files, &opt);
     assert!(batch.unreadable.is_empty(), "{:?}", batch.unreadable);
@@ -560,6 +562,52 @@ fn rocmpc_is_never_at_fault_in_recorded_traffic() {
     }
 }
 
+/// Issue 15: what a better predictor would be worth. Given each vehicle's recorded future as
+/// its forecast (the ideal prediction: the replayed vehicles do not react), ROCMPC is still
+/// never at fault, and no prediction error is left to fall back on: it falls back in fewer
+/// steps than with its own constant velocity, on both plants.
+#[test]
+fn the_recorded_future_as_forecast_leaves_rocmpc_fewer_fallbacks_and_no_fault() {
+    let Some(files) = need_shared() else { return };
+    let batch = |forecasting| {
+        let opt = Options {
+            controllers: vec![Controller::Rocmpc],
+            plants: vec![PlantKind::Linear, PlantKind::Bicycle],
+            shard: (1, 1),
+            forecasting,
+        };
+        traffic_report::run_batch(&files, &opt)
+    };
+    let (cv, ideal) = (
+        batch(Forecasting::ConstantVelocity),
+        batch(Forecasting::Recorded),
+    );
+    assert!(ideal.runs.len() >= 150, "{} runs", ideal.runs.len());
+    let faults: Vec<String> = ideal
+        .runs
+        .iter()
+        .filter(|r| r.collision.as_ref().is_some_and(|c| c.at_fault))
+        .map(|r| format!("{} car {} {:?}", r.scenario, r.replaced, r.plant))
+        .collect();
+    assert!(
+        faults.is_empty(),
+        "at fault with the recorded future: {faults:?}"
+    );
+    let (cv_runs, ideal_runs): (Vec<_>, Vec<_>) =
+        (cv.runs.iter().collect(), ideal.runs.iter().collect());
+    for plant in [PlantKind::Linear, PlantKind::Bicycle] {
+        let a = traffic_report::totals(&cv_runs, Controller::Rocmpc, plant);
+        let b = traffic_report::totals(&ideal_runs, Controller::Rocmpc, plant);
+        assert!(
+            b.fallback_steps < a.fallback_steps,
+            "{plant:?}: {} fallback steps with the recorded future, {} at constant velocity",
+            b.fallback_steps,
+            a.fallback_steps
+        );
+        assert_eq!(b.runs_braking_unrequired, 0, "{plant:?}");
+    }
+}
+
 /// Traces are for the runs a planning engineer would open (an at-fault collision, braking
 /// that nothing required, a fallback, an emergency stop), one each, and for no other.
 #[test]
@@ -569,6 +617,7 @@ fn every_run_worth_reading_gets_a_trace_and_no_other() {
         controllers: vec![Controller::Rocmpc],
         plants: vec![PlantKind::Linear],
         shard: (1, 1),
+        forecasting: Forecasting::ConstantVelocity,
     };
     let batch = traffic_report::run_batch(&files, &opt);
     let dir = std::env::temp_dir().join(format!("rocmpc-traces-{}", std::process::id()));

@@ -3,7 +3,7 @@
 //! A planner in a car receives whatever perception sends; it must answer every input with a
 //! plan or one of these errors, never a panic or a NaN.
 
-use crate::model::{Dimensions, Obstacle, Scene};
+use crate::model::{Dimensions, Forecast, Obstacle, Scene};
 use crate::real::Real;
 use core::fmt;
 
@@ -114,6 +114,19 @@ impl Field {
                 ObstacleField::Vd => (-MAX_LATERAL_SPEED, MAX_LATERAL_SPEED, "m/s"),
             },
         }
+    }
+}
+
+/// True when `forecast` can stand for its obstacle over a horizon of `n` steps: at least `n`
+/// points on each axis, every one finite and within the ranges of an obstacle's position
+/// ([`ObstacleField::S`], [`ObstacleField::D`]). O(n).
+pub fn forecast_usable<T: Real>(forecast: &Forecast<'_, T>, n: usize) -> bool {
+    let within = |x: T, limit: f64| x.finite() && x.abs() <= T::lit(limit);
+    match (forecast.s.get(..n), forecast.d.get(..n)) {
+        (Some(s), Some(d)) => {
+            s.iter().all(|x| within(*x, MAX_POSITION)) && d.iter().all(|x| within(*x, MAX_LATERAL))
+        }
+        _ => false,
     }
 }
 

@@ -115,6 +115,21 @@ impl<T: Real> Obstacle<T> {
     }
 }
 
+/// What a prediction module forecasts for one obstacle: its centre in the road frame at the
+/// planner's steps `1..=N` (the times `time_ns + k ts` of the scene), used in place of the
+/// constant-velocity model of section 2.3 for the obstacle's tube (the set the box keeps the
+/// host out of). The planner reads the first `N` points of each slice; the obstacle's present
+/// state still decides which vehicles are followed and the time to collision.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Forecast<'a, T> {
+    /// The [`Obstacle::id`] it is for.
+    pub id: u32,
+    /// Centre along the road at steps `1..=N`, m.
+    pub s: &'a [T],
+    /// Centre across the road at steps `1..=N`, m.
+    pub d: &'a [T],
+}
+
 /// The road: lanes of equal width between two edges, and its curvature.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Road<T> {

@@ -80,6 +80,10 @@ pub struct OutputBox<T, const N: usize> {
     pub d_hi: [T; N],
 }
 
+/// A forecast of an obstacle's centre for [`Tube::new`]: positions along the road (road
+/// frame) and across it at steps 1..=N, and the host's position along the road to subtract.
+pub type ForecastPoints<'a, T> = (&'a [T], &'a [T], T);
+
 /// An obstacle's predicted footprint over the horizon, grown by the host's half size and the
 /// safety margin: the set the host's centre must avoid at each step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -164,9 +168,14 @@ impl<T: Real, const N: usize> Tube<T, N> {
     ///
     /// `room_ahead` (>= 0, m) grows the tube's front: the gap a host that moves in front of
     /// the obstacle must leave it (see `Frame`'s cut-in room).
+    ///
+    /// `forecast`, the centre's positions `(s, d)` at steps 1..=N (at least N points each,
+    /// validated by [`forecast_usable`](crate::input::forecast_usable)) with `s` in the
+    /// road frame and the host's `s0` to subtract, replaces all of the above: constant
+    /// velocity, the queue, the lateral stop and the braking shown.
     pub fn new(
         o: &Obstacle<T>,
-        (braking, queue): (T, &[T; N]),
+        (braking, queue, forecast): (T, &[T; N], Option<ForecastPoints<'_, T>>),
         room_ahead: T,
         host: &Dimensions<T>,
         set: &BoxSettings<T>,
@@ -235,6 +244,19 @@ impl<T: Real, const N: usize> Tube<T, N> {
             t.s_hi[k] = s + hs + t.room_ahead;
             t.d_lo[k] = d - hd;
             t.d_hi[k] = d + hd;
+        }
+        if let Some((fs, fd, s0)) = forecast {
+            for k in 0..N {
+                let (Some(&s), Some(&d)) = (fs.get(k), fd.get(k)) else {
+                    break;
+                };
+                let s = s - s0;
+                t.hard_s_lo[k] = s - (hs - t.margin_s);
+                t.s_lo[k] = s - hs;
+                t.s_hi[k] = s + hs + t.room_ahead;
+                t.d_lo[k] = d - hd;
+                t.d_hi[k] = d + hd;
+            }
         }
         t
     }

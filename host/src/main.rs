@@ -91,6 +91,9 @@ enum Command {
         /// Run only shard K of N (K/N, 1-based), for array jobs.
         #[arg(long, default_value = "1/1", value_parser = rocmpc_host::traffic_report::parse_shard)]
         shard: (usize, usize),
+        /// How the planners predict the recorded vehicles.
+        #[arg(long, value_enum, default_value = "constant-velocity")]
+        forecast: rocmpc_host::traffic::Forecasting,
     },
     /// Replay a trace written by `traffic` through a fresh planner and print each step's
     /// status, sides and control.
@@ -208,6 +211,7 @@ fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
             controller,
             plant,
             shard,
+            forecast,
         } => {
             let opt = traffic_report::Options {
                 controllers: controller.list(),
@@ -217,6 +221,7 @@ fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
                     Plants::Both => vec![PlantKind::Linear, PlantKind::Bicycle],
                 },
                 shard,
+                forecasting: forecast,
             };
             let batch = traffic_report::run_batch(&files, &opt);
             for u in &batch.unreadable {

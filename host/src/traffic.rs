@@ -34,8 +34,8 @@ use crate::scenario::CAPACITY;
 use crate::sim::{Controller, Percentiles, DT, RECORD_EVERY};
 use rocmpc_core::planner::{PlanStatus, Planner, Settings};
 use rocmpc_core::{
-    nanoseconds, AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Road, Rocmpc, Scene,
-    Target,
+    nanoseconds, AxisState, Dimensions, EgoState, EnumeratedMpc, Forecast, Obstacle, Road, Rocmpc,
+    Scene, Target,
 };
 use serde::Serialize;
 use std::path::Path;
@@ -607,7 +607,50 @@ pub fn visible(rec: &Recording, skip: usize, ego: &EgoState<f64>, t: f64) -> Vec
     seen.into_iter().take(CAPACITY).map(|(_, o)| o).collect()
 }
 
-/// Replace track `car` of `rec` by the ego and drive to the scenario's end.
+/// How the planner predicts the recorded vehicles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Forecasting {
+    /// The planner's own: constant velocity from each vehicle's present state.
+    ConstantVelocity,
+    /// Each vehicle's recorded future at the planner's steps, given as a
+    /// [`rocmpc_core::Forecast`]: the ideal prediction (the recorded vehicles do not
+    /// react to the ego), what a perfect prediction module would be worth. A vehicle whose
+    /// recording ends within the horizon is predicted at constant velocity.
+    Recorded,
+}
+
+/// The recorded future of each of `obstacles` at steps `1..=HORIZON` from `t`, as
+/// `(id, s, d)`; vehicles whose recording ends within the horizon are left out.
+fn recorded_future(
+    rec: &Recording,
+    obstacles: &[Obstacle<f64>],
+    t: f64,
+    ts: f64,
+) -> Vec<(u32, [f64; HORIZON], [f64; HORIZON])> {
+    let mut out = Vec::with_capacity(obstacles.len());
+    for o in obstacles {
+        let Some(tr) = rec.tracks.iter().find(|tr| tr.id == o.id) else {
+            continue;
+        };
+        let (mut s, mut d) = ([0.0; HORIZON], [0.0; HORIZON]);
+        let whole = (0..HORIZON).all(|k| match tr.at(t + (k + 1) as f64 * ts) {
+            Some(x) => {
+                s[k] = x.s.p;
+                d[k] = x.d.p;
+                true
+            }
+            None => false,
+        });
+        if whole {
+            out.push((o.id, s, d));
+        }
+    }
+    out
+}
+
+/// Replace track `car` of `rec` by the ego and drive to the scenario's end, predicting the
+/// other vehicles as `forecasting` says.
 ///
 /// # Errors
 /// [`TrafficError::Settings`] when the planner refuses the car's footprint.
@@ -616,6 +659,7 @@ pub fn run(
     car: usize,
     controller: Controller,
     plant: PlantKind,
+    forecasting: Forecasting,
 ) -> Result<TrafficRun, TrafficError> {
     let track = &rec.tracks[car];
     let settings = settings_for(track.size);
@@ -685,7 +729,15 @@ pub fn run(
             obstacles: &obstacles,
         };
         let t0 = Instant::now();
-        let result = planner.plan(&scene);
+        let future = match forecasting {
+            Forecasting::ConstantVelocity => Vec::new(),
+            Forecasting::Recorded => recorded_future(rec, &obstacles, t, ts),
+        };
+        let forecasts: Vec<Forecast<'_, f64>> = future
+            .iter()
+            .map(|(id, s, d)| Forecast { id: *id, s, d })
+            .collect();
+        let result = planner.plan_forecast(&scene, &forecasts);
         times.push(t0.elapsed().as_secs_f64() * 1e6);
         let plan = match result {
             Ok(p) => p,

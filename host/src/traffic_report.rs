@@ -9,7 +9,7 @@
 
 use crate::plant::PlantKind;
 use crate::sim::{Controller, Percentiles};
-use crate::traffic::{self, Recording, TrafficRun};
+use crate::traffic::{self, Forecasting, Recording, TrafficRun};
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 use rayon::prelude::*;
@@ -26,6 +26,8 @@ pub struct Options {
     pub plants: Vec<PlantKind>,
     /// `(k, n)`: run number `i` is kept when `i % n == k - 1`.
     pub shard: (usize, usize),
+    /// How the planners predict the recorded vehicles.
+    pub forecasting: Forecasting,
 }
 
 /// A file that did not enter the batch.
@@ -247,7 +249,7 @@ pub fn run_batch(files: &[PathBuf], opt: &Options) -> Batch {
         .par_iter()
         .map(|&(ri, car, c, p)| {
             let rec = &recordings[ri];
-            let r = traffic::run(rec, car, c, p).map_err(|e| Unreadable {
+            let r = traffic::run(rec, car, c, p, opt.forecasting).map_err(|e| Unreadable {
                 file: rec.file.clone(),
                 error: format!("car {}: {e}", rec.tracks[car].id),
             });
@@ -362,6 +364,7 @@ pub fn write(
         &dir.join("summary.json"),
         &serde_json::json!({
             "shard": batch.shard,
+            "forecasting": opt.forecasting,
             "roads": batch.roads,
             "unreadable": batch.unreadable,
             "totals": totals,
@@ -371,8 +374,14 @@ pub fn write(
     let mut md = String::from("# Recorded traffic\n\n");
     let _ = writeln!(
         md,
-        "Ego inserted in place of each recorded car in turn (`rocmpc traffic`); other vehicles replay their tracks and do not react. Shard {}/{}.\n",
-        batch.shard.0, batch.shard.1
+        "Ego inserted in place of each recorded car in turn (`rocmpc traffic`); other vehicles replay their tracks and do not react. Shard {}/{}. The planners predict the other vehicles {}.\n",
+        batch.shard.0,
+        batch.shard.1,
+        match opt.forecasting {
+            Forecasting::ConstantVelocity => "at constant velocity (their own model)",
+            Forecasting::Recorded =>
+                "by their recorded future (`--forecast recorded`: the ideal prediction)",
+        }
     );
     md.push_str("## All scenarios\n\n");
     md.push_str(&totals_table(&totals));

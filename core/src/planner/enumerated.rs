@@ -4,7 +4,7 @@
 use super::{Engine, Plan, PlanStats, Planner, Settings, SettingsError, Side, Sides, WarmStart};
 use crate::input::InputError;
 use crate::model::Scene;
-use crate::model::{Control, Obstacle};
+use crate::model::{Control, Forecast, Obstacle};
 use crate::real::Real;
 
 /// The best path so far: its solution, sides, box and final working sets.
@@ -56,9 +56,13 @@ impl<T: Real, const N: usize, const M: usize> EnumeratedMpc<T, N, M> {
 }
 
 impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc<T, N, M> {
-    fn plan(&mut self, scene: &Scene<'_, T>) -> Result<Plan<T, N, M>, InputError> {
+    fn plan_forecast(
+        &mut self,
+        scene: &Scene<'_, T>,
+        forecasts: &[Forecast<'_, T>],
+    ) -> Result<Plan<T, N, M>, InputError> {
         let mut buf = [Obstacle::default(); M];
-        let (held_scene, f) = self.engine.accept(scene, &mut buf)?;
+        let (held_scene, f) = self.engine.accept(scene, forecasts, &mut buf)?;
         let scene = &held_scene;
         self.warm.advance(&self.engine, &f);
         let e = &self.engine;

@@ -28,10 +28,12 @@ pub use crate::solver::{SolveStatus, SolverSettings};
 
 use crate::decision::{must_brake, overlap, time_to_collision};
 use crate::input::{
-    check_clear_of_host, check_field, validate, validate_obstacle, validate_scene, Field,
+    check_clear_of_host, check_field, forecast_usable, validate, validate_obstacle, validate_scene,
+    Field,
 };
 use crate::model::{
-    cast_real, AxisState, Cast, Control, Dimensions, EgoState, Obstacle, Road, Scene, VehicleClass,
+    cast_real, AxisState, Cast, Control, Dimensions, EgoState, Forecast, Obstacle, Road, Scene,
+    VehicleClass,
 };
 use crate::output_box::{push, queue_limit, reach, relax, settles, Tube};
 use crate::qp::{AxisQp, AxisStep};
@@ -269,6 +271,10 @@ pub struct Plan<T, const N: usize, const M: usize> {
     /// planned around its last valid track ([`HOLD_STEPS`]). A plan with any is degraded:
     /// the caller should log it and the perception that sent it should be looked at.
     pub held: [bool; M],
+    /// For each obstacle in slice order: a forecast was given for it and refused
+    /// ([`Planner::plan_forecast`]), and it was predicted at constant velocity. A plan with
+    /// any is degraded, as with `held`.
+    pub forecast_refused: [bool; M],
 }
 
 /// A planner: one call per cycle.
@@ -280,7 +286,23 @@ pub trait Planner<T: Real, const N: usize, const M: usize> {
     /// then left as it was. An obstacle with a bad field whose last valid track is at most
     /// [`HOLD_STEPS`] steps old is not an error: it is planned around that track and
     /// flagged in [`Plan::held`].
-    fn plan(&mut self, scene: &Scene<'_, T>) -> Result<Plan<T, N, M>, InputError>;
+    fn plan(&mut self, scene: &Scene<'_, T>) -> Result<Plan<T, N, M>, InputError> {
+        self.plan_forecast(scene, &[])
+    }
+
+    /// Plan one cycle with a prediction module's forecasts of some obstacles ([`Forecast`],
+    /// matched by id) in place of constant velocity. A forecast for an id not in the scene is
+    /// not used; one that is not usable ([`forecast_usable`]: shorter than the horizon, a point
+    /// non-finite or out of range) is not used either, its obstacle is predicted at constant
+    /// velocity, and it is flagged in [`Plan::forecast_refused`]. O(M F) for F forecasts.
+    ///
+    /// # Errors
+    /// As [`plan`](Planner::plan).
+    fn plan_forecast(
+        &mut self,
+        scene: &Scene<'_, T>,
+        forecasts: &[Forecast<'_, T>],
+    ) -> Result<Plan<T, N, M>, InputError>;
 
     /// Forget the previous plan, the sides chosen and the warm start.
     fn reset(&mut self);
@@ -491,6 +513,8 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub followed: [bool; M],
     /// Filtered deceleration each obstacle has shown (remembered for the next cycle).
     pub shown: [T; M],
+    /// A forecast given for the obstacle was refused ([`Plan::forecast_refused`]).
+    pub forecast_refused: [bool; M],
 }
 
 /// Outcome of solving one box.
@@ -730,6 +754,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     pub fn accept<'b>(
         &mut self,
         scene: &Scene<'_, T>,
+        forecasts: &[Forecast<'_, T>],
         buf: &'b mut [Obstacle<T>; M],
     ) -> Result<(Scene<'b, T>, Frame<'b, T, N, M>), InputError> {
         let host = self.settings.host;
@@ -750,7 +775,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             }
             check_clear_of_host(&held_scene, &host, o, index)?;
         }
-        let f = self.frame_of_valid(&held_scene)?;
+        let f = self.frame_of_valid(&held_scene, forecasts)?;
         self.memory.tracks = tracks;
         self.memory.held = held;
         Ok((held_scene, f))
@@ -813,11 +838,15 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     /// The scene's first [`InputError`] ([`validate`]), or `TimeNotIncreasing`.
     pub fn frame<'a>(&self, scene: &Scene<'a, T>) -> Result<Frame<'a, T, N, M>, InputError> {
         validate(scene, &self.settings.host, M)?;
-        self.frame_of_valid(scene)
+        self.frame_of_valid(scene, &[])
     }
 
     /// The frame of a scene whose fields were validated. O(M^2 + M N).
-    fn frame_of_valid<'a>(&self, scene: &Scene<'a, T>) -> Result<Frame<'a, T, N, M>, InputError> {
+    fn frame_of_valid<'a>(
+        &self,
+        scene: &Scene<'a, T>,
+        forecasts: &[Forecast<'_, T>],
+    ) -> Result<Frame<'a, T, N, M>, InputError> {
         let set = &self.settings;
         if let Some(t) = self.memory.time {
             if scene.time_ns <= t {
@@ -884,6 +913,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let mut braking = [false; M];
         let mut followed = [false; M];
         let mut shown = [T::zero(); M];
+        let mut forecast_refused = [false; M];
         let mut threat: Option<Threat<T>> = None;
         let mut margin_braking = set.comfortable_braking;
         for (j, o) in scene.obstacles.iter().enumerate().take(M) {
@@ -914,9 +944,19 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             for q in &mut queue {
                 *q -= s0;
             }
+            // A forecast replaces constant velocity (and the queue, which it answers for).
+            let forecast = forecasts.iter().find(|fc| fc.id == o.id);
+            let forecast = match forecast {
+                Some(fc) if forecast_usable(fc, N) => Some((fc.s, fc.d, s0)),
+                Some(_) => {
+                    forecast_refused[j] = true;
+                    None
+                }
+                None => None,
+            };
             let tube = Tube::new(
                 &rel,
-                (predicted, &queue),
+                (predicted, &queue, forecast),
                 room,
                 &set.host,
                 &set.output_box,
@@ -1039,6 +1079,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             braking,
             followed,
             shown,
+            forecast_refused,
         })
     }
 }
@@ -1511,6 +1552,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             cost,
             stats,
             held: self.memory.held,
+            forecast_refused: f.forecast_refused,
         }
     }
 }

@@ -6,7 +6,7 @@ use super::{
 };
 use crate::input::InputError;
 use crate::model::Scene;
-use crate::model::{Control, Obstacle};
+use crate::model::{Control, Forecast, Obstacle};
 use crate::output_box::{reachable_steps, traversable};
 use crate::qp::{AxisQp, AxisStep, QpData};
 use crate::real::{seconds_between, Real};
@@ -551,9 +551,13 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
 }
 
 impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, M> {
-    fn plan(&mut self, scene: &Scene<'_, T>) -> Result<Plan<T, N, M>, InputError> {
+    fn plan_forecast(
+        &mut self,
+        scene: &Scene<'_, T>,
+        forecasts: &[Forecast<'_, T>],
+    ) -> Result<Plan<T, N, M>, InputError> {
         let mut buf = [Obstacle::default(); M];
-        let (held_scene, f) = self.engine.accept(scene, &mut buf)?;
+        let (held_scene, f) = self.engine.accept(scene, forecasts, &mut buf)?;
         let scene = &held_scene;
         self.warm.advance(&self.engine, &f);
         let barred = self.barred(&f, scene.time_ns);

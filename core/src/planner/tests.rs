@@ -1022,7 +1022,7 @@ fn one_bad_track_does_not_stop_the_car() {
     let mut engine = Engine::<f64, N, M>::new(Settings::paper()).unwrap();
     let mut buf = [Obstacle::default(); M];
     engine
-        .accept(&scene_with(0.0, ego(22.0), &[van]), &mut buf)
+        .accept(&scene_with(0.0, ego(22.0), &[van]), &[], &mut buf)
         .unwrap();
     for k in 1..=HOLD_STEPS {
         let t = f64::from(k) * ts;
@@ -1030,7 +1030,7 @@ fn one_bad_track_does_not_stop_the_car() {
         seen.d.v = f64::INFINITY;
         let mut buf = [Obstacle::default(); M];
         let (held, _) = engine
-            .accept(&scene_with(t, ego(22.0), &[seen]), &mut buf)
+            .accept(&scene_with(t, ego(22.0), &[seen]), &[], &mut buf)
             .unwrap();
         let expected = van.s.p + van.s.v * t;
         assert!(
@@ -1351,4 +1351,97 @@ fn an_input_error_names_the_field_as_the_scene_spells_it_and_what_is_taken() {
         let r = crate::input::validate_obstacle(&o, 0);
         assert_eq!(r.is_ok(), ok, "length {x}: {r:?}");
     }
+}
+
+/// A car in the next lane, 15 m ahead and slower, that the prediction module says will cut in
+/// over the next two seconds. At constant velocity it stays in its lane and the host's plan
+/// drives on into where the forecast puts it; with the forecast the plan keeps the
+/// footprints apart at every step.
+#[test]
+fn a_forecast_cut_in_is_kept_clear_of_where_constant_velocity_is_not() {
+    let ts = Settings::<f64>::paper().ts;
+    let mut car = obstacle(15.0, 18.0, VehicleClass::Sedan);
+    car.d.p = 4.5;
+    let (mut s, mut d) = ([0.0; N], [0.0; N]);
+    for k in 0..N {
+        let t = (k + 1) as f64 * ts;
+        s[k] = car.s.p + car.s.v * t;
+        d[k] = 4.5 - 3.0 * (t / 2.0).min(1.0);
+    }
+    let forecast = [Forecast {
+        id: car.id,
+        s: &s,
+        d: &d,
+    }];
+    let scene = scene_with(0.0, ego(22.0), core::slice::from_ref(&car));
+    let cv = Rocmpc::<f64, N, M>::new(Settings::paper())
+        .unwrap()
+        .plan(&scene)
+        .unwrap();
+    let host = Settings::<f64>::paper().host;
+    let gaps = |plan: &Plan<f64, N, M>| -> [f64; N] {
+        let mut g = [0.0; N];
+        for k in 0..N {
+            let x = &plan.states[k];
+            g[k] = clearance((x.s.p, x.d.p), host, (s[k], d[k]), car.size);
+        }
+        g
+    };
+    // At constant velocity the car stays in its lane, and the plan drives where the forecast
+    // puts it.
+    assert!(
+        gaps(&cv).iter().any(|g| *g <= 0.0),
+        "at constant velocity: {:?}",
+        gaps(&cv)
+    );
+    let plan = Rocmpc::<f64, N, M>::new(Settings::paper())
+        .unwrap()
+        .plan_forecast(&scene, &forecast)
+        .unwrap();
+    assert_eq!(plan.status, PlanStatus::Solved);
+    assert_eq!(plan.forecast_refused, [false; M]);
+    let g = gaps(&plan);
+    assert!(g.iter().all(|g| *g > 0.0), "with the forecast: {g:?}");
+}
+
+/// A forecast the planner cannot use (too short, or a NaN in it) does not stop the car: its
+/// obstacle is predicted at constant velocity, as with no forecast, and the plan says so.
+#[test]
+fn an_unusable_forecast_falls_back_to_constant_velocity_and_is_flagged() {
+    let car = obstacle(40.0, 10.0, VehicleClass::Van);
+    let scene = scene_with(0.0, ego(22.0), core::slice::from_ref(&car));
+    let without = Rocmpc::<f64, N, M>::new(Settings::paper())
+        .unwrap()
+        .plan(&scene)
+        .unwrap();
+    let short = [car.s.p; N - 1];
+    let mut nan = [car.s.p; N];
+    nan[3] = f64::NAN;
+    let d = [car.d.p; N];
+    for s in [&short[..], &nan[..]] {
+        let forecast = [Forecast {
+            id: car.id,
+            s,
+            d: &d,
+        }];
+        let plan = Rocmpc::<f64, N, M>::new(Settings::paper())
+            .unwrap()
+            .plan_forecast(&scene, &forecast)
+            .unwrap();
+        assert!(plan.forecast_refused[0], "{} points", s.len());
+        assert_eq!(plan.control, without.control, "{} points", s.len());
+        assert_eq!(plan.decision, without.decision);
+    }
+    // A forecast for an id the scene does not hold is not used, and flags nothing.
+    let forecast = [Forecast {
+        id: car.id + 1,
+        s: &nan,
+        d: &d,
+    }];
+    let plan = Rocmpc::<f64, N, M>::new(Settings::paper())
+        .unwrap()
+        .plan_forecast(&scene, &forecast)
+        .unwrap();
+    assert_eq!(plan.forecast_refused, [false; M]);
+    assert_eq!(plan.control, without.control);
 }
