@@ -186,7 +186,22 @@ typedef struct RocmpcPlan {
   // For a pass (sides 1, 2): the step from which it applies (0 now; before it the host
   // stays behind that obstacle).
   uint8_t pass_from[ROCMPC_MAX_OBSTACLES];
+  // Bit `i` set: a forecast was given for obstacle `i` (`rocmpc_plan_forecast`) and
+  // refused (a point NaN or out of range), and it was predicted at constant velocity.
+  // Non-zero means degraded: log it.
+  uint32_t forecast_refused;
 } RocmpcPlan;
+
+// A prediction module's forecast of one obstacle (`rocmpc_plan_forecast`): its centre in
+// the road frame at the planner's steps 1..=20, in place of constant velocity.
+typedef struct RocmpcForecast {
+  // The obstacle's track id (`RocmpcObstacle::id`).
+  uint32_t id;
+  // Centre along the road at steps 1..=20, m.
+  float s[ROCMPC_HORIZON];
+  // Centre across the road at steps 1..=20, m.
+  float d[ROCMPC_HORIZON];
+} RocmpcForecast;
 
 // Fill `settings` with the paper's (a 4.30 m x 1.67 m car, 250 ms steps).
 // `RocmpcError_NullPointer` for a NULL `settings`.
@@ -227,6 +242,21 @@ enum RocmpcError rocmpc_init_with(struct RocmpcPlanner *planner,
 enum RocmpcError rocmpc_plan(struct RocmpcPlanner *planner,
                              const struct RocmpcScene *scene,
                              struct RocmpcPlan *plan);
+
+// As `rocmpc_plan`, with forecasts of some obstacles in `forecasts[0..forecast_count]`
+// (matched by id; a forecast for an id not in the scene is not used). `forecasts` may be
+// NULL when `forecast_count` is 0. `RocmpcError_TooManyObstacles` when `forecast_count`
+// exceeds `ROCMPC_MAX_OBSTACLES`; `RocmpcError_NullPointer` when a pointer is NULL
+// (`forecasts` with a non-zero count included).
+//
+// # Safety
+// As `rocmpc_plan`; `forecasts` is NULL or points to `forecast_count` valid
+// `RocmpcForecast`s, not written during the call.
+enum RocmpcError rocmpc_plan_forecast(struct RocmpcPlanner *planner,
+                                      const struct RocmpcScene *scene,
+                                      const struct RocmpcForecast *forecasts,
+                                      uint32_t forecast_count,
+                                      struct RocmpcPlan *plan);
 
 // Tell the planner that the vehicle applies `a_s`, `a_d` (m/s^2) since `since_ns` (the
 // scenes' clock) instead of the last plan's control: after a driver override, or a stop

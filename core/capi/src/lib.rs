@@ -17,7 +17,8 @@ fn halt(_: &core::panic::PanicInfo<'_>) -> ! {
 use core::mem::{align_of, size_of};
 use rocmpc_core::planner::{Decision, FallbackReason, InputError, PlanStatus, Side};
 use rocmpc_core::{
-    AxisState, Dimensions, EgoState, Obstacle, Planner, Road, Rocmpc, Scene, Settings, Target,
+    AxisState, Dimensions, EgoState, Forecast, Obstacle, Planner, Road, Rocmpc, Scene, Settings,
+    Target,
 };
 
 /// Planning horizon, steps.
@@ -191,6 +192,23 @@ pub struct RocmpcPlan {
     /// For a pass (sides 1, 2): the step from which it applies (0 now; before it the host
     /// stays behind that obstacle).
     pub pass_from: [u8; ROCMPC_MAX_OBSTACLES],
+    /// Bit `i` set: a forecast was given for obstacle `i` (`rocmpc_plan_forecast`) and
+    /// refused (a point NaN or out of range), and it was predicted at constant velocity.
+    /// Non-zero means degraded: log it.
+    pub forecast_refused: u32,
+}
+
+/// A prediction module's forecast of one obstacle (`rocmpc_plan_forecast`): its centre in
+/// the road frame at the planner's steps 1..=20, in place of constant velocity.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RocmpcForecast {
+    /// The obstacle's track id (`RocmpcObstacle::id`).
+    pub id: u32,
+    /// Centre along the road at steps 1..=20, m.
+    pub s: [f32; ROCMPC_HORIZON],
+    /// Centre across the road at steps 1..=20, m.
+    pub d: [f32; ROCMPC_HORIZON],
 }
 
 /// What a C caller sets of the planner: the host's footprint, the sampling time and the
@@ -425,6 +443,29 @@ pub unsafe extern "C" fn rocmpc_plan(
     scene: *const RocmpcScene,
     plan: *mut RocmpcPlan,
 ) -> RocmpcError {
+    // SAFETY: the caller's contract above, which is `rocmpc_plan_forecast`'s with no
+    // forecast.
+    unsafe { rocmpc_plan_forecast(planner, scene, core::ptr::null(), 0, plan) }
+}
+
+/// As `rocmpc_plan`, with forecasts of some obstacles in `forecasts[0..forecast_count]`
+/// (matched by id; a forecast for an id not in the scene is not used). `forecasts` may be
+/// NULL when `forecast_count` is 0. `RocmpcError_TooManyObstacles` when `forecast_count`
+/// exceeds `ROCMPC_MAX_OBSTACLES`; `RocmpcError_NullPointer` when a pointer is NULL
+/// (`forecasts` with a non-zero count included).
+///
+/// # Safety
+/// As `rocmpc_plan`; `forecasts` is NULL or points to `forecast_count` valid
+/// `RocmpcForecast`s, not written during the call.
+#[allow(unsafe_code)]
+#[no_mangle]
+pub unsafe extern "C" fn rocmpc_plan_forecast(
+    planner: *mut RocmpcPlanner,
+    scene: *const RocmpcScene,
+    forecasts: *const RocmpcForecast,
+    forecast_count: u32,
+    plan: *mut RocmpcPlan,
+) -> RocmpcError {
     // SAFETY: the caller's contract above; NULL is refused here.
     let (Some(planner), Some(scene), Some(plan)) =
         (unsafe { (planner.as_mut(), scene.as_ref(), plan.as_mut()) })
@@ -432,11 +473,35 @@ pub unsafe extern "C" fn rocmpc_plan(
         return RocmpcError::NullPointer;
     };
     *plan = RocmpcPlan::default();
+    let count = forecast_count as usize;
+    if count > ROCMPC_MAX_OBSTACLES {
+        return RocmpcError::TooManyObstacles;
+    }
+    let given: &[RocmpcForecast] = if count == 0 {
+        &[]
+    } else if forecasts.is_null() {
+        return RocmpcError::NullPointer;
+    } else {
+        // SAFETY: the caller's contract: `count` valid forecasts at a non-NULL pointer.
+        unsafe { core::slice::from_raw_parts(forecasts, count) }
+    };
     if planner.magic != MAGIC {
         return RocmpcError::NotInitialised;
     }
     if scene.obstacle_count as usize > ROCMPC_MAX_OBSTACLES {
         return RocmpcError::TooManyObstacles;
+    }
+    let mut fc = [Forecast {
+        id: 0,
+        s: &[],
+        d: &[],
+    }; ROCMPC_MAX_OBSTACLES];
+    for (f, g) in fc.iter_mut().zip(given) {
+        *f = Forecast {
+            id: g.id,
+            s: &g.s,
+            d: &g.d,
+        };
     }
     let mut obstacles = [Obstacle::default(); ROCMPC_MAX_OBSTACLES];
     let n = scene.obstacle_count as usize;
@@ -466,7 +531,7 @@ pub unsafe extern "C" fn rocmpc_plan(
         },
         obstacles: &obstacles[..n],
     };
-    match inner(planner).plan(&s) {
+    match inner(planner).plan_forecast(&s, fc.get(..count).unwrap_or(&[])) {
         Ok(p) => {
             plan.a_s = p.control.a_s;
             plan.a_d = p.control.a_d;
@@ -518,6 +583,12 @@ pub unsafe extern "C" fn rocmpc_plan(
                 };
             }
             plan.pass_from = p.pass_from;
+            plan.forecast_refused = p
+                .forecast_refused
+                .iter()
+                .enumerate()
+                .filter(|(_, h)| **h)
+                .fold(0, |bits, (i, _)| bits | (1 << i));
             RocmpcError::Ok
         }
         Err(e) => {

@@ -4,7 +4,8 @@
    refused with the right code and field; every other error code is produced by the input it
    names, with its field; settings out of range are refused naming the field, and a longer
    host passes the van with more room; reset_from ramps the next plan from the control it is
-   given; uninitialised storage and NULL pointers are refused. Exit 0 on pass. */
+   given; a forecast at constant velocity plans as none, an unusable one is flagged and not
+   used; uninitialised storage and NULL pointers are refused. Exit 0 on pass. */
 #include "rocmpc.h"
 #include <math.h>
 #include <stdio.h>
@@ -218,6 +219,38 @@ int main(void) {
       rocmpc_reset_from(&planner, 0.0f, 30.0f, now, &bad) != RocmpcError_OutOfRange || bad != 12) {
     printf("FAIL: a bad applied control not refused naming it (field %u)\n", bad);
     return 1;
+  }
+  /* Forecasts: a NULL array with a count, and more forecasts than obstacles can be, are
+     refused; a forecast at the van's own constant velocity plans as none does; one with a
+     NaN point is not used, flagged in forecast_refused, and the plan is the same. */
+  RocmpcForecast fc[ROCMPC_MAX_OBSTACLES + 1];
+  memset(fc, 0, sizeof fc);
+  fc[0].id = good.obstacles[0].id;
+  for (int k = 0; k < ROCMPC_HORIZON; ++k) {
+    fc[0].s[k] = good.obstacles[0].state.s + good.obstacles[0].state.vs * (float)(k + 1) * ts;
+    fc[0].d[k] = good.obstacles[0].state.d;
+  }
+  RocmpcPlan without;
+  if (rocmpc_init(&planner) != RocmpcError_Ok || rocmpc_plan(&planner, &good, &without) != RocmpcError_Ok) {
+    printf("FAIL: the plan without a forecast\n");
+    return 1;
+  }
+  if (rocmpc_init(&planner) != RocmpcError_Ok ||
+      rocmpc_plan_forecast(&planner, &good, NULL, 1, &plan) != RocmpcError_NullPointer ||
+      rocmpc_plan_forecast(&planner, &good, fc, ROCMPC_MAX_OBSTACLES + 1, &plan) != RocmpcError_TooManyObstacles) {
+    printf("FAIL: a NULL or oversized forecast array not refused\n");
+    return 1;
+  }
+  for (int bad_point = 0; bad_point < 2; ++bad_point) {
+    if (bad_point) fc[0].s[3] = NAN;
+    if (rocmpc_init(&planner) != RocmpcError_Ok ||
+        rocmpc_plan_forecast(&planner, &good, fc, 1, &plan) != RocmpcError_Ok ||
+        plan.forecast_refused != (uint32_t)bad_point || fabsf(plan.a_s - without.a_s) > 1e-3f ||
+        plan.decision != without.decision) {
+      printf("FAIL: forecast (NaN point %d): refused %u, a_s %f against %f\n", bad_point,
+             plan.forecast_refused, plan.a_s, without.a_s);
+      return 1;
+    }
   }
   /* safe_stop: from 80 km/h with the host drifting left at 0.5 m/s and nothing applied, the
      stop brakes within one step's longitudinal jerk (20 m/s^3 x 0.25 s), keeps braking
