@@ -29,8 +29,8 @@ run() { # name, prefix for the node, prefix for perception
   local hog=$!
   sleep 1
   # shellcheck disable=SC2086
-  $node_wrap "$bin/rocmpc-planner-node" --prefix "$prefix" --scenario s2-straight-van-80 \
-    2>"/tmp/$prefix-node.log" &
+  # The scenario's host is the paper's passenger car: the node's default settings.
+  $node_wrap "$bin/rocmpc-planner-node" --prefix "$prefix" 2>"/tmp/$prefix-node.log" &
   local node=$!
   sleep 0.5
   # shellcheck disable=SC2086

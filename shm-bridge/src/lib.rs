@@ -10,7 +10,9 @@
 //! - [`frame`]: the sensor, plan and health frames and their validation into a core scene.
 //! - [`node`]: the planner node's logic (checks, planning, counters), free of iceoryx2.
 //! - [`service`]: the iceoryx2 services and the settings every process opens them with.
-//! - [`world`]: perception's stand-in, a shipped scenario replayed in real time with faults.
+//! - [`settings_file`]: the node's settings (TOML): the vehicle and the tuned limits.
+//! - `world` (feature `stand-in`, on by default): perception's stand-in, a shipped scenario
+//!   replayed in real time with faults.
 //! - [`clock`]: the monotonic clock frames are stamped with.
 //!
 //! The binaries `rocmpc-perception` and `rocmpc-planner-node` put these together.
@@ -20,4 +22,6 @@ pub mod clock;
 pub mod frame;
 pub mod node;
 pub mod service;
+pub mod settings_file;
+#[cfg(feature = "stand-in")]
 pub mod world;

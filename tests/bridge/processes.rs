@@ -11,6 +11,7 @@ use rocmpc_shm_bridge::frame::{
 };
 use rocmpc_shm_bridge::node::{NodeSettings, PlannerNode};
 use rocmpc_shm_bridge::service::{Bridge, Ipc, ObserverPorts};
+use rocmpc_shm_bridge::settings_file::SettingsFile;
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
@@ -19,6 +20,19 @@ use std::time::{Duration, Instant};
 
 const PERIOD_NS: u64 = 25_000_000;
 const SCENARIO: &str = "s2-straight-van-80";
+
+/// The node's settings file for [`SCENARIO`]'s host and planner, written once: the node reads
+/// a settings file, not a scenario (it does not link the simulator).
+fn node_settings() -> &'static str {
+    static PATH: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    PATH.get_or_init(|| {
+        let sc = rocmpc_host::scenario::resolve(SCENARIO).expect("shipped");
+        let file = SettingsFile::of(&rocmpc_host::sim::settings(&sc));
+        let path = std::env::temp_dir().join(format!("rocmpc-node-{}.toml", std::process::id()));
+        std::fs::write(&path, file.to_toml()).expect("write the node's settings");
+        path.display().to_string()
+    })
+}
 
 /// A child process with its stderr collected line by line.
 struct Proc {
@@ -50,8 +64,8 @@ impl Proc {
         let mut args = vec![
             "--prefix",
             prefix,
-            "--scenario",
-            SCENARIO,
+            "--settings",
+            node_settings(),
             "--health-ms",
             "200",
         ];
@@ -880,6 +894,33 @@ fn a_stopped_and_continued_process_carries_on() {
 }
 
 #[test]
+fn a_settings_file_the_node_cannot_use_is_refused_naming_the_key_or_the_field() {
+    // A misspelt limit must not be ignored, and a value the planner refuses must not start
+    // a node that then plans with something else: exit 1, saying what is wrong.
+    let dir = std::env::temp_dir();
+    for (name, text, says) in [
+        (
+            "misspelt",
+            "[planner]\nlateral_accel = 1.5\n",
+            "lateral_accel",
+        ),
+        ("negative", "[planner]\nts_s = -0.25\n", "ts"),
+    ] {
+        let path = dir.join(format!("rocmpc-node-{name}-{}.toml", std::process::id()));
+        std::fs::write(&path, text).unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_rocmpc-planner-node"))
+            .args(["--prefix", "unused-bad-settings", "--settings"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {stderr}");
+        assert!(stderr.contains(says), "{name}: {stderr}");
+        let _ = std::fs::remove_file(&path);
+    }
+}
+
+#[test]
 fn a_period_outside_what_the_node_can_keep_is_refused_naming_the_range() {
     // `--period-ms 0.0001` was accepted with a deadline of 0.0 ms; `1e7` was refused with a
     // limit that was not the one checked.
@@ -914,12 +955,13 @@ fn a_second_node_or_perception_on_a_prefix_is_refused_naming_the_role() {
     let mut perception = Proc::perception(&prefix, &[]);
     assert!(obs.watch_until(Duration::from_secs(10), |o| o.answers().count() >= 10));
     let args = ["--prefix", prefix.as_str(), "--scenario", SCENARIO];
+    let node_args = ["--prefix", prefix.as_str(), "--settings", node_settings()];
     for (mut second, role) in [
         (
             Proc::start(
                 "second node",
                 env!("CARGO_BIN_EXE_rocmpc-planner-node"),
-                &args,
+                &node_args,
             ),
             "a planner node",
         ),

@@ -13,6 +13,7 @@ use rocmpc_shm_bridge::clock::monotonic_ns;
 use rocmpc_shm_bridge::frame::{HealthFrame, PlanFrame};
 use rocmpc_shm_bridge::node::{NodeSettings, PlannerNode};
 use rocmpc_shm_bridge::service::{Bridge, Ipc, NodePorts};
+use rocmpc_shm_bridge::settings_file::SettingsFile;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
@@ -29,10 +30,11 @@ struct Args {
     /// Perception's period, ms (the deadline is 1.5 periods).
     #[arg(long, default_value_t = 25.0)]
     period_ms: f64,
-    /// Planner settings from this scenario's `[host]` and `[planner]` (default: the paper's
-    /// settings for a passenger car).
+    /// Planner settings file (TOML: `[host]` length_m, width_m; `[planner]` ts_s,
+    /// lateral_accel_limit, ttc_threshold_s, overlap_threshold); default: the paper's
+    /// settings for a passenger car.
     #[arg(long)]
-    scenario: Option<String>,
+    settings: Option<std::path::PathBuf>,
     /// A frame older than this is stale, ms (default: two periods).
     #[arg(long)]
     max_age_ms: Option<f64>,
@@ -159,8 +161,8 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     if args.health_ms == 0 {
         return Err("--health-ms 0: expected >= 1".into());
     }
-    let planner_settings = match &args.scenario {
-        Some(s) => rocmpc_host::sim::settings(&rocmpc_host::scenario::resolve(s)?),
+    let planner_settings = match &args.settings {
+        Some(path) => SettingsFile::read(path)?.settings(),
         None => rocmpc_core::Settings::paper(),
     };
     let mut logic = PlannerNode::new(planner_settings, settings)?;
