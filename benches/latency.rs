@@ -17,7 +17,7 @@ use rocmpc_core::{
     nanoseconds, AxisState, Cast, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Road,
     Rocmpc, Scene, Settings, Target,
 };
-use rocmpc_host::crosscheck::{self, DenseQp, Deviation};
+use rocmpc_host::reference_solver::{self, DenseQp, Deviation};
 use rocmpc_host::scenario::{self, Family, Scenario, CAPACITY};
 use rocmpc_host::sim;
 use serde::Serialize;
@@ -368,10 +368,10 @@ fn osqp_pass(rec: &[Recorded], quick: bool) -> (Vec<Sample>, (f64, usize)) {
             probs[k].update_bounds(&l, &u);
             let status = probs[k].solve();
             total += t0.elapsed().as_secs_f64() * 1e6;
-            let ours = crosscheck::in_house(axis, data);
+            let ours = reference_solver::in_house(axis, data);
             match status {
                 osqp::Status::Solved(sol) | osqp::Status::SolvedInaccurate(sol) => {
-                    if ours.status == crosscheck::Verdict::Solved {
+                    if ours.status == reference_solver::Verdict::Solved {
                         worst = worst.max(
                             (sol.obj_val() - ours.objective).abs() / ours.objective.abs().max(1.0),
                         );
@@ -380,7 +380,7 @@ fn osqp_pass(rec: &[Recorded], quick: bool) -> (Vec<Sample>, (f64, usize)) {
                     }
                 }
                 osqp::Status::PrimalInfeasible(_) | osqp::Status::PrimalInfeasibleInaccurate(_) => {
-                    verdicts += usize::from(ours.status != crosscheck::Verdict::Infeasible);
+                    verdicts += usize::from(ours.status != reference_solver::Verdict::Infeasible);
                 }
                 _ => verdicts += 1,
             }
@@ -532,8 +532,8 @@ fn tinympc_pass(rec: &[Recorded], quick: bool) -> (Vec<Sample>, TinyOutcome) {
             .into_iter()
             .enumerate()
         {
-            let ours = crosscheck::in_house(qp, data);
-            if ours.status != crosscheck::Verdict::Solved {
+            let ours = reference_solver::in_house(qp, data);
+            if ours.status != reference_solver::Verdict::Solved {
                 o.infeasible_skipped += 1;
                 continue;
             }
@@ -736,10 +736,10 @@ fn main() {
         for (axis, data) in [(lon, &pr.lon), (lat, &pr.lat)] {
             let dense = DenseQp::from_axis(axis, data);
             let t0 = Instant::now();
-            let theirs = crosscheck::clarabel(&dense);
+            let theirs = reference_solver::clarabel(&dense);
             total += t0.elapsed().as_secs_f64() * 1e6;
             let t1 = Instant::now();
-            let ours = crosscheck::in_house(axis, data);
+            let ours = reference_solver::in_house(axis, data);
             ours_total += t1.elapsed().as_secs_f64() * 1e6;
             if !Deviation::of(&ours, &theirs).ok() {
                 disagreements += 1;

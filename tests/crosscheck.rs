@@ -4,8 +4,8 @@
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
 use proptest::prelude::*;
-use rocmpc_host::crosscheck::{self, Answer, Deviation, Verdict};
-use rocmpc_host::xcheck::{self, Kind};
+use rocmpc_host::crosscheck::{self, Kind};
+use rocmpc_host::reference_solver::{self, Answer, Deviation, Verdict};
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 60, ..ProptestConfig::default() })]
@@ -14,7 +14,7 @@ proptest! {
     /// objectives within 1e-6, our KKT residuals small.
     #[test]
     fn in_house_agrees_with_clarabel(seed in any::<u64>()) {
-        let cases = xcheck::perturbed(8, seed).expect("cases");
+        let cases = crosscheck::perturbed(8, seed).expect("cases");
         prop_assert!(cases.len() == 8);
         for (kind, _, ours, theirs) in &cases {
             let d = Deviation::of(ours, theirs);
@@ -33,7 +33,7 @@ fn a_broken_problem_copy_is_caught() {
     // on its reference has f = 0, and flipping nothing changes nothing). Flipping all of f is
     // no test: with symmetric bounds the flipped problem has the mirrored solution and the
     // same objective.
-    let cases = xcheck::perturbed(400, 99).expect("cases");
+    let cases = crosscheck::perturbed(400, 99).expect("cases");
     let (mut compared, mut caught) = (0, 0);
     for (kind, mut dense, ours, _) in cases {
         if ours.status != Verdict::Solved || kind != Kind::Perturbed {
@@ -50,7 +50,7 @@ fn a_broken_problem_copy_is_caught() {
             }
         });
         dense.f[big] = -dense.f[big];
-        let theirs = crosscheck::clarabel(&dense);
+        let theirs = reference_solver::clarabel(&dense);
         compared += 1;
         let dev = Deviation::of(&ours, &theirs);
         caught += usize::from(!dev.ok());
@@ -75,7 +75,7 @@ fn another_minimiser_with_the_same_cost_is_caught() {
     };
     let theirs = answer(vec![0.5, -0.5, 0.0]);
     assert!(Deviation::of(&answer(vec![0.5, -0.5, 0.0]), &theirs).ok());
-    let close = 0.5 * crosscheck::INPUT_TOL;
+    let close = 0.5 * reference_solver::INPUT_TOL;
     assert!(Deviation::of(&answer(vec![0.5 + close, -0.5, 0.0]), &theirs).ok());
     let other = Deviation::of(&answer(vec![-0.5, 0.5, 0.0]), &theirs);
     assert!(!other.ok(), "{other:?}");
@@ -162,7 +162,8 @@ fn an_infeasible_qp_whose_rows_cancel_in_rounding_is_proved_so_not_run_to_the_ca
     use rocmpc_core::qp::QpData;
     let infeasible: QpData<f64, 20> = include!("data/infeasible_lon_qp.rs");
     let (lon, _) = p.axes();
-    let theirs = crosscheck::clarabel(&crosscheck::DenseQp::from_axis(lon, &infeasible));
+    let theirs =
+        reference_solver::clarabel(&reference_solver::DenseQp::from_axis(lon, &infeasible));
     assert_eq!(theirs.status, Verdict::Infeasible);
     let settings = SolverSettings::default();
     let ours = lon.solve(&infeasible, &mut WorkingSet::default(), &settings);

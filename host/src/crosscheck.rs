@@ -1,307 +1,317 @@
-//! The in-house solver is trusted only as far as an independent solver agrees with it: every
-//! axis QP a planner builds can be converted to Clarabel's conic form, solved with tight
-//! tolerances, and compared (objective, primal point, KKT residuals of both, verdicts).
+//! `rocmpc crosscheck`: every QP of every shipped scenario, and random perturbations of them,
+//! solved by the in-house solver and by Clarabel, compared.
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
-use rocmpc_core::qp::{AxisQp, QpData};
-use rocmpc_core::solver::{SolveStatus, SolverSettings, WorkingSet, BLOCKS};
+use crate::plant::PlantKind;
+use crate::reference_solver::{self, Answer, DenseQp, Deviation, Verdict};
+use crate::scenario::{self, CAPACITY};
+use crate::sim::{self, Controller, Options};
+use rocmpc_core::qp::{QpData, POSITION};
+use rocmpc_core::{AxisState, EgoState, Road, Rocmpc, Scene, Settings, Target};
 use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
 
-/// A QP in plain dense form: `min 1/2 x'Hx + f'x  s.t.  lower <= A x <= upper`, with
-/// `null` (in JSON) for an absent bound. The form `--dump` writes, so any tool can re-check.
-#[derive(Clone, Debug, Serialize)]
-#[allow(non_snake_case)]
-pub struct DenseQp {
-    /// Hessian, row-major.
-    pub H: Vec<Vec<f64>>,
-    /// Linear term.
-    pub f: Vec<f64>,
-    /// Constraint rows.
-    pub A: Vec<Vec<f64>>,
-    /// Lower bounds (`None` = -inf).
-    pub lower: Vec<Option<f64>>,
-    /// Upper bounds (`None` = +inf).
-    pub upper: Vec<Option<f64>>,
-}
-
-fn bound(x: f64) -> Option<f64> {
-    x.is_finite().then_some(x)
-}
-
-impl DenseQp {
-    /// The dense form of one axis QP.
-    pub fn from_axis<const N: usize>(axis: &AxisQp<f64, N>, qp: &QpData<f64, N>) -> Self {
-        let h = axis.hessian();
-        let mut a = Vec::with_capacity(BLOCKS * N);
-        let (mut lower, mut upper) = (Vec::new(), Vec::new());
-        for b in 0..BLOCKS {
-            for i in 0..N {
-                a.push(axis.row(b, i).to_vec());
-                lower.push(bound(qp.lo[b][i]));
-                upper.push(bound(qp.hi[b][i]));
-            }
-        }
-        DenseQp {
-            H: (0..N)
-                .map(|i| (0..N).map(|j| h[(i, j)]).collect())
-                .collect(),
-            f: qp.f.to_vec(),
-            A: a,
-            lower,
-            upper,
-        }
-    }
-
-    /// `1/2 x'Hx + f'x`.
-    pub fn objective(&self, x: &[f64]) -> f64 {
-        let mut j = 0.0;
-        for (i, row) in self.H.iter().enumerate() {
-            let hx: f64 = row.iter().zip(x).map(|(h, x)| h * x).sum();
-            j += 0.5 * x[i] * hx + self.f[i] * x[i];
-        }
-        j
-    }
-
-    /// Largest violation of a row bound.
-    pub fn violation(&self, x: &[f64]) -> f64 {
-        let mut worst: f64 = 0.0;
-        for (i, row) in self.A.iter().enumerate() {
-            let y: f64 = row.iter().zip(x).map(|(a, x)| a * x).sum();
-            if let Some(u) = self.upper[i] {
-                worst = worst.max(y - u);
-            }
-            if let Some(l) = self.lower[i] {
-                worst = worst.max(l - y);
-            }
-        }
-        worst
-    }
-}
-
-/// A solver's verdict, comparable across solvers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+/// Kinds of perturbed cases.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum Verdict {
-    /// Optimal point found.
-    Solved,
-    /// Proven infeasible.
+pub enum Kind {
+    /// A step of a shipped scenario, as simulated.
+    Scenario,
+    /// A shipped scene with obstacles, speeds and the initial state perturbed.
+    Perturbed,
+    /// The position box squeezed around the unconstrained path: many active rows.
+    ActiveHeavy,
+    /// A position bound moved out of reach: must be infeasible for both.
     Infeasible,
-    /// Anything else (iteration cap, numerical trouble).
-    Failed,
 }
 
-/// One solver's answer.
-#[derive(Clone, Debug, Serialize)]
-pub struct Answer {
-    /// Primal point (empty unless solved).
-    pub x: Vec<f64>,
-    /// `1/2 x'Hx + f'x`.
-    pub objective: f64,
-    /// Verdict.
-    pub status: Verdict,
-    /// Stationarity residual `|Hx + f + A' lambda|_inf` with the solver's own multipliers.
-    pub stationarity: f64,
-    /// Largest bound violation.
-    pub primal: f64,
-}
-
-/// Solve with Clarabel at tight tolerances (the defaults, 1e-8, are too loose to compare
-/// primal points).
-pub fn clarabel(qp: &DenseQp) -> Answer {
-    let n = qp.f.len();
-    // Rows: A x + s = u (s >= 0) for finite upper bounds, -A x + s = -l for finite lower.
-    let (mut rows, mut b, mut sign, mut which) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for (i, row) in qp.A.iter().enumerate() {
-        if let Some(u) = qp.upper[i] {
-            rows.push(row.clone());
-            b.push(u);
-            sign.push(1.0);
-            which.push(i);
-        }
-        if let Some(l) = qp.lower[i] {
-            rows.push(row.iter().map(|v| -v).collect::<Vec<_>>());
-            b.push(-l);
-            sign.push(-1.0);
-            which.push(i);
-        }
-    }
-    let m = rows.len();
-    let p = dense_to_csc(&qp.H, n, n);
-    let a = dense_to_csc(&rows, m, n);
-    let cones = [SupportedConeT::NonnegativeConeT(m)];
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .max_iter(400)
-        .tol_gap_abs(1e-10)
-        .tol_gap_rel(1e-10)
-        .tol_feas(1e-10)
-        .tol_ktratio(1e-8)
-        .build();
-    let failed = |status| Answer {
-        x: Vec::new(),
-        objective: f64::NAN,
-        status,
-        stationarity: f64::NAN,
-        primal: f64::NAN,
-    };
-    let Ok(settings) = settings else {
-        return failed(Verdict::Failed);
-    };
-    let Ok(mut solver) = DefaultSolver::new(&p, &qp.f, &a, &b, &cones, settings) else {
-        return failed(Verdict::Failed);
-    };
-    solver.solve();
-    let sol = &solver.solution;
-    let status = match sol.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => Verdict::Solved,
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            Verdict::Infeasible
-        }
-        _ => Verdict::Failed,
-    };
-    if status != Verdict::Solved {
-        return failed(status);
-    }
-    let x = sol.x.clone();
-    let mut grad: Vec<f64> = (0..n)
-        .map(|i| qp.H[i].iter().zip(&x).map(|(h, x)| h * x).sum::<f64>() + qp.f[i])
-        .collect();
-    for (r, z) in sol.z.iter().enumerate() {
-        let row = &qp.A[which[r]];
-        for j in 0..n {
-            grad[j] += sign[r] * z * row[j];
-        }
-    }
-    Answer {
-        objective: qp.objective(&x),
-        primal: qp.violation(&x),
-        stationarity: grad.iter().fold(0.0, |a, g| a.max(g.abs())),
-        x,
-        status,
-    }
-}
-
-fn dense_to_csc(rows: &[Vec<f64>], m: usize, n: usize) -> CscMatrix<f64> {
-    let mut colptr = vec![0usize];
-    let (mut rowval, mut nzval) = (Vec::new(), Vec::new());
-    for j in 0..n {
-        for (i, row) in rows.iter().enumerate() {
-            if row[j] != 0.0 {
-                rowval.push(i);
-                nzval.push(row[j]);
-            }
-        }
-        colptr.push(rowval.len());
-    }
-    CscMatrix::new(m, n, colptr, rowval, nzval)
-}
-
-/// Solve with the in-house solver (cold start, default settings).
-pub fn in_house<const N: usize>(axis: &AxisQp<f64, N>, qp: &QpData<f64, N>) -> Answer {
-    let mut ws = WorkingSet::default();
-    let sol = axis.solve(qp, &mut ws, &SolverSettings::default());
-    let status = match sol.status {
-        SolveStatus::Solved => Verdict::Solved,
-        SolveStatus::Infeasible => Verdict::Infeasible,
-        _ => Verdict::Failed,
-    };
-    if status != Verdict::Solved {
-        return Answer {
-            x: Vec::new(),
-            objective: f64::NAN,
-            status,
-            stationarity: f64::NAN,
-            primal: f64::NAN,
-        };
-    }
-    let kkt = axis.kkt(qp, &sol.x, &ws);
-    Answer {
-        x: sol.x.to_vec(),
-        objective: sol.objective,
-        status,
-        stationarity: kkt.stationarity,
-        primal: kkt.primal,
-    }
-}
-
-/// How two answers compare.
+/// Tally of one kind.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
-pub struct Deviation {
-    /// Both verdicts equal, or ours hit the iteration cap where Clarabel proved the problem
-    /// infeasible (neither gives a plan; see `capped_infeasible`).
-    pub verdicts_agree: bool,
-    /// Ours hit the iteration cap on a problem Clarabel proved infeasible: no plan either
-    /// way (the planner takes its fallback), but ours did not prove it. Counted, not failed.
-    pub capped_infeasible: bool,
-    /// `|J_ours - J_clarabel| / max(1, |J_clarabel|)`, when both solved.
-    pub objective_rel: f64,
-    /// `max |x_ours - x_clarabel|`, when both solved.
-    pub primal_abs: f64,
-    /// Our stationarity residual.
-    pub ours_stationarity: f64,
-    /// Our primal violation.
-    pub ours_primal: f64,
-    /// Clarabel's stationarity residual.
-    pub clarabel_stationarity: f64,
+pub struct Tally {
+    /// Cases.
+    pub cases: usize,
+    /// Solved by both.
+    pub solved: usize,
+    /// Infeasible for both.
+    pub infeasible: usize,
+    /// Ours capped where Clarabel proved infeasibility (no plan either way; not a failure).
+    pub capped: usize,
+    /// Outside tolerance.
+    pub failures: usize,
+    /// Worst deviations over the solved ones.
+    pub worst: Option<Deviation>,
 }
 
-/// Tolerances a comparison must meet.
-pub const OBJECTIVE_TOL: f64 = 1e-6;
-/// Our own residuals must be this small (absolute, the problems are scaled to metres).
-pub const RESIDUAL_TOL: f64 = 1e-6;
-/// The two solvers' inputs may differ by this much, m/s^2, anywhere on the horizon. `H` is
-/// positive definite (`AxisQp::new` refuses any other), so the minimiser is unique and two
-/// correct solvers differ only by their accuracy; 1e-4 m/s^2 held over the whole 5 s
-/// horizon moves the host by 1.25 mm.
-pub const INPUT_TOL: f64 = 1e-4;
-
-impl Deviation {
-    /// Compare our answer with Clarabel's.
-    pub fn of(ours: &Answer, theirs: &Answer) -> Self {
-        let capped = ours.status == Verdict::Failed && theirs.status == Verdict::Infeasible;
-        let mut d = Deviation {
-            verdicts_agree: ours.status == theirs.status || capped,
-            capped_infeasible: capped,
-            ..Deviation::default()
-        };
-        if ours.status == Verdict::Solved && theirs.status == Verdict::Solved {
-            d.objective_rel =
-                (ours.objective - theirs.objective).abs() / theirs.objective.abs().max(1.0);
-            d.primal_abs = ours
-                .x
-                .iter()
-                .zip(&theirs.x)
-                .fold(0.0, |a, (p, q)| a.max((p - q).abs()));
-            d.ours_stationarity = ours.stationarity;
-            d.ours_primal = ours.primal;
-            d.clarabel_stationarity = theirs.stationarity;
+impl Tally {
+    fn add(&mut self, ours: &Answer, theirs: &Answer) -> Deviation {
+        let d = Deviation::of(ours, theirs);
+        self.cases += 1;
+        if d.verdicts_agree && ours.status == Verdict::Solved {
+            self.solved += 1;
         }
+        if d.verdicts_agree && ours.status == Verdict::Infeasible {
+            self.infeasible += 1;
+        }
+        if d.capped_infeasible {
+            self.capped += 1;
+        }
+        if !d.ok() {
+            self.failures += 1;
+        }
+        self.worst = Some(self.worst.map_or(d, |w| w.worst(d)));
         d
     }
+}
 
-    /// Within tolerance: verdicts equal, objective within [`OBJECTIVE_TOL`] relative, inputs
-    /// within [`INPUT_TOL`] of Clarabel's, our KKT residuals within [`RESIDUAL_TOL`].
-    pub fn ok(&self) -> bool {
-        self.verdicts_agree
-            && self.objective_rel <= OBJECTIVE_TOL
-            && self.primal_abs <= INPUT_TOL
-            && self.ours_stationarity <= RESIDUAL_TOL
-            && self.ours_primal <= RESIDUAL_TOL
+#[derive(Serialize)]
+struct Dump<'a> {
+    kind: Kind,
+    #[serde(flatten)]
+    qp: &'a DenseQp,
+    in_house: &'a Answer,
+    clarabel: &'a Answer,
+}
+
+/// xorshift64*, seeded.
+pub struct Rng(u64);
+
+impl Rng {
+    /// Seeded generator (seed 0 is mapped to 1).
+    pub fn new(seed: u64) -> Self {
+        Rng(seed.max(1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
     }
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Uniform in [lo, hi).
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+}
 
-    /// The worse of two deviations, field by field.
-    pub fn worst(self, o: Deviation) -> Deviation {
-        Deviation {
-            verdicts_agree: self.verdicts_agree && o.verdicts_agree,
-            capped_infeasible: self.capped_infeasible || o.capped_infeasible,
-            objective_rel: self.objective_rel.max(o.objective_rel),
-            primal_abs: self.primal_abs.max(o.primal_abs),
-            ours_stationarity: self.ours_stationarity.max(o.ours_stationarity),
-            ours_primal: self.ours_primal.max(o.ours_primal),
-            clarabel_stationarity: self.clarabel_stationarity.max(o.clarabel_stationarity),
+/// One compared QP: its kind, the dense problem, our answer, Clarabel's.
+pub type Case = (Kind, DenseQp, Answer, Answer);
+
+/// The perturbed cases: `cases` QPs (both axes of a scene count as two).
+///
+/// # Errors
+/// A shipped scenario that fails to load.
+pub fn perturbed(cases: usize, seed: u64) -> Result<Vec<Case>, Box<dyn std::error::Error>> {
+    let shipped = scenario::shipped()?;
+    let mut rng = Rng::new(seed);
+    let mut out = Vec::with_capacity(cases);
+    let settings = Settings::<f64>::paper();
+    let planner = Rocmpc::<f64, 20, CAPACITY>::new(settings).map_err(|e| e.to_string())?;
+    let (lon, lat) = planner.axes();
+    let mut attempts = 0;
+    while out.len() < cases && attempts < cases * 20 {
+        attempts += 1;
+        let (_, sc) = &shipped[(rng.unit() * shipped.len() as f64) as usize];
+        let t = rng.range(0.0, sc.steps as f64 * settings.ts);
+        let road = Road {
+            lanes: sc.road.lanes,
+            lane_width: sc.road.lane_width_m,
+            curvature: sc.road.curvature_per_m,
+        };
+        let v = sc.host.speed_kmh / 3.6 * rng.range(0.7, 1.2);
+        let ego = EgoState {
+            s: AxisState { p: 0.0, v },
+            d: AxisState {
+                p: (road.lane_centre(sc.host.lane) + rng.range(-0.8, 0.8))
+                    .clamp(0.9, road.width() - 0.9),
+                v: rng.range(-0.5, 0.5),
+            },
+        };
+        let host_s = sc.host.speed_kmh / 3.6 * t;
+        let obstacles: Vec<_> = (0..sc.obstacles.len())
+            .map(|i| {
+                let mut o = sim::obstacle_at(sc, i, t);
+                o.s.p += rng.range(-20.0, 20.0) - host_s;
+                o.s.v = (o.s.v * rng.range(0.8, 1.2)).max(0.0);
+                o.d.p += rng.range(-0.5, 0.5);
+                o
+            })
+            .collect();
+        let scene = Scene {
+            time_ns: 0,
+            ego,
+            road,
+            target: Target {
+                lane: sc.host.lane,
+                speed: sc.host.speed_kmh / 3.6,
+            },
+            obstacles: &obstacles,
+        };
+        let Ok(pr) = planner.problems(&scene) else {
+            continue; // an obstacle perturbed onto the host: not a planner QP
+        };
+        let kind = match out.len() / 2 % 4 {
+            0 | 1 => Kind::Perturbed,
+            2 => Kind::ActiveHeavy,
+            _ => Kind::Infeasible,
+        };
+        for (axis, data) in [(lon, pr.lon), (lat, pr.lat)] {
+            let data = reshape(kind, data, &mut rng, axis);
+            let dense = DenseQp::from_axis(axis, &data);
+            let ours = reference_solver::in_house(axis, &data);
+            let theirs = reference_solver::clarabel(&dense);
+            out.push((kind, dense, ours, theirs));
         }
     }
+    Ok(out)
+}
+
+fn reshape<const N: usize>(
+    kind: Kind,
+    mut qp: QpData<f64, N>,
+    rng: &mut Rng,
+    axis: &rocmpc_core::qp::AxisQp<f64, N>,
+) -> QpData<f64, N> {
+    match kind {
+        Kind::Scenario | Kind::Perturbed => {}
+        Kind::ActiveHeavy => {
+            // Squeeze the position rows around the unconstrained optimum, shifted: most of
+            // them become active.
+            let mut free = qp;
+            for b in 0..rocmpc_core::solver::BLOCKS {
+                free.lo[b] = [f64::NEG_INFINITY; N];
+                free.hi[b] = [f64::INFINITY; N];
+            }
+            let x = reference_solver::in_house(axis, &free).x;
+            let mut p = 0.0;
+            let mut v = 0.0;
+            let ts = axis.ts;
+            let shift = rng.range(-0.5, 0.5);
+            for k in 0..N {
+                let a = x.get(k).copied().unwrap_or(0.0);
+                p += ts * v + 0.5 * ts * ts * a;
+                v += ts * a;
+                let c = p + shift * (k as f64 / N as f64);
+                qp.lo[POSITION][k] = c - 0.02;
+                qp.hi[POSITION][k] = c + 0.02;
+            }
+        }
+        Kind::Infeasible => {
+            // Ask for a position 50 m away two steps ahead: far beyond reach, bounds not crossed.
+            let k = 1 + (rng.unit() * 3.0) as usize;
+            qp.lo[POSITION][k] = qp.hi[POSITION][k].min(1e3) + 50.0;
+            qp.hi[POSITION][k] = qp.lo[POSITION][k] + 1.0;
+        }
+    }
+    qp
+}
+
+/// Run the whole cross-check and print the worst deviations; true when every case is within
+/// tolerance.
+///
+/// # Errors
+/// Loading or simulating a shipped scenario, or writing a dump.
+pub fn run(
+    cases: usize,
+    seed: u64,
+    dump: Option<&Path>,
+) -> Result<bool, Box<dyn std::error::Error>> {
+    let mut tallies: BTreeMap<Kind, Tally> = BTreeMap::new();
+    let mut written = 0usize;
+    let mut write = |kind: Kind,
+                     qp: &DenseQp,
+                     a: &Answer,
+                     b: &Answer|
+     -> Result<(), Box<dyn std::error::Error>> {
+        if let Some(dir) = dump {
+            crate::output::create_dir(dir)?;
+            let body = serde_json::to_string(&Dump {
+                kind,
+                qp,
+                in_house: a,
+                clarabel: b,
+            })?;
+            crate::output::write(&dir.join(format!("qp-{written:06}.json")), body)?;
+            written += 1;
+        }
+        Ok(())
+    };
+    for (_, sc) in scenario::shipped()? {
+        for plant in [PlantKind::Linear, PlantKind::Bicycle] {
+            let r = sim::run(
+                &sc,
+                Options {
+                    controller: Controller::Rocmpc,
+                    plant,
+                    crosscheck: true,
+                    keep_qps: true,
+                },
+            )?;
+            for (qp, ours, theirs) in &r.qps {
+                tallies.entry(Kind::Scenario).or_default().add(ours, theirs);
+                write(Kind::Scenario, qp, ours, theirs)?;
+            }
+        }
+    }
+    for (kind, qp, ours, theirs) in perturbed(cases, seed)? {
+        let d = tallies.entry(kind).or_default().add(&ours, &theirs);
+        if !d.ok() {
+            eprintln!(
+                "outside tolerance ({kind:?}): {d:?}, ours {:?}, clarabel {:?}",
+                ours.status, theirs.status
+            );
+        }
+        write(kind, &qp, &ours, &theirs)?;
+    }
+    let mut ok = true;
+    println!(
+        "{:<13} {:>7} {:>7} {:>10} {:>7} {:>8} {:>12} {:>12} {:>12} {:>12}",
+        "kind",
+        "cases",
+        "solved",
+        "infeasible",
+        "capped",
+        "failures",
+        "objective",
+        "primal",
+        "stationarity",
+        "clarabel-st"
+    );
+    for (kind, t) in &tallies {
+        let w = t.worst.unwrap_or_default();
+        println!(
+            "{:<13} {:>7} {:>7} {:>10} {:>7} {:>8} {:>12.2e} {:>12.2e} {:>12.2e} {:>12.2e}",
+            format!("{kind:?}").to_lowercase(),
+            t.cases,
+            t.solved,
+            t.infeasible,
+            t.capped,
+            t.failures,
+            w.objective_rel,
+            w.primal_abs,
+            w.ours_stationarity,
+            w.clarabel_stationarity
+        );
+        ok &= t.failures == 0;
+    }
+    println!(
+        "tolerances: verdicts equal (capped = our iteration cap on a problem Clarabel proves infeasible: no plan either way, counted, not failed), objective <= {:.0e} relative, inputs within {:.0e} m/s^2 (primal), our KKT residuals <= {:.0e}",
+        reference_solver::OBJECTIVE_TOL,
+        reference_solver::INPUT_TOL,
+        reference_solver::RESIDUAL_TOL
+    );
+    if written > 0 {
+        println!(
+            "wrote {written} QPs to {}",
+            dump.map_or(String::new(), |d| d.display().to_string())
+        );
+    }
+    println!(
+        "{}",
+        if ok {
+            "crosscheck: PASS"
+        } else {
+            "crosscheck: FAIL"
+        }
+    );
+    Ok(ok)
 }

@@ -4,7 +4,7 @@
 use clap::{Parser, Subcommand};
 use rocmpc_host::plant::PlantKind;
 use rocmpc_host::sim::{self, Controller, Options};
-use rocmpc_host::{output, report, scenario, traffic_report, xcheck};
+use rocmpc_host::{crosscheck, output, report, scenario, traffic_report};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -273,7 +273,7 @@ fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
             eprintln!(
                 "crosscheck: every QP of the shipped scenarios (ROCMPC, both plants), then {cases} random cases"
             );
-            let ok = xcheck::run(cases, seed, dump.as_deref())?;
+            let ok = crosscheck::run(cases, seed, dump.as_deref())?;
             Ok(if ok {
                 ExitCode::SUCCESS
             } else {

@@ -4,9 +4,9 @@
 //! (`plant::VERTICAL_SUBSTEPS`: W_k's band reaches 80 Hz), the planner runs every `Ts`, and the trajectory is recorded at 40 Hz (CarSim's 25 ms).
 
 use crate::comfort::{score, Comfort, Factors};
-use crate::crosscheck::{self, DenseQp, Deviation};
 use crate::geometry::{clearance, Footprint, Frame};
 use crate::plant::{Bicycle, Linear, PlantKind, PlantOutput, Reference, VERTICAL_SUBSTEPS};
+use crate::reference_solver::{self, DenseQp, Deviation};
 use crate::scenario::{Behaviour, Scenario, CAPACITY};
 use rocmpc_core::input::{Field, InputError, ObstacleField};
 use rocmpc_core::planner::{Decision, OutputBox, PlanStatus, Planner, Settings};
@@ -252,7 +252,7 @@ pub struct Run {
     /// Planning steps.
     pub steps: Vec<Step>,
     /// Dense QPs of every step (when cross-checking), with both answers.
-    pub qps: Vec<(DenseQp, crosscheck::Answer, crosscheck::Answer)>,
+    pub qps: Vec<(DenseQp, reference_solver::Answer, reference_solver::Answer)>,
     /// What the planner saw at every step (time, host state, obstacles), for replay.
     pub scenes: Vec<Seen>,
 }
@@ -542,8 +542,8 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
                     let (mut n, mut bad) = (0, 0);
                     for (axis_qp, data) in [(lon, &pr.lon), (lat, &pr.lat)] {
                         let dense = DenseQp::from_axis(axis_qp, data);
-                        let ours = crosscheck::in_house(axis_qp, data);
-                        let theirs = crosscheck::clarabel(&dense);
+                        let ours = reference_solver::in_house(axis_qp, data);
+                        let theirs = reference_solver::clarabel(&dense);
                         let dev = Deviation::of(&ours, &theirs);
                         n += 1;
                         bad += usize::from(!dev.ok());
