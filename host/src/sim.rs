@@ -10,7 +10,9 @@ use crate::reference_solver::{self, DenseQp, Deviation};
 use crate::scenario::{Behaviour, Scenario, CAPACITY};
 use rocmpc_core::input::{Field, InputError, ObstacleField};
 use rocmpc_core::planner::{Decision, OutputBox, PlanStatus, Planner, Settings};
-use rocmpc_core::{nanoseconds, AxisState, Cast, EgoState, Obstacle, Road, Scene, Target};
+use rocmpc_core::{
+    nanoseconds, AxisState, Cast, Dimensions, EgoState, Obstacle, Road, Scene, Target,
+};
 use rocmpc_core::{EnumeratedMpc, Rocmpc};
 use serde::Serialize;
 use std::time::Instant;
@@ -474,6 +476,67 @@ fn decision_name(d: Decision) -> &'static str {
     }
 }
 
+/// Cross-check this step's two axis QPs (as the planner would build them for `scene`)
+/// against Clarabel, folding the deviations into `cross`; `keep` collects the dense QPs with
+/// both answers.
+fn cross_check_step<const N: usize>(
+    p: &Rocmpc<f64, N, CAPACITY>,
+    scene: &Scene<'_, f64>,
+    cross: &mut Option<CrossSummary>,
+    mut keep: Option<&mut Vec<(DenseQp, reference_solver::Answer, reference_solver::Answer)>>,
+) {
+    let Ok(pr) = p.problems(scene) else { return };
+    let (lon, lat) = p.axes();
+    let mut worst = cross.map(|c| c.worst);
+    let (mut n, mut bad) = (0, 0);
+    for (axis_qp, data) in [(lon, &pr.lon), (lat, &pr.lat)] {
+        let dense = DenseQp::from_axis(axis_qp, data);
+        let ours = reference_solver::in_house(axis_qp, data);
+        let theirs = reference_solver::clarabel(&dense);
+        let dev = Deviation::of(&ours, &theirs);
+        n += 1;
+        bad += usize::from(!dev.ok());
+        worst = Some(worst.map_or(dev, |w: Deviation| w.worst(dev)));
+        if let Some(k) = keep.as_deref_mut() {
+            k.push((dense, ours, theirs));
+        }
+    }
+    let prev = cross.map_or((0, 0), |c| (c.qps, c.failures));
+    *cross = worst.map(|w| CrossSummary {
+        qps: prev.0 + n,
+        failures: prev.1 + bad,
+        worst: w,
+    });
+}
+
+/// The smallest clearance between the host's footprint and the scenario's obstacles at time
+/// `tk`, and each obstacle's position there (road frame and Cartesian) for the sample.
+fn clearance_at(
+    sc: &Scenario,
+    frame: &Frame,
+    dims: &[Dimensions<f64>],
+    host_fp: &Footprint,
+    tk: f64,
+) -> (f64, Vec<(f64, f64, f64, f64)>) {
+    let mut here = f64::INFINITY;
+    let mut obs_rec = Vec::with_capacity(dims.len());
+    for (i, dim) in dims.iter().enumerate() {
+        let o = obstacle_at(sc, i, tk);
+        let (ox, oy) = frame.to_xy(o.s.p, o.d.p);
+        let heading = frame.heading(o.s.p) + o.d.v.atan2(o.s.v.max(1e-6));
+        let fp = Footprint {
+            x: ox,
+            y: oy,
+            heading,
+            length: dim.length,
+            width: dim.width,
+        };
+        here = here.min(clearance(host_fp, &fp));
+        obs_rec.push((o.s.p, o.d.p, ox, oy));
+    }
+    (here, obs_rec)
+}
+
 fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
     let set = settings(sc);
     let err = |error| SimError::Settings {
@@ -536,29 +599,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         };
         if opt.crosscheck {
             if let AnyPlanner::Roc(p) = &planner {
-                if let Ok(pr) = p.problems(&scene) {
-                    let (lon, lat) = p.axes();
-                    let mut worst = cross.map(|c| c.worst);
-                    let (mut n, mut bad) = (0, 0);
-                    for (axis_qp, data) in [(lon, &pr.lon), (lat, &pr.lat)] {
-                        let dense = DenseQp::from_axis(axis_qp, data);
-                        let ours = reference_solver::in_house(axis_qp, data);
-                        let theirs = reference_solver::clarabel(&dense);
-                        let dev = Deviation::of(&ours, &theirs);
-                        n += 1;
-                        bad += usize::from(!dev.ok());
-                        worst = Some(worst.map_or(dev, |w: Deviation| w.worst(dev)));
-                        if opt.keep_qps {
-                            qps.push((dense, ours, theirs));
-                        }
-                    }
-                    let prev = cross.map_or((0, 0), |c| (c.qps, c.failures));
-                    cross = worst.map(|w| CrossSummary {
-                        qps: prev.0 + n,
-                        failures: prev.1 + bad,
-                        worst: w,
-                    });
-                }
+                cross_check_step(p, &scene, &mut cross, opt.keep_qps.then_some(&mut qps));
             }
         }
         scenes.push((t, now.ego, obstacles.clone()));
@@ -640,22 +681,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
                 length: host.length,
                 width: host.width,
             };
-            let mut here = f64::INFINITY;
-            let mut obs_rec = Vec::new();
-            for (i, dim) in dims.iter().enumerate() {
-                let o = obstacle_at(sc, i, tk);
-                let (ox, oy) = frame.to_xy(o.s.p, o.d.p);
-                let heading = frame.heading(o.s.p) + o.d.v.atan2(o.s.v.max(1e-6));
-                let fp = Footprint {
-                    x: ox,
-                    y: oy,
-                    heading,
-                    length: dim.length,
-                    width: dim.width,
-                };
-                here = here.min(clearance(&host_fp, &fp));
-                obs_rec.push((o.s.p, o.d.p, ox, oy));
-            }
+            let (here, obs_rec) = clearance_at(sc, &frame, &dims, &host_fp, tk);
             min_clear = min_clear.min(here);
             if (step * sub + k + 1) % RECORD_EVERY == 0 {
                 samples.push(Sample {
