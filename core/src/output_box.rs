@@ -226,6 +226,17 @@ impl<T: Real, const N: usize> Tube<T, N> {
             T::one() / T::zero()
         };
         for k in 0..N {
+            if let Some((Some(&s), Some(&d), s0)) =
+                forecast.map(|(fs, fd, s0)| (fs.get(k), fd.get(k), s0))
+            {
+                let s = s - s0;
+                t.hard_s_lo[k] = s - (hs - t.margin_s);
+                t.s_lo[k] = s - hs;
+                t.s_hi[k] = s + hs + t.room_ahead;
+                t.d_lo[k] = d - hd;
+                t.d_hi[k] = d + hd;
+                continue;
+            }
             let t_k = T::from_int(k as u32 + 1) * ts;
             let (s, mut d) = o.predict(t_k);
             let s = s.min(queue[k]);
@@ -244,19 +255,6 @@ impl<T: Real, const N: usize> Tube<T, N> {
             t.s_hi[k] = s + hs + t.room_ahead;
             t.d_lo[k] = d - hd;
             t.d_hi[k] = d + hd;
-        }
-        if let Some((fs, fd, s0)) = forecast {
-            for k in 0..N {
-                let (Some(&s), Some(&d)) = (fs.get(k), fd.get(k)) else {
-                    break;
-                };
-                let s = s - s0;
-                t.hard_s_lo[k] = s - (hs - t.margin_s);
-                t.s_lo[k] = s - hs;
-                t.s_hi[k] = s + hs + t.room_ahead;
-                t.d_lo[k] = d - hd;
-                t.d_hi[k] = d + hd;
-            }
         }
         t
     }

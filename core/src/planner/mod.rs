@@ -940,13 +940,9 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 o.s.v.max(T::zero()) * set.cut_in_headway
                     + closing * closing / (T::lit(2.0) * set.comfortable_braking)
             };
-            let mut queue = queue_limit::<T, N>(scene.obstacles, j, ts);
-            for q in &mut queue {
-                *q -= s0;
-            }
-            // A forecast replaces constant velocity (and the queue, which it answers for).
-            let forecast = forecasts.iter().find(|fc| fc.id == o.id);
-            let forecast = match forecast {
+            // A forecast replaces constant velocity, and the queue, which it answers for: the
+            // queue is not built for it.
+            let forecast = match forecasts.iter().find(|fc| fc.id == o.id) {
                 Some(fc) if forecast_usable(fc, N) => Some((fc.s, fc.d, s0)),
                 Some(_) => {
                     forecast_refused[j] = true;
@@ -954,6 +950,13 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 }
                 None => None,
             };
+            let mut queue = [T::one() / T::zero(); N];
+            if forecast.is_none() {
+                queue = queue_limit::<T, N>(scene.obstacles, j, ts);
+                for q in &mut queue {
+                    *q -= s0;
+                }
+            }
             let tube = Tube::new(
                 &rel,
                 (predicted, &queue, forecast),

@@ -335,7 +335,8 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                         Side::Right
                     }
                 };
-                let first_choice = match self.engine.previous_side(obstacle.id) {
+                let previous = self.engine.previous_side(obstacle.id);
+                let first_choice = match previous {
                     Some(s @ (Side::Left | Side::Right)) => s,
                     _ => geometric,
                 };
@@ -350,7 +351,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     if barred.get(j) == Some(&Some(side)) {
                         continue;
                     }
-                    let prior = self.engine.previous_side(obstacle.id) == Some(side);
+                    let prior = previous == Some(side);
                     if let Some((k0, trial)) =
                         self.pass(f, &cuts, tube, &meets, side, ahead, whole_margins, prior)
                     {
@@ -505,17 +506,18 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         // with a tenth of a lane to spare.
         let (nl, nh) = all.nominal_box(f, true);
         let spare = T::lit(0.1) * f.road.lane_width;
-        let (mut k0, mut k0_bare) = (0, 0);
-        for k in 0..N {
-            let fits = nl[k] <= nh[k] && nl[k] <= r_hi[k] - spare && nh[k] >= r_lo[k] + spare;
-            let fits_bare = nl[k] <= nh[k] && nl[k] <= r_hi[k] && nh[k] >= r_lo[k];
-            if meets[k] && !fits {
-                k0 = k + 1;
+        // The step after the last meeting step whose cut does not fit `spare` inside the reach.
+        let start = |spare: T| {
+            let mut k0 = 0;
+            for k in 0..N {
+                let fits = nl[k] <= nh[k] && nl[k] <= r_hi[k] - spare && nh[k] >= r_lo[k] + spare;
+                if meets[k] && !fits {
+                    k0 = k + 1;
+                }
             }
-            if meets[k] && !fits_bare {
-                k0_bare = k + 1;
-            }
-        }
+            k0
+        };
+        let mut k0 = start(spare);
         // The pass the previous plan made on this side: it stayed behind the obstacle until
         // the first step at which it is not behind its tube, and met the cut from there on.
         // That plan, shifted, answers this cycle's box, so in the retry its start is kept
@@ -529,7 +531,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
             let held = (0..N)
                 .find(|&k| meets[k] && f.centre_s[k] > tube.s_lo[k])
                 .unwrap_or(N);
-            k0 = k0.min(held.max(k0_bare));
+            k0 = k0.min(held.max(start(T::zero())));
         }
         // Something left to pass. Staying behind until `k0` asks for no more braking than
         // following all the way (`Behind`, the alternative), so a wait that needs more than
