@@ -549,12 +549,7 @@ pub unsafe extern "C" fn rocmpc_plan_forecast(
                 Decision::Steer => 1,
                 Decision::Brake => 2,
             };
-            plan.held_obstacles = p
-                .held
-                .iter()
-                .enumerate()
-                .filter(|(_, h)| **h)
-                .fold(0, |bits, (i, _)| bits | (1 << i));
+            plan.held_obstacles = bits(&p.held);
             plan.iterations = p.stats.iterations;
             plan.qps = p.stats.qps;
             for (o, z) in plan.states.iter_mut().zip(&p.states) {
@@ -583,12 +578,7 @@ pub unsafe extern "C" fn rocmpc_plan_forecast(
                 };
             }
             plan.pass_from = p.pass_from;
-            plan.forecast_refused = p
-                .forecast_refused
-                .iter()
-                .enumerate()
-                .filter(|(_, h)| **h)
-                .fold(0, |bits, (i, _)| bits | (1 << i));
+            plan.forecast_refused = bits(&p.forecast_refused);
             RocmpcError::Ok
         }
         Err(e) => {
@@ -596,6 +586,15 @@ pub unsafe extern "C" fn rocmpc_plan_forecast(
             error_code(&e)
         }
     }
+}
+
+/// Bit `i` set where `flags[i]` is (at most `ROCMPC_MAX_OBSTACLES` = 8 flags).
+fn bits(flags: &[bool]) -> u32 {
+    flags
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| **f)
+        .fold(0, |b, (i, _)| b | (1 << i))
 }
 
 fn error_code(e: &InputError) -> RocmpcError {
