@@ -728,7 +728,7 @@ pub fn run(
             target,
             obstacles: &obstacles,
         };
-        let t0 = Instant::now();
+        // Built before the clock starts: the step time is the planner's alone.
         let future = match forecasting {
             Forecasting::ConstantVelocity => Vec::new(),
             Forecasting::Recorded => recorded_future(rec, &obstacles, t, ts),
@@ -737,6 +737,7 @@ pub fn run(
             .iter()
             .map(|(id, s, d)| Forecast { id: *id, s, d })
             .collect();
+        let t0 = Instant::now();
         let result = planner.plan_forecast(&scene, &forecasts);
         times.push(t0.elapsed().as_secs_f64() * 1e6);
         let plan = match result {
