@@ -40,16 +40,30 @@ fn missing() -> Option<String> {
 }
 
 /// A routine of the ARM run-time ABI or of compiler-builtins that computes in double
-/// precision (`__aeabi_dadd`, `__aeabi_f2d`, `__adddf3`, `__truncdfsf2`, ...).
+/// precision (`__aeabi_dadd`, `__aeabi_f2d`, `__adddf3`, `__truncdfsf2`, ...). Matched on the
+/// name without a legacy-mangled symbol's hash (`17h` and 16 hex digits, then `E`): the hash
+/// of a crate's symbols changes with the path it is built at, and one spelled `df3`
+/// (`..lateral_box17hf0f4676ed8fddf3dE`, in a clone at another path) was taken for a helper.
 fn is_double_helper(name: &str) -> bool {
-    let aeabi = name
+    let unhashed = name
+        .strip_suffix('E')
+        .and_then(|body| {
+            let cut = body.len().checked_sub(19)?;
+            let hash = body.get(cut..)?;
+            let hex = hash.strip_prefix("17h")?;
+            hex.chars()
+                .all(|c| c.is_ascii_hexdigit())
+                .then(|| &body[..cut])
+        })
+        .unwrap_or(name);
+    let aeabi = unhashed
         .strip_prefix("__aeabi_")
         .is_some_and(|r| r.starts_with('d') || r.ends_with("2d"));
     let builtin = [
         "df3", "dfsf", "sfdf", "sidf", "didf", "tidf", "dfsi", "dfdi", "dfti",
     ]
     .iter()
-    .any(|p| name.contains(p));
+    .any(|p| unhashed.contains(p));
     aeabi || builtin
 }
 
@@ -134,7 +148,10 @@ fn the_double_helper_names_are_recognised() {
         "__aeabi_fadd",
         "__aeabi_uidiv",
         "__aeabi_ldivmod",
+        "__addsf3",
         "main",
+        // A planner symbol whose hash spells `df3` (built in a clone at another path).
+        "_ZN11rocmpc_core7planner17Cuts$LT$T$C$_$GT$11lateral_box17hf0f4676ed8fddf3dE",
     ] {
         assert!(!is_double_helper(n), "{n}");
     }
