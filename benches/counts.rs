@@ -104,9 +104,9 @@ fn record() -> Recording {
 
 /// Call `visit` with each recorded step of `sc` as a scene in scalar `T`.
 fn each_scene<T: Real>(sc: &Scenario, steps: &[Step], mut visit: impl FnMut(usize, &Scene<'_, T>)) {
-    let (road, target) = sim::road_and_target(sc);
-    let (road, target): (Road<T>, Target<T>) = (road.cast(), target.cast());
     for (k, (t, e, obs)) in steps.iter().enumerate() {
+        let (road, target) = sim::road_and_target(sc, e[0]);
+        let (road, target): (Road<T>, Target<T>) = (road.cast(), target.cast());
         let ego = EgoState {
             s: AxisState { p: e[0], v: e[1] },
             d: AxisState { p: e[2], v: e[3] },

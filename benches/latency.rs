@@ -34,7 +34,6 @@ const N: usize = 20;
 
 struct Recorded {
     sc: Scenario,
-    road: Road<f64>,
     target: Target<f64>,
     scenes: Vec<(f64, EgoState<f64>, Vec<Obstacle<f64>>)>,
 }
@@ -155,7 +154,8 @@ where
 
 fn conv64(r: &Recorded, k: usize) -> Input<f64> {
     let (t, e, o) = &r.scenes[k];
-    (nanoseconds(*t), *e, o.clone(), r.road, r.target)
+    let road = sim::road_and_target(&r.sc, e.s.p).0;
+    (nanoseconds(*t), *e, o.clone(), road, r.target)
 }
 
 fn conv32(r: &Recorded, k: usize) -> Input<f32> {
@@ -164,7 +164,7 @@ fn conv32(r: &Recorded, k: usize) -> Input<f32> {
         nanoseconds(*t),
         e.cast(),
         o.iter().map(Cast::cast).collect(),
-        r.road.cast(),
+        sim::road_and_target(&r.sc, e.s.p).0.cast(),
         r.target.cast(),
     )
 }
@@ -490,8 +490,8 @@ fn tinympc_pass(rec: &[Recorded], quick: bool) -> (Vec<Sample>, TinyOutcome) {
         let lim = &qp.limits;
         let k = ax.x_con.projector_mut();
         for i in 1..HX {
-            k.lo[i] = [st.p_lo[i - 1], st.v_lo.max(lim.v_min), st.a_lo];
-            k.hi[i] = [st.p_hi[i - 1], st.v_hi.min(lim.v_max), st.a_hi];
+            k.lo[i] = [st.p_lo[i - 1], st.v_lo.max(lim.v_min), st.a_lo[i - 1]];
+            k.hi[i] = [st.p_hi[i - 1], st.v_hi.min(lim.v_max), st.a_hi[i - 1]];
         }
         let mut x_ref = SMatrix::<f64, 3, HX>::zeros();
         for i in 1..HX {
@@ -587,6 +587,7 @@ fn scaling_run<const H: usize, P: Planner<f64, H, 8>>(
         lanes: 2,
         lane_width: 3.0,
         curvature: 0.0,
+        curvature_ahead: Default::default(),
     };
     let target = Target {
         lane: 0,
@@ -663,13 +664,8 @@ fn main() {
     .expect("simulates")
     .into_iter()
     .map(|(sc, scenes)| {
-        let (road, target) = sim::road_and_target(&sc);
-        Recorded {
-            sc,
-            road,
-            target,
-            scenes,
-        }
+        let (_, target) = sim::road_and_target(&sc, 0.0);
+        Recorded { sc, target, scenes }
     })
     .collect();
 

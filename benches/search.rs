@@ -82,7 +82,7 @@ fn scene_of<'a>(
     sc: &rocmpc_host::scenario::Scenario,
     (t, ego, obs): &'a (f64, Ego, Vec<Obstacle<f64>>),
 ) -> Scene<'a, f64> {
-    let (road, target) = sim::road_and_target(sc);
+    let (road, target) = sim::road_and_target(sc, ego.s.p);
     Scene {
         time_ns: rocmpc_core::nanoseconds(*t),
         ego: *ego,

@@ -25,7 +25,8 @@ fn benches(c: &mut Criterion) {
             },
         )
         .unwrap();
-        let (road, target) = sim::road_and_target(sc);
+        let road_at = |s: f64| sim::road_and_target(sc, s).0;
+        let target = sim::road_and_target(sc, 0.0).1;
         // The middle of the run, where the obstacles are in range; the planner is warmed up to
         // that step so the warm start is the one the run had.
         let k = run.scenes.len() / 6;
@@ -35,13 +36,14 @@ fn benches(c: &mut Criterion) {
                 .plan(&rocmpc_core::Scene {
                     time_ns: rocmpc_core::nanoseconds(*t),
                     ego: *ego,
-                    road,
+                    road: road_at(ego.s.p),
                     target,
                     obstacles: obs,
                 })
                 .unwrap();
         }
         let (t, ego, obs) = run.scenes[k].clone();
+        let road = road_at(ego.s.p);
         c.bench_function(&format!("rocmpc step, {:?}", sc.family), |b| {
             b.iter_batched(
                 || planner.clone(),

@@ -113,9 +113,9 @@ fn an_infeasible_qp_whose_rows_cancel_in_rounding_is_proved_so_not_run_to_the_ca
     let sc = scenario::resolve("braking-60").expect("shipped");
     let runs = sim::closed_loop_scenes(vec![sc]).expect("simulates");
     let (sc, scenes) = &runs[0];
-    let (road, target) = sim::road_and_target(sc);
     let mut p: Rocmpc<f64, 20, 8> = Rocmpc::new(sim::settings(sc)).expect("settings");
     for (t, ego, obs) in scenes.iter().take(5) {
+        let (road, target) = sim::road_and_target(sc, ego.s.p);
         let scene = Scene {
             time_ns: rocmpc_core::nanoseconds(*t),
             ego: *ego,
@@ -140,6 +140,7 @@ fn an_infeasible_qp_whose_rows_cancel_in_rounding_is_proved_so_not_run_to_the_ca
             v: -0.24521700328934837,
         },
     }];
+    let (road, target) = sim::road_and_target(sc, 27.777777777778063);
     let scene = Scene {
         time_ns: rocmpc_core::nanoseconds(1.25),
         ego: EgoState {

@@ -28,6 +28,7 @@ fn f32_verdicts_and_plans_match_f64_on_every_shipped_scenario() {
             lanes: sc.road.lanes,
             lane_width: sc.road.lane_width_m,
             curvature: sc.road.curvature_per_m,
+            curvature_ahead: Default::default(),
         };
         let road32: Road<f32> = road.cast();
         let speed = sc.host.speed_kmh / 3.6;
@@ -148,6 +149,7 @@ fn f32_drives_every_shipped_scenario_as_f64_does_closed_loop() {
             lanes: sc.road.lanes,
             lane_width: sc.road.lane_width_m,
             curvature: sc.road.curvature_per_m,
+            curvature_ahead: Default::default(),
         };
         let speed = sc.host.speed_kmh / 3.6;
         let start = EgoState {

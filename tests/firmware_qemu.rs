@@ -240,6 +240,7 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
         lanes: 2,
         lane_width: 3.0,
         curvature: 0.0,
+        curvature_ahead: Default::default(),
     };
     let target = Target {
         lane: 0,

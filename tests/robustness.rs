@@ -9,8 +9,8 @@ use rocmpc_core::input::{validate, InputError};
 use rocmpc_core::output_box::{queue_limit, LANE_KEEPING};
 use rocmpc_core::planner::{Decision, FallbackReason, Side};
 use rocmpc_core::{
-    nanoseconds, AxisState, Dimensions, EgoState, EnumeratedMpc, Obstacle, Plan, PlanStatus,
-    Planner, Road, Rocmpc, Scene, Settings, Target, VehicleClass,
+    nanoseconds, AxisState, CurvatureProfile, Dimensions, EgoState, EnumeratedMpc, Obstacle, Plan,
+    PlanStatus, Planner, Road, Rocmpc, Scene, Settings, Target, VehicleClass,
 };
 use rocmpc_host::traffic;
 
@@ -22,6 +22,7 @@ fn road(lanes: u8) -> Road<f64> {
         lanes,
         lane_width: 3.0,
         curvature: 0.0,
+        curvature_ahead: Default::default(),
     }
 }
 
@@ -338,10 +339,16 @@ proptest! {
         v in -5.0..60.0f64,
         d in -1.0..12.0f64,
         curvature in -0.02..0.02f64,
+        ahead in proptest::collection::vec((1.0..200.0f64, -0.03..0.03f64), 0..=4),
         obstacles in proptest::collection::vec(any_obstacle(), 0..10),
         dts in proptest::collection::vec(-0.1..0.6f64, 1..5),
     ) {
-        let r = Road { lanes, lane_width: 3.0, curvature };
+        // Points in increasing order of distance, as a map gives them.
+        let mut ahead = ahead;
+        ahead.sort_by(|a, b| a.0.total_cmp(&b.0));
+        ahead.dedup_by(|a, b| a.0 <= b.0);
+        let curvature_ahead = CurvatureProfile::from_points(&ahead).unwrap();
+        let r = Road { lanes, lane_width: 3.0, curvature, curvature_ahead };
         let mut planners: (Rocmpc<f64, N, M>, EnumeratedMpc<f64, N, M>) =
             (Rocmpc::new(Settings::paper()).unwrap(), EnumeratedMpc::new(Settings::paper()).unwrap());
         let mut t = 0.0;

@@ -3,7 +3,7 @@
 //! A planner in a car receives whatever perception sends; it must answer every input with a
 //! plan or one of these errors, never a panic or a NaN.
 
-use crate::model::{Dimensions, Forecast, Obstacle, Scene};
+use crate::model::{CurvatureProfile, Dimensions, Forecast, Obstacle, Scene, CURVATURE_POINTS};
 use crate::real::Real;
 use core::fmt;
 
@@ -41,6 +41,13 @@ pub enum Field {
     RoadLaneWidth,
     /// `Scene::road.curvature`.
     RoadCurvature,
+    /// `Scene::road.curvature_ahead.len`: more points than the profile holds.
+    RoadCurvaturePoints,
+    /// A distance of `Scene::road.curvature_ahead`: each beyond the one before (the first
+    /// beyond the host), up to 1 km.
+    RoadCurvatureDistance,
+    /// A curvature of `Scene::road.curvature_ahead`.
+    RoadCurvatureAhead,
     /// `Scene::target.lane`.
     TargetLane,
     /// `Scene::target.speed`.
@@ -101,7 +108,10 @@ impl Field {
             Field::EgoVd => (-MAX_LATERAL_SPEED, MAX_LATERAL_SPEED, "m/s"),
             Field::RoadLanes => (1.0, 8.0, "lanes"),
             Field::RoadLaneWidth => (0.5, 10.0, "m"),
-            Field::RoadCurvature => (-0.1, 0.1, "1/m"),
+            Field::RoadCurvature => (-MAX_CURVATURE, MAX_CURVATURE, "1/m"),
+            Field::RoadCurvaturePoints => (0.0, CURVATURE_POINTS as f64, "points"),
+            Field::RoadCurvatureDistance => (0.0, MAX_AHEAD, "m, increasing"),
+            Field::RoadCurvatureAhead => (-MAX_CURVATURE, MAX_CURVATURE, "1/m"),
             Field::TargetLane => (0.0, 7.0, "(a lane of the road)"),
             Field::TargetSpeed => (0.0, MAX_SPEED, "m/s"),
             Field::AppliedAs | Field::AppliedAd => (-MAX_APPLIED, MAX_APPLIED, "m/s^2"),
@@ -141,6 +151,9 @@ impl fmt::Display for Field {
             Field::RoadLanes => "road.lanes",
             Field::RoadLaneWidth => "road.lane_width",
             Field::RoadCurvature => "road.curvature",
+            Field::RoadCurvaturePoints => "road.curvature_ahead.len",
+            Field::RoadCurvatureDistance => "road.curvature_ahead.distance",
+            Field::RoadCurvatureAhead => "road.curvature_ahead.curvature",
             Field::TargetLane => "target.lane",
             Field::TargetSpeed => "target.speed",
             Field::AppliedAs => "applied.a_s",
@@ -193,6 +206,12 @@ const MAX_SPEED: f64 = 100.0;
 const MAX_SIZE: f64 = 30.0;
 /// Largest |position| accepted, m: keeps f32 resolution under a centimetre.
 const MAX_POSITION: f64 = 1.0e5;
+/// Largest |curvature| accepted, 1/m: a 10 m radius, tighter than any road a planner for
+/// lanes is for.
+const MAX_CURVATURE: f64 = 0.1;
+/// Farthest point of a curvature profile accepted, m: twice what a horizon of 5 s covers at
+/// the largest speed.
+const MAX_AHEAD: f64 = 1000.0;
 /// Largest |lateral position| accepted, m (a road of 8 lanes of 10 m, with room).
 const MAX_LATERAL: f64 = 100.0;
 /// Largest |lateral speed| accepted, m/s.
@@ -250,6 +269,7 @@ pub(crate) fn validate_scene<T: Real>(
     }
     check_field(road.lane_width, Field::RoadLaneWidth)?;
     check_field(road.curvature, Field::RoadCurvature)?;
+    check_profile(&road.curvature_ahead)?;
     if scene.target.lane >= road.lanes {
         return Err(InputError::OutOfRange(Field::TargetLane));
     }
@@ -265,6 +285,24 @@ pub(crate) fn validate_scene<T: Real>(
             given: scene.obstacles.len(),
             capacity,
         });
+    }
+    Ok(())
+}
+
+/// The curvature profile: no more points than it holds, distances finite and increasing
+/// from the host, curvatures in range. O([`CURVATURE_POINTS`]).
+fn check_profile<T: Real>(p: &CurvatureProfile<T>) -> Result<(), InputError> {
+    if usize::from(p.len) > CURVATURE_POINTS {
+        return Err(InputError::OutOfRange(Field::RoadCurvaturePoints));
+    }
+    let mut before = T::zero();
+    for i in 0..usize::from(p.len) {
+        check_field(p.distance[i], Field::RoadCurvatureDistance)?;
+        if p.distance[i] <= before {
+            return Err(InputError::OutOfRange(Field::RoadCurvatureDistance));
+        }
+        before = p.distance[i];
+        check_field(p.curvature[i], Field::RoadCurvatureAhead)?;
     }
     Ok(())
 }

@@ -38,8 +38,8 @@ pub mod real;
 pub mod solver;
 
 pub use model::{
-    nanoseconds, AxisState, Cast, Control, Dimensions, EgoState, Forecast, Obstacle, Road, Scene,
-    Target, VehicleClass,
+    nanoseconds, AxisState, Cast, Control, CurvatureProfile, Dimensions, EgoState, Forecast,
+    Obstacle, Road, Scene, Target, VehicleClass, CURVATURE_POINTS,
 };
 pub use planner::{
     Decision, EnumeratedMpc, FallbackReason, Plan, PlanStatus, Planner, Rocmpc, Settings,

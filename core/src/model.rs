@@ -130,17 +130,67 @@ pub struct Forecast<'a, T> {
     pub d: &'a [T],
 }
 
-/// The road: lanes of equal width between two edges, and its curvature.
+/// Points a [`CurvatureProfile`] holds at most.
+pub const CURVATURE_POINTS: usize = 4;
+
+/// The road's curvature ahead of the host, as a map's electronic horizon gives it (ADASIS
+/// curvature spots) or a camera's lane model sampled along the road: points at increasing
+/// distances ahead, between which (and from the host's [`Road::curvature`] at distance 0)
+/// the curvature changes linearly, as along a clothoid; beyond the last it holds. A highway
+/// goes from straight to a curve through such a transition within the 100-150 m a horizon
+/// covers. Capacity is fixed ([`CURVATURE_POINTS`]) so that a scene stays `Copy` and its
+/// size known to the firmware.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CurvatureProfile<T> {
+    /// Distance of each point ahead of the host along the road, m, increasing.
+    pub distance: [T; CURVATURE_POINTS],
+    /// Curvature there, 1/m, positive when the road turns left.
+    pub curvature: [T; CURVATURE_POINTS],
+    /// Points in use, from the first; 0: the curvature at the host holds over the horizon.
+    pub len: u8,
+}
+
+impl<T: Real> Default for CurvatureProfile<T> {
+    /// No points: the curvature at the host holds (an arc or a straight).
+    fn default() -> Self {
+        CurvatureProfile {
+            distance: [T::zero(); CURVATURE_POINTS],
+            curvature: [T::zero(); CURVATURE_POINTS],
+            len: 0,
+        }
+    }
+}
+
+impl<T: Real> CurvatureProfile<T> {
+    /// The profile through `points`, `(distance ahead, curvature)`; `None` when there are
+    /// more than [`CURVATURE_POINTS`] (the planner checks the values themselves).
+    pub fn from_points(points: &[(T, T)]) -> Option<Self> {
+        if points.len() > CURVATURE_POINTS {
+            return None;
+        }
+        let mut p = CurvatureProfile::default();
+        for (i, (ds, kappa)) in points.iter().enumerate() {
+            p.distance[i] = *ds;
+            p.curvature[i] = *kappa;
+        }
+        p.len = points.len() as u8;
+        Some(p)
+    }
+}
+
+/// The road: lanes of equal width between two edges, and its curvature at the host and ahead.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Road<T> {
     /// Number of lanes, counted from the right edge (lane 0).
     pub lanes: u8,
     /// Width of each lane, m.
     pub lane_width: T,
-    /// Curvature of the reference line, 1/m, positive when the road turns left. In the road
-    /// frame it adds the centripetal acceleration `v_s^2 * curvature` to what the passenger
-    /// feels laterally, so the lateral acceleration limit is shifted by it.
+    /// Curvature of the reference line at the host, 1/m, positive when the road turns left.
+    /// In the road frame it adds the centripetal acceleration `v_s^2 * curvature` to what
+    /// the passenger feels laterally, so the lateral acceleration limit is shifted by it.
     pub curvature: T,
+    /// The curvature ahead ([`Road::curvature_at`]); none: `curvature` holds.
+    pub curvature_ahead: CurvatureProfile<T>,
 }
 
 impl<T: Real> Road<T> {
@@ -154,6 +204,23 @@ impl<T: Real> Road<T> {
     #[inline]
     pub fn lane_centre(&self, lane: u8) -> T {
         (T::from_int(u32::from(lane)) + T::lit(0.5)) * self.lane_width
+    }
+
+    /// Curvature `ds` metres ahead of the host, 1/m: the profile's, linear between its
+    /// points. O([`CURVATURE_POINTS`]).
+    pub fn curvature_at(&self, ds: T) -> T {
+        let p = &self.curvature_ahead;
+        let (mut d0, mut k0) = (T::zero(), self.curvature);
+        for i in 0..usize::from(p.len).min(CURVATURE_POINTS) {
+            let (d1, k1) = (p.distance[i], p.curvature[i]);
+            if ds <= d1 {
+                // Validated distances increase, so the span is positive.
+                let w = ((ds - d0) / (d1 - d0)).max(T::zero()).min(T::one());
+                return k0 + (k1 - k0) * w;
+            }
+            (d0, k0) = (d1, k1);
+        }
+        k0
     }
 }
 
@@ -248,12 +315,23 @@ impl<T: Real, U: Real> Cast<Control<U>> for Control<T> {
     }
 }
 
+impl<T: Real, U: Real> Cast<CurvatureProfile<U>> for CurvatureProfile<T> {
+    fn cast(&self) -> CurvatureProfile<U> {
+        CurvatureProfile {
+            distance: self.distance.map(cast_real),
+            curvature: self.curvature.map(cast_real),
+            len: self.len,
+        }
+    }
+}
+
 impl<T: Real, U: Real> Cast<Road<U>> for Road<T> {
     fn cast(&self) -> Road<U> {
         Road {
             lanes: self.lanes,
             lane_width: U::lit(self.lane_width.to_f64()),
             curvature: U::lit(self.curvature.to_f64()),
+            curvature_ahead: self.curvature_ahead.cast(),
         }
     }
 }
@@ -264,5 +342,85 @@ impl<T: Real, U: Real> Cast<Target<U>> for Target<T> {
             lane: self.lane,
             speed: U::lit(self.speed.to_f64()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::input::{validate, Field, InputError};
+
+    fn road(points: &[(f64, f64)]) -> Road<f64> {
+        Road {
+            lanes: 2,
+            lane_width: 3.5,
+            curvature: 0.001,
+            curvature_ahead: CurvatureProfile::from_points(points).unwrap(),
+        }
+    }
+
+    #[test]
+    fn the_curvature_ahead_is_linear_between_points_and_holds_beyond_the_last() {
+        // An arc of 0.001 for 40 m, a clothoid to 0.011 at 100 m, then the tighter arc.
+        let r = road(&[(40.0, 0.001), (100.0, 0.011)]);
+        assert_eq!(r.curvature_at(0.0), 0.001);
+        assert_eq!(r.curvature_at(20.0), 0.001);
+        assert!((r.curvature_at(70.0) - 0.006).abs() < 1e-12);
+        assert_eq!(r.curvature_at(100.0), 0.011);
+        assert_eq!(r.curvature_at(500.0), 0.011);
+        // No points: the curvature at the host holds.
+        assert_eq!(road(&[]).curvature_at(300.0), 0.001);
+        assert!(CurvatureProfile::<f64>::from_points(&[(1.0, 0.0); 5]).is_none());
+    }
+
+    #[test]
+    fn a_bad_curvature_profile_is_refused_naming_what_is_wrong() {
+        let ego = EgoState {
+            s: AxisState { p: 0.0, v: 20.0 },
+            d: AxisState { p: 1.75, v: 0.0 },
+        };
+        let host = Dimensions {
+            length: 4.3,
+            width: 1.8,
+        };
+        let refused = |r: Road<f64>| {
+            let scene = Scene {
+                time_ns: 0,
+                ego,
+                road: r,
+                target: Target {
+                    lane: 0,
+                    speed: 20.0,
+                },
+                obstacles: &[],
+            };
+            validate(&scene, &host, 4).err()
+        };
+        assert_eq!(refused(road(&[(40.0, 0.001), (100.0, 0.011)])), None);
+        let mut r = road(&[(40.0, 0.001)]);
+        r.curvature_ahead.len = 5;
+        assert_eq!(
+            refused(r),
+            Some(InputError::OutOfRange(Field::RoadCurvaturePoints))
+        );
+        for points in [[(40.0, 0.0), (40.0, 0.01)], [(0.0, 0.0), (40.0, 0.01)]] {
+            assert_eq!(
+                refused(road(&points)),
+                Some(InputError::OutOfRange(Field::RoadCurvatureDistance)),
+                "{points:?}"
+            );
+        }
+        assert_eq!(
+            refused(road(&[(f64::NAN, 0.0)])),
+            Some(InputError::NonFinite(Field::RoadCurvatureDistance))
+        );
+        assert_eq!(
+            refused(road(&[(40.0, 0.2)])),
+            Some(InputError::OutOfRange(Field::RoadCurvatureAhead))
+        );
+        // Points past `len` are not read.
+        let mut r = road(&[(40.0, 0.001)]);
+        r.curvature_ahead.curvature[3] = f64::NAN;
+        assert_eq!(refused(r), None);
     }
 }

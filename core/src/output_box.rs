@@ -337,15 +337,15 @@ pub fn push<T: Real>(lo: T, hi: T, cut_lo: T, cut_hi: T, width: T) -> (T, T) {
     (l, h)
 }
 
-/// The positions one axis can reach at each step from `z0`, given its input bounds, rate
-/// bounds (`du0` for the first step, `du` after) and speed bounds `v`: the greedy extreme
-/// input sequences, which maximise (minimise) every position at once because positions grow
-/// with every input; at a speed bound the input holds the speed there. A box step outside
-/// this envelope makes the QP infeasible, so the side choice tests it first. O(N).
+/// The positions one axis can reach at each step from `z0`, given its input bounds at each
+/// step, rate bounds (`du0` for the first step, `du` after) and speed bounds `v`: the greedy
+/// extreme input sequences, which maximise (minimise) every position at once because
+/// positions grow with every input; at a speed bound the input holds the speed there. A box
+/// step outside this envelope makes the QP infeasible, so the side choice tests it first. O(N).
 pub fn reach<T: Real, const N: usize>(
     z0: AxisState<T>,
     a_prev: T,
-    a: (T, T),
+    a: (&[T; N], &[T; N]),
     du0: T,
     du: T,
     v: (T, T),
@@ -358,8 +358,9 @@ pub fn reach<T: Real, const N: usize>(
     for k in 0..N {
         // The first step's change is the QP's first rate row (`AxisStep::first_rate`).
         let du = if k == 0 { du0 } else { du };
-        al = (al - du).max(a.0).min(a.1);
-        ah = (ah + du).min(a.1).max(a.0);
+        let (a_lo, a_hi) = (a.0[k], a.1[k]);
+        al = (al - du).max(a_lo).min(a_hi);
+        ah = (ah + du).min(a_hi).max(a_lo);
         if zl.v + ts * al < v.0 {
             al = ((v.0 - zl.v) / ts).min(ah);
         }
@@ -589,7 +590,15 @@ mod tests {
     #[test]
     fn reach_envelope_brackets_every_rollout() {
         let z0 = AxisState { p: 1.5, v: 0.3 };
-        let (lo, hi) = reach::<f64, 20>(z0, 0.2, (-1.98, 1.98), 1.0, 1.0, (-3.0, 3.0), 0.25);
+        let (lo, hi) = reach::<f64, 20>(
+            z0,
+            0.2,
+            (&[-1.98; 20], &[1.98; 20]),
+            1.0,
+            1.0,
+            (-3.0, 3.0),
+            0.25,
+        );
         let mut z = z0;
         let mut a: f64 = 0.2;
         for k in 0..20 {

@@ -83,10 +83,11 @@ pub struct AxisStep<T, const N: usize> {
     pub p_lo: [T; N],
     /// Output box, positions of steps 1..=N.
     pub p_hi: [T; N],
-    /// Acceleration bounds of this step (already shifted, e.g. by curvature).
-    pub a_lo: T,
-    /// Acceleration bounds of this step.
-    pub a_hi: T,
+    /// Input bounds of steps 0..N (already shifted, e.g. by the curvature each step
+    /// meets).
+    pub a_lo: [T; N],
+    /// Input bounds of steps 0..N.
+    pub a_hi: [T; N],
     /// Speed bounds of this step (within the axis' `v_min`/`v_max`; across the road they
     /// shrink with the forward speed).
     pub v_lo: T,
@@ -264,8 +265,8 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         let mut lo = [[-inf; N]; BLOCKS];
         let mut hi = [[inf; N]; BLOCKS];
         for k in 0..N {
-            lo[INPUT][k] = st.a_lo;
-            hi[INPUT][k] = st.a_hi;
+            lo[INPUT][k] = st.a_lo[k];
+            hi[INPUT][k] = st.a_hi[k];
             lo[RATE][k] = -du;
             hi[RATE][k] = du;
             lo[POSITION][k] = st.p_lo[k] - fp[k];
@@ -516,8 +517,8 @@ mod tests {
             v_ref: [T::zero(); N],
             p_lo: [T::lit(0.9); N],
             p_hi: [T::lit(5.1); N],
-            a_lo: T::lit(-1.98),
-            a_hi: T::lit(1.98),
+            a_lo: [T::lit(-1.98); N],
+            a_hi: [T::lit(1.98); N],
             v_lo: T::lit(-3.0),
             v_hi: T::lit(3.0),
             first_rate: T::one(),
@@ -551,8 +552,8 @@ mod tests {
             v_ref: c(&st.v_ref),
             p_lo: c(&st.p_lo),
             p_hi: c(&st.p_hi),
-            a_lo: f64::from(st.a_lo),
-            a_hi: f64::from(st.a_hi),
+            a_lo: c(&st.a_lo),
+            a_hi: c(&st.a_hi),
             v_lo: f64::from(st.v_lo),
             v_hi: f64::from(st.v_hi),
             first_rate: f64::from(st.first_rate),
@@ -571,8 +572,8 @@ mod tests {
             v_ref: c(&st.v_ref),
             p_lo: c(&st.p_lo),
             p_hi: c(&st.p_hi),
-            a_lo: st.a_lo as f32,
-            a_hi: st.a_hi as f32,
+            a_lo: c(&st.a_lo),
+            a_hi: c(&st.a_hi),
             v_lo: st.v_lo as f32,
             v_hi: st.v_hi as f32,
             first_rate: st.first_rate as f32,
@@ -726,8 +727,8 @@ mod tests {
             v_ref: [0.0; N],
             p_lo: [0.9; N],
             p_hi: [5.1; N],
-            a_lo: -1.98,
-            a_hi: 1.98,
+            a_lo: [-1.98; N],
+            a_hi: [1.98; N],
             v_lo: -3.0,
             v_hi: 3.0,
             first_rate: 1.0,
@@ -827,8 +828,13 @@ mod tests {
                 continue;
             }
             let sol = qp.solve(&qp.data(&st), &mut WorkingSet::default(), &set);
-            let ok =
-                crate::output_box::settles(st.z0, &st.p_lo, &st.p_hi, (st.a_lo, st.a_hi), 0.25);
+            let ok = crate::output_box::settles(
+                st.z0,
+                &st.p_lo,
+                &st.p_hi,
+                (st.a_lo[0], st.a_hi[0]),
+                0.25,
+            );
             // The f32 planner tests the same box in f32.
             let ok32 = crate::output_box::settles::<f32, N>(
                 AxisState {
@@ -837,7 +843,7 @@ mod tests {
                 },
                 &st.p_lo.map(|x| x as f32),
                 &st.p_hi.map(|x| x as f32),
-                (st.a_lo as f32, st.a_hi as f32),
+                (st.a_lo[0] as f32, st.a_hi[0] as f32),
                 0.25,
             );
             match sol.status {
@@ -876,7 +882,7 @@ mod tests {
         let (r_lo, r_hi) = crate::output_box::reach::<f64, N>(
             st.z0,
             st.a_prev,
-            (st.a_lo, st.a_hi),
+            (&st.a_lo, &st.a_hi),
             1.0,
             1.0,
             (-3.0, 3.0),
@@ -895,7 +901,7 @@ mod tests {
             st.z0,
             &st.p_lo,
             &st.p_hi,
-            (st.a_lo, st.a_hi),
+            (st.a_lo[0], st.a_hi[0]),
             0.25
         ));
     }

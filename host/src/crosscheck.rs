@@ -116,6 +116,7 @@ pub fn perturbed(cases: usize, seed: u64) -> Result<Vec<Case>, Box<dyn std::erro
             lanes: sc.road.lanes,
             lane_width: sc.road.lane_width_m,
             curvature: sc.road.curvature_per_m,
+            curvature_ahead: Default::default(),
         };
         let v = sc.host.speed_kmh / 3.6 * rng.range(0.7, 1.2);
         let ego = EgoState {

@@ -116,7 +116,7 @@ impl Linear {
             y,
             heading: self.frame.heading(e.s.p) + rel,
             ax: self.last.a_s,
-            ay: self.last.a_d + self.frame.k * e.s.v * e.s.v,
+            ay: self.last.a_d + self.frame.curvature(e.s.p) * e.s.v * e.s.v,
             az: [0.0; VERTICAL_SUBSTEPS],
             steer: 0.0,
         }
@@ -308,7 +308,7 @@ impl Bicycle {
         let (x, y) = frame.to_xy(ego.s.p, ego.d.p);
         let psi = frame.heading(ego.s.p) + ego.d.v.atan2(ego.s.v.max(1e-6));
         let v = (ego.s.v * ego.s.v + ego.d.v * ego.d.v).sqrt();
-        let yaw_rate = v * frame.k;
+        let yaw_rate = v * frame.curvature(ego.s.p);
         let profile = Profile::new(roughness, 7);
         // The suspension starts in the steady state of the road at this speed, not at rest
         // above it: it started compressed by the profile's height there, and a_z opened
@@ -373,7 +373,7 @@ impl Bicycle {
         EgoState {
             s: AxisState {
                 p: s,
-                v: v_t / (1.0 - self.frame.k * d),
+                v: v_t / (1.0 - self.frame.curvature(s) * d),
             },
             d: AxisState { p: d, v: v_n },
         }
@@ -392,7 +392,7 @@ impl Bicycle {
         // Lateral: planned lateral acceleration plus position and speed feedback, turned into
         // a path curvature and then a steering angle with the understeer gradient.
         let a_d = u.a_d + 1.0 * (want.d.p - now.d.p) + 2.0 * (want.d.v - now.d.v);
-        let a_lat = a_d + self.frame.k * vs * vs;
+        let a_lat = a_d + self.frame.curvature(now.s.p) * vs * vs;
         let k_us = p.m / l * (p.lr / p.c_alpha - p.lf / p.c_alpha);
         let delta = (l * a_lat / (vs * vs) + k_us * a_lat).clamp(-0.5, 0.5);
         self.steer = delta;

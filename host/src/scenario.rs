@@ -2,6 +2,7 @@
 //! `host/scenarios/`. The format is documented in the README; every field is checked, and a
 //! bad file gets an error that names the file, the field and what was expected.
 
+use crate::geometry::Frame;
 use rocmpc_core::{Dimensions, VehicleClass};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -148,6 +149,12 @@ pub struct RoadSpec {
     /// Curvature of the reference line, 1/m (positive turns left).
     #[serde(default)]
     pub curvature_per_m: f64,
+    /// Where the road, straight until then, begins to turn into the arc of
+    /// `curvature_per_m`, m along it; absent: the arc from the start.
+    pub curve_entry_m: Option<f64>,
+    /// Length of the clothoid (curvature linear along it) from the straight into the arc,
+    /// m; with `curve_entry_m`.
+    pub clothoid_m: Option<f64>,
     /// Road profile roughness for the vertical model: RMS height, m.
     #[serde(default = "default_roughness")]
     pub roughness_rms_m: f64,
@@ -339,6 +346,14 @@ impl ObstacleSpec {
 }
 
 impl Scenario {
+    /// The road's reference line.
+    pub fn frame(&self) -> Frame {
+        Frame {
+            k: self.road.curvature_per_m,
+            entry: self.road.curve_entry_m.zip(self.road.clothoid_m),
+        }
+    }
+
     /// Read and check a file.
     ///
     /// # Errors
@@ -432,6 +447,21 @@ impl Scenario {
             0.02,
         )?;
         range("road.roughness_rms_m", self.road.roughness_rms_m, 0.0, 0.05)?;
+        match (self.road.curve_entry_m, self.road.clothoid_m) {
+            (None, None) => {}
+            (Some(at), Some(length)) => {
+                range("road.curve_entry_m", at, 0.0, 1e5)?;
+                range("road.clothoid_m", length, 1.0, 1000.0)?;
+            }
+            (at, _) => {
+                let (field, given) = if at.is_some() {
+                    ("road.clothoid_m", "curve_entry_m without it")
+                } else {
+                    ("road.curve_entry_m", "clothoid_m without it")
+                };
+                return Err(bad(field, "both or neither", given.into()));
+            }
+        }
         if dims(self.host.class, self.host.length_m, self.host.width_m).is_none() {
             return Err(bad(
                 "host.class",

@@ -11,7 +11,8 @@ use crate::scenario::{Behaviour, Scenario, CAPACITY};
 use rocmpc_core::input::{Field, InputError, ObstacleField};
 use rocmpc_core::planner::{Decision, OutputBox, PlanStatus, Planner, Settings};
 use rocmpc_core::{
-    nanoseconds, AxisState, Cast, Dimensions, EgoState, Obstacle, Road, Scene, Target,
+    nanoseconds, AxisState, Cast, CurvatureProfile, Dimensions, EgoState, Obstacle, Road, Scene,
+    Target,
 };
 use rocmpc_core::{EnumeratedMpc, Rocmpc};
 use serde::Serialize;
@@ -317,6 +318,10 @@ fn from_file(error: &InputError) -> String {
         Field::RoadLanes => "road.lanes".into(),
         Field::RoadLaneWidth => "road.lane_width_m".into(),
         Field::RoadCurvature => "road.curvature_per_m".into(),
+        // A scenario's road is an arc: the planner is given no profile ahead.
+        Field::RoadCurvaturePoints | Field::RoadCurvatureDistance | Field::RoadCurvatureAhead => {
+            "road.curvature_per_m (an arc: no profile ahead)".into()
+        }
         Field::TargetLane => "host.lane".into(),
         Field::TargetSpeed => "host.speed_kmh".into(),
         Field::AppliedAs | Field::AppliedAd => "planner section (the control in force)".into(),
@@ -382,13 +387,28 @@ pub fn settings(sc: &Scenario) -> Settings<f64> {
     s
 }
 
-/// The road and target of a scenario, as the planner sees them.
-pub fn road_and_target(sc: &Scenario) -> (Road<f64>, Target<f64>) {
+/// The road and target of a scenario as the planner sees them with the host at `s`: the
+/// curvature there and, on a road that turns in along a clothoid, the clothoid's ends still
+/// ahead as the profile's points (a map's horizon gives them so).
+pub fn road_and_target(sc: &Scenario, s: f64) -> (Road<f64>, Target<f64>) {
+    let frame = sc.frame();
+    let mut curvature_ahead = CurvatureProfile::default();
+    if let Some((at, length)) = frame.entry {
+        for end in [at, at + length] {
+            if end > s {
+                let i = usize::from(curvature_ahead.len);
+                curvature_ahead.distance[i] = end - s;
+                curvature_ahead.curvature[i] = frame.curvature(end);
+                curvature_ahead.len += 1;
+            }
+        }
+    }
     (
         Road {
             lanes: sc.road.lanes,
             lane_width: sc.road.lane_width_m,
-            curvature: sc.road.curvature_per_m,
+            curvature: frame.curvature(s),
+            curvature_ahead,
         },
         Target {
             lane: sc.host.lane,
@@ -547,10 +567,8 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         Controller::Rocmpc => AnyPlanner::Roc(Box::new(Rocmpc::new(set).map_err(err)?)),
         Controller::Mpc => AnyPlanner::Mpc(Box::new(EnumeratedMpc::new(set).map_err(err)?)),
     };
-    let (road, target) = road_and_target(sc);
-    let frame = Frame {
-        k: sc.road.curvature_per_m,
-    };
+    let (road, target) = road_and_target(sc, 0.0);
+    let frame = sc.frame();
     let host = set.host;
     let ego0 = EgoState {
         s: AxisState {
@@ -593,7 +611,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         let scene = Scene {
             time_ns: nanoseconds(t),
             ego: now.ego,
-            road,
+            road: road_and_target(sc, now.ego.s.p).0,
             target,
             obstacles: &obstacles,
         };

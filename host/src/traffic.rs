@@ -34,8 +34,8 @@ use crate::scenario::CAPACITY;
 use crate::sim::{Controller, Percentiles, DT, RECORD_EVERY};
 use rocmpc_core::planner::{PlanStatus, Planner, Settings};
 use rocmpc_core::{
-    nanoseconds, AxisState, Dimensions, EgoState, EnumeratedMpc, Forecast, Obstacle, Road, Rocmpc,
-    Scene, Target,
+    nanoseconds, AxisState, CurvatureProfile, Dimensions, EgoState, EnumeratedMpc, Forecast,
+    Obstacle, Road, Rocmpc, Scene, Target, CURVATURE_POINTS,
 };
 use serde::Serialize;
 use std::path::Path;
@@ -240,12 +240,23 @@ impl Recording {
             .collect()
     }
 
-    /// The road the planner sees at `s`.
-    pub fn road_at(&self, s: f64) -> Road<f64> {
+    /// The road the planner sees at `s`: the curvature there and at [`CURVATURE_POINTS`]
+    /// points spread evenly over the `ahead` metres the horizon covers, as a map's horizon
+    /// gives them.
+    pub fn road_at(&self, s: f64, ahead: f64) -> Road<f64> {
+        let kappa = |s: f64| self.frame.curvature_at(s).clamp(-0.1, 0.1);
+        let mut profile = CurvatureProfile::default();
+        for i in 0..CURVATURE_POINTS {
+            let ds = ahead * (i + 1) as f64 / CURVATURE_POINTS as f64;
+            profile.distance[i] = ds;
+            profile.curvature[i] = kappa(s + ds);
+        }
+        profile.len = CURVATURE_POINTS as u8;
         Road {
             lanes: self.frame.lanes,
             lane_width: self.frame.lane_width,
-            curvature: self.frame.curvature_at(s).clamp(-0.1, 0.1),
+            curvature: kappa(s),
+            curvature_ahead: profile,
         }
     }
 }
@@ -429,6 +440,10 @@ pub struct SceneRecord {
     pub ego: [f64; 4],
     /// Road `(lanes, lane width, curvature)` given to the planner.
     pub road: (u8, f64, f64),
+    /// The road's curvature ahead given to the planner, `(distance, curvature)` (none in
+    /// traces written before the profile).
+    #[serde(default)]
+    pub curvature_ahead: Vec<(f64, f64)>,
     /// Target `(lane, speed)`.
     pub target: (u8, f64),
     /// Obstacles.
@@ -495,6 +510,8 @@ pub fn replay(trace: &Trace, controller: Controller) -> Result<Vec<Replayed>, Tr
                 lanes: r.road.0,
                 lane_width: r.road.1,
                 curvature: r.road.2,
+                curvature_ahead: CurvatureProfile::from_points(&r.curvature_ahead)
+                    .unwrap_or_default(),
             },
             target: Target {
                 lane: r.target.0,
@@ -676,9 +693,7 @@ pub fn run(
     };
     // The plant's Cartesian frame is an arc of the line's mean curvature; the planner gets
     // the local curvature of the profile.
-    let frame = Frame {
-        k: rec.frame.mean_curvature(),
-    };
+    let frame = Frame::arc(rec.frame.mean_curvature());
     let mut linear = Linear::new(ego0, frame);
     let mut bicycle = Bicycle::new(ego0, frame, 0.003);
     let output = |lin: &Linear, bic: &Bicycle| match plant {
@@ -720,7 +735,9 @@ pub fn run(
         let t = track.t0 + step as f64 * ts;
         let now = output(&linear, &bicycle);
         let obstacles = visible(rec, car, &now.ego, t);
-        let road = rec.road_at(now.ego.s.p);
+        // The distance the horizon covers at the present speed.
+        let ahead = (now.ego.s.v * HORIZON as f64 * ts).max(10.0);
+        let road = rec.road_at(now.ego.s.p, ahead);
         let scene = Scene {
             time_ns: nanoseconds(t),
             ego: now.ego,
@@ -758,6 +775,12 @@ pub fn run(
             time: t,
             ego: [now.ego.s.p, now.ego.s.v, now.ego.d.p, now.ego.d.v],
             road: (road.lanes, road.lane_width, road.curvature),
+            curvature_ahead: (0..usize::from(road.curvature_ahead.len))
+                .map(|i| {
+                    let p = &road.curvature_ahead;
+                    (p.distance[i], p.curvature[i])
+                })
+                .collect(),
             target: (target.lane, target.speed),
             obstacles: obstacles.iter().map(obstacle_record).collect(),
             status: format!("{:?}", plan.status).to_lowercase(),

@@ -1,10 +1,13 @@
 //! Sensor and plan frames.
 
 use iceoryx2::prelude::ZeroCopySend;
-use rocmpc_core::{AxisState, Dimensions, EgoState, Obstacle, Road, Scene, Target};
+use rocmpc_core::{
+    AxisState, CurvatureProfile, Dimensions, EgoState, Obstacle, Road, Scene, Target,
+    CURVATURE_POINTS,
+};
 
-/// Frame layout version; a frame of another version is refused.
-pub const FRAME_VERSION: u32 = 1;
+/// Frame layout version; a frame of another version is refused (2: the curvature ahead).
+pub const FRAME_VERSION: u32 = 2;
 /// Obstacles a sensor frame carries at most.
 pub const FRAME_OBSTACLES: usize = 8;
 /// Horizon of a plan frame.
@@ -60,8 +63,14 @@ pub struct SensorFrame {
     pub target_lane: u32,
     /// Lane width, m.
     pub lane_width: f64,
-    /// Curvature, 1/m.
+    /// Curvature at the host, 1/m, positive turning left.
     pub curvature: f64,
+    /// Points of the curvature ahead in use, at most [`CURVATURE_POINTS`].
+    pub curvature_points: u32,
+    /// Distances of those points ahead of the host along the road, m, increasing.
+    pub curvature_distance: [f64; CURVATURE_POINTS],
+    /// Curvature at those points, 1/m; linear in between and from the host's.
+    pub curvature_ahead: [f64; CURVATURE_POINTS],
     /// Cruise speed, m/s.
     pub target_speed: f64,
     /// Obstacles.
@@ -132,6 +141,12 @@ pub fn scene<'a>(
             lanes,
             lane_width: f.lane_width,
             curvature: f.curvature,
+            curvature_ahead: CurvatureProfile {
+                distance: f.curvature_distance,
+                curvature: f.curvature_ahead,
+                // More than the profile holds is refused by the planner, naming the field.
+                len: u8::try_from(f.curvature_points).unwrap_or(u8::MAX),
+            },
         },
         target: Target {
             lane: target_lane,

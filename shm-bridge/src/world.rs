@@ -88,7 +88,7 @@ pub struct World {
 impl World {
     /// The scenario at time 0: the host in its lane at its cruise speed.
     pub fn new(scenario: Scenario) -> Self {
-        let (road, target) = road_and_target(&scenario);
+        let (road, target) = road_and_target(&scenario, 0.0);
         let ego = EgoState {
             s: AxisState {
                 p: 0.0,
@@ -137,7 +137,7 @@ impl World {
 
     /// Measure the world into a loaned frame, in place.
     pub fn measure(&self, sequence: u64, timestamp_ns: u64, f: &mut SensorFrame) {
-        let (road, target) = road_and_target(&self.scenario);
+        let (road, target) = road_and_target(&self.scenario, self.ego.s.p);
         f.version = FRAME_VERSION;
         f.sequence = sequence;
         f.timestamp_ns = timestamp_ns;
@@ -153,6 +153,10 @@ impl World {
         f.target_lane = u32::from(target.lane);
         f.lane_width = road.lane_width;
         f.curvature = road.curvature;
+        let ahead = &road.curvature_ahead;
+        f.curvature_points = u32::from(ahead.len);
+        f.curvature_distance = ahead.distance;
+        f.curvature_ahead = ahead.curvature;
         f.target_speed = target.speed;
         let n = self.scenario.obstacles.len().min(FRAME_OBSTACLES);
         f.obstacle_count = n as u32;

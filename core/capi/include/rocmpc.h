@@ -24,6 +24,9 @@
 // Steps for which an obstacle with a bad field is replaced by its last valid track.
 #define ROCMPC_HOLD_STEPS 2
 
+// Points of the curvature profile ahead a scene carries at most.
+#define ROCMPC_CURVATURE_POINTS 4
+
 #if defined(ROCMPC_POINTER_64)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
@@ -134,8 +137,15 @@ typedef struct RocmpcScene {
   uint8_t target_lane;
   // Lane width, m.
   float lane_width;
-  // Road curvature, 1/m, positive turning left.
+  // Road curvature at the host, 1/m, positive turning left.
   float curvature;
+  // Points of the curvature ahead in use (at most `ROCMPC_CURVATURE_POINTS`); 0: the
+  // curvature at the host holds over the horizon.
+  uint32_t curvature_points;
+  // Distances of those points ahead of the host along the road, m, increasing.
+  float curvature_distance[ROCMPC_CURVATURE_POINTS];
+  // Curvature at those points, 1/m; linear in between and from the host's.
+  float curvature_ahead[ROCMPC_CURVATURE_POINTS];
   // Cruise speed, m/s.
   float target_speed;
   // Obstacles present in `obstacles[0..obstacle_count]`.
@@ -159,7 +169,8 @@ typedef struct RocmpcPlan {
   // 0 cruise, 1 steer, 2 brake.
   uint8_t decision;
   // On an error: the field (2 ego s, 3 ego v_s, 4 ego d, 5 ego v_d, 6 lanes, 7 lane
-  // width, 8 curvature, 9 target lane, 10 target speed, 11 and 12 the applied a_s and a_d;
+  // width, 8 curvature, 9 target lane, 10 target speed, 11 and 12 the applied a_s and a_d,
+  // 14 curvature points, 15 a curvature distance, 16 a curvature ahead;
   // obstacle fields 100 + 10 * index + quantity, in `rocmpc_core::input::ObstacleField`'s
   // order) or obstacle index. 1 and 13 named the f32 times of earlier versions: time is an
   // integer now and cannot be bad.

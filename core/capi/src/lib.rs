@@ -17,8 +17,8 @@ fn halt(_: &core::panic::PanicInfo<'_>) -> ! {
 use core::mem::{align_of, size_of};
 use rocmpc_core::planner::{Decision, FallbackReason, InputError, PlanStatus, Side};
 use rocmpc_core::{
-    AxisState, Dimensions, EgoState, Forecast, Obstacle, Planner, Road, Rocmpc, Scene, Settings,
-    Target,
+    AxisState, CurvatureProfile, Dimensions, EgoState, Forecast, Obstacle, Planner, Road, Rocmpc,
+    Scene, Settings, Target,
 };
 
 /// Planning horizon, steps.
@@ -28,6 +28,9 @@ pub const ROCMPC_MAX_OBSTACLES: usize = 8;
 /// Steps for which an obstacle with a bad field is replaced by its last valid track.
 pub const ROCMPC_HOLD_STEPS: u32 = 2;
 const _: () = assert!(ROCMPC_HOLD_STEPS == rocmpc_core::planner::HOLD_STEPS);
+/// Points of the curvature profile ahead a scene carries at most.
+pub const ROCMPC_CURVATURE_POINTS: usize = 4;
+const _: () = assert!(ROCMPC_CURVATURE_POINTS == rocmpc_core::CURVATURE_POINTS);
 
 type Inner = Rocmpc<f32, ROCMPC_HORIZON, ROCMPC_MAX_OBSTACLES>;
 
@@ -138,8 +141,15 @@ pub struct RocmpcScene {
     pub target_lane: u8,
     /// Lane width, m.
     pub lane_width: f32,
-    /// Road curvature, 1/m, positive turning left.
+    /// Road curvature at the host, 1/m, positive turning left.
     pub curvature: f32,
+    /// Points of the curvature ahead in use (at most `ROCMPC_CURVATURE_POINTS`); 0: the
+    /// curvature at the host holds over the horizon.
+    pub curvature_points: u32,
+    /// Distances of those points ahead of the host along the road, m, increasing.
+    pub curvature_distance: [f32; ROCMPC_CURVATURE_POINTS],
+    /// Curvature at those points, 1/m; linear in between and from the host's.
+    pub curvature_ahead: [f32; ROCMPC_CURVATURE_POINTS],
     /// Cruise speed, m/s.
     pub target_speed: f32,
     /// Obstacles present in `obstacles[0..obstacle_count]`.
@@ -165,7 +175,8 @@ pub struct RocmpcPlan {
     /// 0 cruise, 1 steer, 2 brake.
     pub decision: u8,
     /// On an error: the field (2 ego s, 3 ego v_s, 4 ego d, 5 ego v_d, 6 lanes, 7 lane
-    /// width, 8 curvature, 9 target lane, 10 target speed, 11 and 12 the applied a_s and a_d;
+    /// width, 8 curvature, 9 target lane, 10 target speed, 11 and 12 the applied a_s and a_d,
+    /// 14 curvature points, 15 a curvature distance, 16 a curvature ahead;
     /// obstacle fields 100 + 10 * index + quantity, in `rocmpc_core::input::ObstacleField`'s
     /// order) or obstacle index. 1 and 13 named the f32 times of earlier versions: time is an
     /// integer now and cannot be bad.
@@ -404,6 +415,9 @@ fn field_code(e: &InputError) -> u32 {
         Field::RoadLanes => 6,
         Field::RoadLaneWidth => 7,
         Field::RoadCurvature => 8,
+        Field::RoadCurvaturePoints => 14,
+        Field::RoadCurvatureDistance => 15,
+        Field::RoadCurvatureAhead => 16,
         Field::TargetLane => 9,
         Field::TargetSpeed => 10,
         Field::AppliedAs => 11,
@@ -524,6 +538,13 @@ pub unsafe extern "C" fn rocmpc_plan_forecast(
             lanes: scene.lanes,
             lane_width: scene.lane_width,
             curvature: scene.curvature,
+            curvature_ahead: CurvatureProfile {
+                distance: scene.curvature_distance,
+                curvature: scene.curvature_ahead,
+                // More than the profile holds is refused by the planner as
+                // `road.curvature_ahead.len`.
+                len: u8::try_from(scene.curvature_points).unwrap_or(u8::MAX),
+            },
         },
         target: Target {
             lane: scene.target_lane,

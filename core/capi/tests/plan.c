@@ -121,6 +121,9 @@ int main(void) {
     {"ego 1 m off the road", RocmpcError_EgoOffRoad, 0},
     {"obstacle 0 on the host", RocmpcError_ObstacleOverlapsHost, 0},
     {"the same time twice", RocmpcError_TimeNotIncreasing, 0},
+    {"5 curvature points", RocmpcError_OutOfRange, 14},
+    {"curvature points 50 m then 40 m ahead", RocmpcError_OutOfRange, 15},
+    {"a NaN curvature ahead", RocmpcError_NonFinite, 16},
   };
   for (unsigned i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
     if (rocmpc_init(&planner) != RocmpcError_Ok) {
@@ -139,6 +142,17 @@ int main(void) {
           printf("FAIL: the good scene of case %u\n", i);
           return 1;
         }
+        break;
+      case 6: bad.curvature_points = ROCMPC_CURVATURE_POINTS + 1; break;
+      case 7:
+        bad.curvature_points = 2;
+        bad.curvature_distance[0] = 50.0f;
+        bad.curvature_distance[1] = 40.0f;
+        break;
+      case 8:
+        bad.curvature_points = 1;
+        bad.curvature_distance[0] = 50.0f;
+        bad.curvature_ahead[0] = NAN;
         break;
     }
     RocmpcError e = rocmpc_plan(&planner, &bad, &plan);

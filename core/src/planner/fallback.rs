@@ -62,9 +62,9 @@ pub(crate) fn minimal_risk<T: Real, const N: usize, const M: usize>(
     // What the comfort limits leave to cancel the lateral speed with, > 0 (none, where a
     // curve takes the whole comfort interval to one side).
     let brake_d = if v_d > T::zero() {
-        -f.a_lat_lo
+        -f.curve.a_lo[0]
     } else {
-        f.a_lat_hi
+        f.curve.a_hi[0]
     }
     .max(T::lit(1e-3));
     let stop_d = f.ego.d.p + v_d * v_d.abs() / (T::lit(2.0) * brake_d);
@@ -77,7 +77,7 @@ pub(crate) fn minimal_risk<T: Real, const N: usize, const M: usize>(
         let lat = ((-phys - c).max(-phys), (phys - c).min(phys));
         (lat, phys / set.ts, None)
     } else {
-        let lat = (f.a_lat_lo, f.a_lat_hi);
+        let lat = (f.curve.a_lo[0], f.curve.a_hi[0]);
         (lat, set.lateral_limits.jerk, Some(lane_d))
     };
     stop(

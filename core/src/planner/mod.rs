@@ -363,6 +363,106 @@ pub(crate) fn lateral_bounds<T: Real>(set: &Settings<T>, v: T, curvature: T) -> 
     }
 }
 
+/// The cruise speed over the horizon and the bounds of the lateral input, with the road's
+/// curvature as each step meets it. O(N).
+///
+/// Step `k` is taken `v0 t_k` ahead (no slower than now: a curve ahead is seen no later than
+/// the host can reach it). A curve's speed is the one at which the curve alone takes the
+/// comfort limit, `sqrt(a_max / |curvature|)`. The cruise speed is `cruise` held to the
+/// curve speed at the host; below the present speed it is approached at half the
+/// comfortable deceleration, not as fast as the cost would brake for it. Where the curve
+/// tightens ahead, step `k` is also held to the curve speed of every later step `j` raised by
+/// the comfortable deceleration over `t_j - t_k` (a careful driver is at a curve's speed when
+/// it begins, not after), but never below the present speed less that deceleration: braking
+/// harder than comfort for a curve is left to the lateral limits. The lateral bounds of step
+/// `k` are [`lateral_bounds`] at that step's curvature and the speed the host slows to (the
+/// cruise speed where it is below the present one), not the one it has, so that the far
+/// steps of a curve it brakes for stay within reach of the lane. They shift only where the
+/// curve alone takes more than the physical limit less the comfort limit
+/// (`v^2 |curvature| > 4.02 m/s^2` with the paper's settings).
+pub(crate) fn curve_ahead<T: Real, const N: usize>(
+    set: &Settings<T>,
+    road: &Road<T>,
+    v0: T,
+    cruise: T,
+) -> CurveAhead<T, N> {
+    let ts = set.ts;
+    let v0 = v0.max(T::zero());
+    let b = set.comfortable_braking;
+    let v_max = set.longitudinal_limits.v_max;
+    let a_max = set.lateral_limits.a_max;
+    let t = |k: usize| T::from_int(k as u32 + 1) * ts;
+    let curve_speed = |kappa: T| {
+        let kappa = kappa.abs();
+        if kappa > T::lit(1e-9) {
+            (a_max / kappa).sqrt().min(v_max)
+        } else {
+            v_max
+        }
+    };
+    let here = curve_speed(road.curvature);
+    let held = cruise.min(v_max).min(here);
+    let mut speed = [held; N];
+    if held < v0 {
+        for (k, v) in speed.iter_mut().enumerate() {
+            *v = (v0 - T::lit(0.5) * b * t(k)).max(held);
+        }
+    }
+    // Without points ahead the curvature is the host's at every step: the backward pass
+    // finds nothing tighter, and the bounds change only with the speed (the f32 firmware
+    // spent 15 % more per call computing them step by step on a straight road).
+    let profiled = road.curvature_ahead.len > 0;
+    let mut kappa = [road.curvature; N];
+    if profiled {
+        let mut later = v_max;
+        for k in (0..N).rev() {
+            kappa[k] = road.curvature_at(v0 * t(k));
+            let own = curve_speed(road.curvature_at(v0 * (t(k) + T::lit(CURVE_LEAD))));
+            if own < here {
+                later = later.min(own);
+            }
+            speed[k] = speed[k].min(later.max(v0 - b * t(k)));
+            later += T::lit(0.5) * b * ts;
+        }
+    }
+    let mut a_lo = [T::zero(); N];
+    let mut a_hi = [T::zero(); N];
+    if !profiled && held >= v0 {
+        let (lo, hi) = lateral_bounds(set, v0, road.curvature);
+        (a_lo, a_hi) = ([lo; N], [hi; N]);
+    } else {
+        for k in 0..N {
+            (a_lo[k], a_hi[k]) = lateral_bounds(set, v0.min(speed[k]), kappa[k]);
+        }
+    }
+    CurveAhead { speed, a_lo, a_hi }
+}
+
+/// The loosest of per-step bounds: for a test whose `false` must prove the QP infeasible
+/// under all of them ([`settles`]). O(N).
+fn hull<T: Real, const N: usize>(lo: &[T; N], hi: &[T; N]) -> (T, T) {
+    let lo = lo.iter().fold(lo[0], |m, x| m.min(*x));
+    let hi = hi.iter().fold(hi[0], |m, x| m.max(*x));
+    (lo, hi)
+}
+
+/// How long before a tighter curve the cruise speed is at its curve speed, s: the QP tracks
+/// a falling speed reference about this much behind (its cost weighs the deceleration and
+/// the jerk against the speed error). Without it the host met the end of a clothoid into a
+/// 150 m radius at 17.8 m/s against the 17.2 m/s the comfort limit allows there.
+const CURVE_LEAD: f64 = 1.0;
+
+/// What [`curve_ahead`] finds, per step `0..N`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CurveAhead<T, const N: usize> {
+    /// Cruise speed, m/s: the speed reference where nothing is in the way.
+    pub speed: [T; N],
+    /// Bounds of the lateral input, m/s^2.
+    pub a_lo: [T; N],
+    /// Bounds of the lateral input, m/s^2.
+    pub a_hi: [T; N],
+}
+
 /// What a planner remembers between cycles.
 #[derive(Clone, Debug)]
 struct Memory<T, const N: usize, const M: usize> {
@@ -486,13 +586,12 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub lane_d: T,
     /// The road (for the fallback's lane centres).
     pub road: Road<T>,
-    pub speed: T,
     pub a_prev: Control<T>,
     /// Share of a whole step's jerk budget the first input may use: the time since `a_prev`
     /// was commanded over `ts`, at most 1.
     pub rate_fraction: T,
-    pub a_lat_lo: T,
-    pub a_lat_hi: T,
+    /// The curvature each step meets: lateral input bounds and the speed cap.
+    pub curve: CurveAhead<T, N>,
     pub reach_d: ([T; N], [T; N]),
     /// What the host can reach along the road (planning frame) braking at most at
     /// `margin_braking` and no further than standstill: where a margin asks for more, the
@@ -751,6 +850,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     ///
     /// # Errors
     /// As [`Engine::hold`] and [`Engine::frame`].
+    // Inlined for the reason given at `frame_of_valid`.
+    #[inline(always)]
     pub fn accept<'b>(
         &mut self,
         scene: &Scene<'_, T>,
@@ -842,6 +943,10 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 
     /// The frame of a scene whose fields were validated. O(M^2 + M N).
+    // Inlined so that the frame (8.5 kB in f64 with 8 obstacles) is built where the planner
+    // uses it instead of moved out of two `Result`s: the moves were 9 % of the f64 planning
+    // call's instructions under callgrind (counted as `rep movsb`, byte by byte).
+    #[inline(always)]
     fn frame_of_valid<'a>(
         &self,
         scene: &Scene<'a, T>,
@@ -998,16 +1103,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             }
         }
         let ll = &set.lateral_limits;
-        let (a_lat_lo, a_lat_hi) = lateral_bounds(set, scene.ego.s.v, scene.road.curvature);
+        let curve = curve_ahead::<T, N>(set, &scene.road, scene.ego.s.v, scene.target.speed);
         let lim = &set.longitudinal_limits;
-        // In a curve the cruise speed is the one at which the curve alone takes the comfort
-        // limit: sqrt(a_max / |curvature|).
-        let kappa = scene.road.curvature.abs();
-        let curve_speed = if kappa > T::lit(1e-9) {
-            (ll.a_max / kappa).sqrt()
-        } else {
-            lim.v_max
-        };
         let a_prev = self.memory.last;
         // Called faster than `ts`, the actuator has had less than a step to move away from
         // `a_prev`; the first rate row shrinks with it (snapped to 1 near a whole step so a
@@ -1038,7 +1135,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let reach_d = reach(
             ego.d,
             a_prev.a_d,
-            (a_lat_lo, a_lat_hi),
+            (&curve.a_lo, &curve.a_hi),
             du_d * rate_fraction,
             du_d,
             v_lat,
@@ -1048,7 +1145,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let reach_s = reach(
             ego.s,
             a_prev.a_s,
-            ((-margin_braking).max(lim.a_min), lim.a_max),
+            (&[(-margin_braking).max(lim.a_min); N], &[lim.a_max; N]),
             du_s * rate_fraction,
             du_s,
             (lim.v_min, lim.v_max),
@@ -1067,11 +1164,9 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             d_max_hard,
             lane_d: scene.road.lane_centre(scene.target.lane),
             road: scene.road,
-            speed: scene.target.speed.min(lim.v_max).min(curve_speed),
             a_prev,
             rate_fraction,
-            a_lat_lo,
-            a_lat_hi,
+            curve,
             reach_d,
             reach_s,
             margin_braking,
@@ -1206,9 +1301,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         (bx, refs)
     }
 
-    /// The speed reference over the horizon. A cruise speed below the present one (a curve, a
-    /// lower target) is approached at half the comfortable deceleration, not as fast as the
-    /// cost would brake for it. Behind a vehicle the host follows ([`Side::Behind`]) and is
+    /// The speed reference over the horizon: the cruise speed ([`curve_ahead`]) where nothing
+    /// is in the way. Behind a vehicle the host follows ([`Side::Behind`]) and is
     /// closing on, the reference falls at the constant deceleration that cancels the closing
     /// speed at the rear of its margin (at most `margin_braking`), as a careful driver brakes
     /// early and evenly. With the cruise speed as the reference and only the box to stop it,
@@ -1220,13 +1314,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let ts = self.settings.ts;
         let comfortable = self.settings.comfortable_braking;
         let step_time = |k: usize| T::from_int(k as u32 + 1) * ts;
-        let mut v_ref = [f.speed; N];
-        if f.speed < f.ego.s.v {
-            let ramp = T::lit(0.5) * self.settings.comfortable_braking;
-            for (k, v) in v_ref.iter_mut().enumerate() {
-                *v = (f.ego.s.v - ramp * step_time(k)).max(f.speed);
-            }
-        }
+        let mut v_ref = f.curve.speed;
         let each = f.tubes.iter().zip(&sides.side).zip(f.obstacles);
         for ((tube, side), o) in each {
             let Some(tube) = tube.as_ref().filter(|_| *side == Side::Behind) else {
@@ -1283,7 +1371,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             f.ego.d,
             &bx.d_lo,
             &bx.d_hi,
-            (f.a_lat_lo, f.a_lat_hi),
+            hull(&f.curve.a_lo, &f.curve.a_hi),
             self.settings.ts,
         ) {
             warm.lat.clear();
@@ -1296,11 +1384,11 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             .solve(&lon_qp, &mut warm.lon, &self.settings.solver);
         count(stats, &lon_sol);
         let a_min = self.settings.longitudinal_limits.a_min;
-        if lon_sol.status == SolveStatus::Infeasible && lon_step.a_lo > a_min {
+        if lon_sol.status == SolveStatus::Infeasible && lon_step.a_lo[0] > a_min {
             // The comfortable floor leaves the QP feasible where the greedy rollout's rate
             // steps fit the jerk limit (the paper's settings); where they do not, the
             // physical limit, once.
-            lon_step.a_lo = a_min;
+            lon_step.a_lo = [a_min; N];
             lon_qp = self.lon.data(&lon_step);
             lon_sol = self
                 .lon
@@ -1345,12 +1433,12 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             // f32 (staggered-parked-vans step 2 was infeasible at exactly -3 in f32 and fell
             // to the physical limit, planning 0.87 m apart from f64) and are 1.2e-8 m/s^2 in
             // f64.
-            a_lo: if margin_gives(&bx.s_lo, &bx.s_hi, &f.reach_s.0) {
+            a_lo: [if margin_gives(&bx.s_lo, &bx.s_hi, &f.reach_s.0) {
                 (-f.margin_braking * (T::one() + T::lit(4.0) * T::PRIMAL_TOL)).max(lim.a_min)
             } else {
                 lim.a_min
-            },
-            a_hi: lim.a_max,
+            }; N],
+            a_hi: [lim.a_max; N],
             v_lo: lim.v_min,
             v_hi: lim.v_max,
             first_rate: lim.jerk * self.settings.ts * f.rate_fraction,
@@ -1362,8 +1450,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             v_ref: [T::zero(); N],
             p_lo: bx.d_lo,
             p_hi: bx.d_hi,
-            a_lo: f.a_lat_lo,
-            a_hi: f.a_lat_hi,
+            a_lo: f.curve.a_lo,
+            a_hi: f.curve.a_hi,
             v_lo: f.v_lat.0,
             v_hi: f.v_lat.1,
             first_rate: self.settings.lateral_limits.jerk * self.settings.ts * f.rate_fraction,
@@ -1431,8 +1519,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             let a = u[k];
             if a.a_s < lon.a_min - eps
                 || a.a_s > lon.a_max + eps
-                || a.a_d < f.a_lat_lo - eps
-                || a.a_d > f.a_lat_hi + eps
+                || a.a_d < f.curve.a_lo[k] - eps
+                || a.a_d > f.curve.a_hi[k] + eps
             {
                 return None;
             }

@@ -2,7 +2,7 @@
 //! obstacle and a slower vehicle without collision and return to their lane.
 
 use super::*;
-use crate::model::{nanoseconds, Cast, Road, Target};
+use crate::model::{nanoseconds, Cast, CurvatureProfile, Road, Target};
 
 const N: usize = 20;
 const M: usize = 4;
@@ -53,6 +53,7 @@ fn run_every<P: Planner<f64, N, M>>(
         lanes: 2,
         lane_width: 3.0,
         curvature: 0.0,
+        curvature_ahead: Default::default(),
     };
     let target = Target {
         lane: 0,
@@ -339,6 +340,7 @@ fn scene_at<T: Real>(time_ns: u64, ego: EgoState<T>, obstacles: &[Obstacle<T>]) 
             lanes: 2,
             lane_width: T::lit(3.0),
             curvature: T::zero(),
+            curvature_ahead: Default::default(),
         },
         target: Target {
             lane: 0,
@@ -645,6 +647,7 @@ fn a_vehicle_merging_in_behind_is_followed_and_does_not_push_the_host_aside() {
                 lanes: 3,
                 lane_width: 3.0,
                 curvature: 0.0,
+                curvature_ahead: Default::default(),
             },
             target: Target {
                 lane: 1,
@@ -714,6 +717,7 @@ fn one_lane<'a>(
             lanes: 1,
             lane_width: 3.5,
             curvature: 0.0,
+            curvature_ahead: Default::default(),
         },
         target: Target { lane: 0, speed },
         obstacles,
@@ -866,6 +870,7 @@ fn us101_3_first_plan(ego: u32, lane: u8) -> (Plan<f64, N, 8>, Dimensions<f64>) 
             lanes: 5,
             lane_width: US101_3_LANE,
             curvature: 0.0,
+            curvature_ahead: Default::default(),
         },
         target: Target {
             lane,
@@ -1132,6 +1137,7 @@ fn a_lead_closing_on_a_standing_car_is_followed_as_a_queue() {
             lanes: 5,
             lane_width: 3.4979,
             curvature: 7.0787e-4,
+            curvature_ahead: Default::default(),
         },
         target: Target {
             lane: 4,
@@ -1279,6 +1285,7 @@ fn a_lane_barely_wider_than_the_host_is_driven_without_fallback() {
         lanes: 1,
         lane_width: 2.0,
         curvature: 0.0,
+        curvature_ahead: Default::default(),
     };
     let mut e = EgoState {
         s: AxisState { p: 0.0, v: 16.7 },
@@ -1444,4 +1451,106 @@ fn an_unusable_forecast_falls_back_to_constant_velocity_and_is_flagged() {
         .unwrap();
     assert_eq!(plan.forecast_refused, [false; M]);
     assert_eq!(plan.control, without.control);
+}
+
+/// Curvature of a road that is straight for 100 m, turns in along a 60 m clothoid and goes
+/// on as a 150 m radius, 1/m.
+fn curve_entry(s: f64) -> f64 {
+    ((s - 100.0) / 60.0).clamp(0.0, 1.0) / 150.0
+}
+
+/// The closed loop on [`curve_entry`] entered at 90 km/h in the middle of three lanes. The
+/// road each cycle carries the curvature at the host and, unless `blind`, the profile's
+/// points ahead (the clothoid's ends) as a map gives them. Returns the largest lateral
+/// acceleration the passenger feels (`a_d + v^2 curvature`), the speed where the curve
+/// reaches its full curvature, the largest distance from the lane centre and the hardest
+/// braking.
+fn drive_into_the_curve(blind: bool) -> (f64, f64, f64, f64) {
+    let mut p = Rocmpc::<f64, N, M>::new(Settings::paper()).unwrap();
+    let ts = p.settings().ts;
+    let lane_d = 1.5 * 3.5;
+    let mut ego = EgoState {
+        s: AxisState { p: 0.0, v: 25.0 },
+        d: AxisState { p: lane_d, v: 0.0 },
+    };
+    let (mut felt, mut at_full, mut off_centre, mut braking) = (0.0_f64, None, 0.0_f64, 0.0_f64);
+    for step in 0..80 {
+        let s = ego.s.p;
+        let points: Vec<(f64, f64)> = [100.0, 160.0]
+            .iter()
+            .filter(|&&at| at > s && !blind)
+            .map(|&at| (at - s, curve_entry(at)))
+            .collect();
+        let scene = Scene {
+            time_ns: nanoseconds(step as f64 * ts),
+            ego,
+            road: Road {
+                lanes: 3,
+                lane_width: 3.5,
+                curvature: curve_entry(s),
+                curvature_ahead: CurvatureProfile::from_points(&points).unwrap(),
+            },
+            target: Target {
+                lane: 1,
+                speed: 25.0,
+            },
+            obstacles: &[],
+        };
+        let plan = p.plan(&scene).unwrap();
+        assert_eq!(plan.status, PlanStatus::Solved, "step {step}");
+        // The passenger over the step, at its start and its end.
+        let next = ego.step(plan.control, ts);
+        for z in [ego, next] {
+            felt = felt.max((plan.control.a_d + z.s.v * z.s.v * curve_entry(z.s.p)).abs());
+        }
+        if at_full.is_none() && next.s.p >= 160.0 {
+            at_full = Some(next.s.v);
+        }
+        ego = next;
+        off_centre = off_centre.max((ego.d.p - lane_d).abs());
+        braking = braking.max(-plan.control.a_s);
+    }
+    (
+        felt,
+        at_full.expect("reached the curve"),
+        off_centre,
+        braking,
+    )
+}
+
+#[test]
+fn a_curve_ahead_is_entered_at_its_speed() {
+    // [expect] A careful driver sees the curve coming and is at the speed the curve allows
+    // (the comfort limit 1.98 m/s^2 at 1/150 m is 17.2 m/s) when it reaches its full
+    // curvature, braking no harder than comfortably, and keeps the lane.
+    let limit = Settings::<f64>::paper().lateral_limits.a_max;
+    let curve_speed = (limit * 150.0_f64).sqrt();
+    let (felt, at_full, off_centre, braking) = drive_into_the_curve(false);
+    assert!(
+        at_full <= curve_speed + 0.3,
+        "{at_full} m/s at the curve against {curve_speed}"
+    );
+    assert!(felt <= 1.05 * limit, "felt {felt} m/s^2");
+    assert!(off_centre < 0.1, "{off_centre} m from the lane centre");
+    let comfortable = Settings::<f64>::paper().comfortable_braking;
+    assert!(braking <= comfortable, "braked at {braking} m/s^2");
+    // Told only the curvature where it is, the host finds the curve as it enters it and is
+    // still too fast there: the profile is what the gain above comes from.
+    let (felt_blind, at_full_blind, _, _) = drive_into_the_curve(true);
+    assert!(
+        at_full_blind > curve_speed + 1.0 && felt_blind > 1.3 * limit,
+        "blind: {at_full_blind} m/s, felt {felt_blind}"
+    );
+}
+#[test]
+fn zz_sizes() {
+    std::eprintln!(
+        "SIZES frame {} scene {} road {} result {}",
+        core::mem::size_of::<Frame<'static, f64, 20, 8>>(),
+        core::mem::size_of::<Scene<'static, f64>>(),
+        core::mem::size_of::<Road<f64>>(),
+        core::mem::size_of::<
+            Result<(Scene<'static, f64>, Frame<'static, f64, 20, 8>), crate::input::InputError>,
+        >()
+    );
 }

@@ -134,6 +134,7 @@ fn main() -> ! {
         lanes: 2,
         lane_width: 3.0,
         curvature: 0.0,
+        curvature_ahead: Default::default(),
     };
     let target = Target {
         lane: 0,

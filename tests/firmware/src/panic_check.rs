@@ -71,6 +71,7 @@ fn main() -> ! {
                 lanes: 2,
                 lane_width: 3.0,
                 curvature: 0.0,
+                curvature_ahead: Default::default(),
             },
             target: Target {
                 lane: 0,
@@ -106,6 +107,7 @@ fn main() -> ! {
                 lanes: 2,
                 lane_width: 3.0,
                 curvature: 0.0,
+                curvature_ahead: Default::default(),
             },
             target: Target {
                 lane: 0,
