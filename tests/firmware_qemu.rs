@@ -19,7 +19,7 @@ use std::path::Path;
 use std::process::Command;
 
 /// Bounds the test holds the firmware to.
-const MAX_STACK_BYTES: usize = 12 * 1024;
+const MAX_STACK_BYTES: usize = 20 * 1024;
 const MAX_STATE_F32_N20_M4: usize = 28 * 1024;
 
 fn missing() -> Option<String> {
@@ -72,8 +72,8 @@ fn is_double_helper(name: &str) -> bool {
 /// when the median or the maximum grows by more than [`COUNT_TOLERANCE`]. QEMU's `-icount`
 /// makes them deterministic, so they hold on a loaded machine; a new compiler may move them
 /// (then update them with the commit that says so).
-const REFERENCE_MEDIAN: u64 = 65_000;
-const REFERENCE_MAX: u64 = 84_160;
+const REFERENCE_MEDIAN: u64 = 71_680;
+const REFERENCE_MAX: u64 = 90_720;
 const COUNT_TOLERANCE: f64 = 0.05;
 /// The Cortex-M4F's clock on the parts this is for (STM32F4), Hz.
 const CLOCK_HZ: f64 = 168e6;

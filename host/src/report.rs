@@ -71,6 +71,14 @@ pub fn meets_expectations(sc: &Scenario, s: &Summary) -> Vec<String> {
             ));
         }
     }
+    if let Some(a) = sc.expect.max_lateral_accel_mps2 {
+        if s.max_abs_lateral_accel > a + 1e-9 {
+            problems.push(format!(
+                "lateral acceleration {:.2} m/s^2 (at most {a})",
+                s.max_abs_lateral_accel
+            ));
+        }
+    }
     if let Some(want) = want {
         let seen = match want.as_str() {
             "brake" => s.brake_steps > 0,

@@ -266,6 +266,9 @@ pub struct Expect {
     pub max_fallback_steps: Option<usize>,
     /// Hardest braking a run may use, m/s^2 (positive).
     pub max_braking_mps2: Option<f64>,
+    /// Largest lateral acceleration the passenger may feel in a run, m/s^2 (the curve's
+    /// share included).
+    pub max_lateral_accel_mps2: Option<f64>,
 }
 
 fn yes() -> bool {
@@ -282,6 +285,7 @@ impl Default for Expect {
             mpc_overtakes: None,
             max_fallback_steps: None,
             max_braking_mps2: None,
+            max_lateral_accel_mps2: None,
         }
     }
 }
@@ -485,6 +489,9 @@ impl Scenario {
         range("host.speed_kmh", self.host.speed_kmh, 0.0, 200.0)?;
         if let Some(b) = self.expect.max_braking_mps2 {
             range("expect.max_braking_mps2", b, 0.0, 20.0)?;
+        }
+        if let Some(a) = self.expect.max_lateral_accel_mps2 {
+            range("expect.max_lateral_accel_mps2", a, 0.0, 20.0)?;
         }
         if self.host.lane >= self.road.lanes {
             return Err(bad(

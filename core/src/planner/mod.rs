@@ -850,8 +850,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     ///
     /// # Errors
     /// As [`Engine::hold`] and [`Engine::frame`].
-    // Inlined for the reason given at `frame_of_valid`.
-    #[inline(always)]
+    // Inlined on a hosted target for the reason given at `frame_of_valid`.
+    #[cfg_attr(not(target_os = "none"), inline(always))]
     pub fn accept<'b>(
         &mut self,
         scene: &Scene<'_, T>,
@@ -943,10 +943,12 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 
     /// The frame of a scene whose fields were validated. O(M^2 + M N).
-    // Inlined so that the frame (8.5 kB in f64 with 8 obstacles) is built where the planner
-    // uses it instead of moved out of two `Result`s: the moves were 9 % of the f64 planning
-    // call's instructions under callgrind (counted as `rep movsb`, byte by byte).
-    #[inline(always)]
+    // Inlined on a hosted target so that the frame (8.5 kB in f64 with 8 obstacles) is built
+    // where the planner uses it instead of moved out of two `Result`s: the moves were a
+    // quarter of the f64 planning call's instructions under callgrind (`rep movsb`, counted
+    // byte by byte). Not on bare metal: on the Cortex-M4 image inlining took the stack of a
+    // planning call from 7.8 kB to 17.9 kB and the median call 2 % up.
+    #[cfg_attr(not(target_os = "none"), inline(always))]
     fn frame_of_valid<'a>(
         &self,
         scene: &Scene<'a, T>,

@@ -1542,15 +1542,3 @@ fn a_curve_ahead_is_entered_at_its_speed() {
         "blind: {at_full_blind} m/s, felt {felt_blind}"
     );
 }
-#[test]
-fn zz_sizes() {
-    std::eprintln!(
-        "SIZES frame {} scene {} road {} result {}",
-        core::mem::size_of::<Frame<'static, f64, 20, 8>>(),
-        core::mem::size_of::<Scene<'static, f64>>(),
-        core::mem::size_of::<Road<f64>>(),
-        core::mem::size_of::<
-            Result<(Scene<'static, f64>, Frame<'static, f64, 20, 8>), crate::input::InputError>,
-        >()
-    );
-}

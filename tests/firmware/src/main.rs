@@ -37,6 +37,17 @@ fn ticks(from: u32, to: u32) -> u32 {
 
 static mut PLANNER: Option<Rocmpc<f32, 20, 4>> = None;
 
+/// One planning call, never inlined into `main`: inlined, the planner's locals sat in
+/// `main`'s frame, above the stack pointer the measurement starts from, and were not counted
+/// (the planning call measured 7756 B while its own frame alone was 7.6 kB).
+#[inline(never)]
+fn plan_once(
+    planner: &mut Rocmpc<f32, 20, 4>,
+    scene: &Scene<'_, f32>,
+) -> Result<rocmpc_core::Plan<f32, 20, 4>, rocmpc_core::planner::InputError> {
+    planner.plan(scene)
+}
+
 #[inline(never)]
 fn paint() -> usize {
     let sp = cortex_m::register::msp::read() as usize;
@@ -166,7 +177,7 @@ fn main() -> ! {
         let top = cortex_m::register::msp::read() as usize;
         let bottom = paint();
         let t0 = SYST::get_current();
-        let plan = planner.plan(&scene);
+        let plan = plan_once(planner, &scene);
         let took = ticks(t0, SYST::get_current());
         deepest = deepest.max(used(bottom, top));
         match plan {
