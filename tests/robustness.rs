@@ -133,7 +133,22 @@ fn check_plan(plan: &Plan<f64, N, M>, settings: &Settings<f64>, road: &Road<f64>
         }
         if matches!(plan.status, PlanStatus::Solved | PlanStatus::Continued(_)) {
             let lon = &settings.longitudinal_limits;
-            let (lo, hi) = lateral_bounds(settings, speed, road.curvature);
+            // Each step's bounds are those at the curvature the host meets there (on the
+            // profile: between the extremes of its points and the host's own) and at a speed
+            // no higher than the present one (README): within the hull of those. The
+            // bounds move monotonically with v^2 curvature on either side of zero, so the
+            // hull is reached at the extremes and at zero.
+            let ahead = &road.curvature_ahead;
+            let kappas = (0..usize::from(ahead.len)).map(|i| ahead.curvature[i]);
+            let (k_lo, k_hi) = kappas.fold((road.curvature, road.curvature), |(a, b), x| {
+                (a.min(x), b.max(x))
+            });
+            let (lo, hi) = [(speed, k_lo), (speed, k_hi), (0.0, 0.0)]
+                .iter()
+                .map(|&(v, k)| lateral_bounds(settings, v, k))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (l, h)| {
+                    (a.min(l), b.max(h))
+                });
             assert!(
                 u.a_s >= lon.a_min - 1e-6 && u.a_s <= lon.a_max + 1e-6,
                 "a_s {} at {k}",
