@@ -1,0 +1,131 @@
+//! The road's curvature over the horizon: the cruise speed and the lateral input bounds at
+//! each step.
+
+use super::*;
+
+/// Bounds of the lateral input `a_d` (road frame) at speed `v` on a road of `curvature`. The
+/// passenger feels `a_d + v^2 curvature`. The comfort limits of `lateral_limits` bound the
+/// manoeuvre part `a_d`; the physical limit bounds the total and the command itself. Where
+/// the two disagree (the curve alone asks for more than comfort leaves) physics wins: the
+/// bound nearest the comfort interval. Where the curve asks for more than the car can do at
+/// all, the result is the physical limit itself, never beyond.
+pub(crate) fn lateral_bounds<T: Real>(set: &Settings<T>, v: T, curvature: T) -> (T, T) {
+    let phys = set.lateral_physical_limit;
+    let c = v * v * curvature;
+    let clip = |x: T, lo: T, hi: T| x.max(lo).min(hi);
+    // Physically possible: |a_d + c| <= phys and |a_d| <= phys.
+    let (mut p_lo, mut p_hi) = ((-phys - c).max(-phys), (phys - c).min(phys));
+    if p_lo > p_hi {
+        let x = clip(-c, -phys, phys);
+        (p_lo, p_hi) = (x, x);
+    }
+    let (ll, lh) = (set.lateral_limits.a_min, set.lateral_limits.a_max);
+    let (lo, hi) = (ll.max(p_lo), lh.min(p_hi));
+    if lo <= hi {
+        (lo, hi)
+    } else if p_hi < ll {
+        (p_hi, p_hi)
+    } else {
+        (p_lo, p_lo)
+    }
+}
+
+/// The cruise speed over the horizon and the bounds of the lateral input, with the road's
+/// curvature as each step meets it. O(N).
+///
+/// Step `k` is taken `v0 t_k` ahead (no slower than now: a curve ahead is seen no later than
+/// the host can reach it). A curve's speed is the one at which the curve alone takes the
+/// comfort limit, `sqrt(a_max / |curvature|)`. The cruise speed is `cruise` held to the
+/// curve speed at the host; below the present speed it is approached at half the
+/// comfortable deceleration, not as fast as the cost would brake for it. Where the curve
+/// tightens ahead, step `k` is also held to the curve speed of every later step `j` raised by
+/// the comfortable deceleration over `t_j - t_k` (a careful driver is at a curve's speed when
+/// it begins, not after), but never below the present speed less that deceleration: braking
+/// harder than comfort for a curve is left to the lateral limits. The lateral bounds of step
+/// `k` are [`lateral_bounds`] at that step's curvature and the speed the host slows to (the
+/// cruise speed where it is below the present one), not the one it has, so that the far
+/// steps of a curve it brakes for stay within reach of the lane. They shift only where the
+/// curve alone takes more than the physical limit less the comfort limit
+/// (`v^2 |curvature| > 4.02 m/s^2` with the paper's settings).
+pub(crate) fn curve_ahead<T: Real, const N: usize>(
+    set: &Settings<T>,
+    road: &Road<T>,
+    v0: T,
+    cruise: T,
+) -> CurveAhead<T, N> {
+    let ts = set.ts;
+    let v0 = v0.max(T::zero());
+    let b = set.comfortable_braking;
+    let v_max = set.longitudinal_limits.v_max;
+    let a_max = set.lateral_limits.a_max;
+    let t = |k: usize| T::from_int(k as u32 + 1) * ts;
+    let curve_speed = |kappa: T| {
+        let kappa = kappa.abs();
+        if kappa > T::lit(1e-9) {
+            (a_max / kappa).sqrt().min(v_max)
+        } else {
+            v_max
+        }
+    };
+    let here = curve_speed(road.curvature);
+    let held = cruise.min(v_max).min(here);
+    let mut speed = [held; N];
+    if held < v0 {
+        for (k, v) in speed.iter_mut().enumerate() {
+            *v = (v0 - T::lit(0.5) * b * t(k)).max(held);
+        }
+    }
+    // Without points ahead the curvature is the host's at every step: the backward pass
+    // finds nothing tighter, and the bounds change only with the speed (the f32 firmware
+    // spent 15 % more per call computing them step by step on a straight road).
+    let profiled = road.curvature_ahead.len > 0;
+    let mut kappa = [road.curvature; N];
+    if profiled {
+        let mut later = v_max;
+        for k in (0..N).rev() {
+            kappa[k] = road.curvature_at(v0 * t(k));
+            let own = curve_speed(road.curvature_at(v0 * (t(k) + T::lit(CURVE_LEAD))));
+            if own < here {
+                later = later.min(own);
+            }
+            speed[k] = speed[k].min(later.max(v0 - b * t(k)));
+            later += T::lit(0.5) * b * ts;
+        }
+    }
+    let mut a_lo = [T::zero(); N];
+    let mut a_hi = [T::zero(); N];
+    if !profiled && held >= v0 {
+        let (lo, hi) = lateral_bounds(set, v0, road.curvature);
+        (a_lo, a_hi) = ([lo; N], [hi; N]);
+    } else {
+        for k in 0..N {
+            (a_lo[k], a_hi[k]) = lateral_bounds(set, v0.min(speed[k]), kappa[k]);
+        }
+    }
+    CurveAhead { speed, a_lo, a_hi }
+}
+
+/// The loosest of per-step bounds: for a test whose `false` must prove the QP infeasible
+/// under all of them ([`settles`]). O(N).
+pub(super) fn hull<T: Real, const N: usize>(lo: &[T; N], hi: &[T; N]) -> (T, T) {
+    let lo = lo.iter().fold(lo[0], |m, x| m.min(*x));
+    let hi = hi.iter().fold(hi[0], |m, x| m.max(*x));
+    (lo, hi)
+}
+
+/// How long before a tighter curve the cruise speed is at its curve speed, s: the QP tracks
+/// a falling speed reference about this much behind (its cost weighs the deceleration and
+/// the jerk against the speed error). Without it the host met the end of a clothoid into a
+/// 150 m radius at 17.8 m/s against the 17.2 m/s the comfort limit allows there.
+pub(super) const CURVE_LEAD: f64 = 1.0;
+
+/// What [`curve_ahead`] finds, per step `0..N`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CurveAhead<T, const N: usize> {
+    /// Cruise speed, m/s: the speed reference where nothing is in the way.
+    pub speed: [T; N],
+    /// Bounds of the lateral input, m/s^2.
+    pub a_lo: [T; N],
+    /// Bounds of the lateral input, m/s^2.
+    pub a_hi: [T; N],
+}
