@@ -115,6 +115,15 @@ fn times(s: &Summary) -> String {
     format!("{:.1} / {:.1} / {:.1}{mark}", t.p50, t.p99, t.max)
 }
 
+/// A clearance, m, or "-" for a run with no obstacle to be clear of (its summary holds NaN).
+fn clearance(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.2}")
+    } else {
+        "-".into()
+    }
+}
+
 fn fmt_ratio(a: f64, b: f64) -> String {
     if b > 0.0 {
         format!("{:.2}x", a / b)
@@ -223,12 +232,12 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
             collisions += usize::from(s.collision);
             writeln!(
                 md,
-                "| {} | {} | {} | {} | {:.2} | {} | {} | {:.2} | {:.2} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {} |",
                 s.scenario,
                 s.controller,
                 s.plant,
                 if s.collision { "**yes**" } else { "no" },
-                s.min_clearance_m,
+                clearance(s.min_clearance_m),
                 s.decision,
                 s.fallback_steps,
                 s.max_abs_lateral_accel,
@@ -448,14 +457,14 @@ pub fn write(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         }
         writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {:.2} / {:.2} | {:.1} / {:.1} |",
+            "| {} | {} | {} | {} | {} | {} / {} | {:.1} / {:.1} |",
             e.sc.name,
             p.mpc_decision.unwrap_or_else(|| "-".into()),
             p.rocmpc_decision.unwrap_or_else(|| "-".into()),
             outcome(&m.summary),
             outcome(&r.summary),
-            m.summary.min_clearance_m,
-            r.summary.min_clearance_m,
+            clearance(m.summary.min_clearance_m),
+            clearance(r.summary.min_clearance_m),
             m.summary.min_speed_mps,
             r.summary.min_speed_mps
         )?;
