@@ -6,8 +6,8 @@
 
 use libfuzzer_sys::fuzz_target;
 use rocmpc_core::{
-    AxisState, Cast, Dimensions, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Real,
-    Road, Rocmpc, Scene, Settings, Target,
+    AxisState, Cast, CurvatureProfile, Dimensions, EgoState, EnumeratedMpc, Obstacle, PlanStatus,
+    Planner, Real, Road, Rocmpc, Scene, Settings, Target, CURVATURE_POINTS,
 };
 
 const N: usize = 20;
@@ -74,7 +74,21 @@ fn check<T: Real, const K: usize>(
             // Solved plans hold their rows to the solver's verification tolerance relative to
             // max(1, |bound|) (1e-7 in f64, 1e-3 in f32), here taken at the largest limit, 8.
             let tol = T::VERIFY_TOL * T::lit(8.0);
-            let (lo, hi) = lateral_bounds(s, v, road.curvature);
+            // Each step's bounds are those at the curvature the host meets there (between the
+            // extremes of the profile's points and the host's own) and a speed no higher than
+            // the present one: within the hull of those, reached at the extremes and at zero.
+            let ahead = &road.curvature_ahead;
+            let (mut k_lo, mut k_hi) = (road.curvature, road.curvature);
+            for k in ahead.curvature.iter().take(usize::from(ahead.len)) {
+                k_lo = k_lo.min(*k);
+                k_hi = k_hi.max(*k);
+            }
+            let (mut lo, mut hi) = lateral_bounds(s, T::zero(), T::zero());
+            for k in [k_lo, k_hi] {
+                let (l, h) = lateral_bounds(s, v, k);
+                lo = lo.min(l);
+                hi = hi.max(h);
+            }
             assert!(
                 u.a_s >= s.longitudinal_limits.a_min - tol
                     && u.a_s <= s.longitudinal_limits.a_max + tol
@@ -96,10 +110,19 @@ fuzz_target!(|data: &[u8]| {
     let mut time = 0.0;
     for _cycle in 0..(1 + b.u8() % 4) {
         time += b.f64(-0.5, 1.0);
+        // Up to one point more than the profile holds, at distances in any order: the
+        // refusals are exercised as well as the profile.
+        let mut curvature_ahead = CurvatureProfile::default();
+        curvature_ahead.len = b.u8() % (CURVATURE_POINTS as u8 + 2);
+        for i in 0..CURVATURE_POINTS {
+            curvature_ahead.distance[i] = b.f64(-10.0, 300.0);
+            curvature_ahead.curvature[i] = b.f64(-0.12, 0.12);
+        }
         let road = Road {
             lanes: b.u8() % 5,
             lane_width: b.f64(0.0, 6.0),
             curvature: b.f64(-0.05, 0.05),
+            curvature_ahead,
         };
         let ego = EgoState {
             s: AxisState {
