@@ -129,12 +129,22 @@ impl Field {
 
 /// True when `forecast` can stand for its obstacle over a horizon of `n` steps: at least `n`
 /// points on each axis, every one finite and within the ranges of an obstacle's position
-/// ([`ObstacleField::S`], [`ObstacleField::D`]). O(n).
+/// ([`ObstacleField::S`], [`ObstacleField::D`]); its extent empty, or at least `n` points
+/// on each axis, every one finite, not negative and no larger than an obstacle may be
+/// ([`ObstacleField::Length`]). O(n).
 pub fn forecast_usable<T: Real>(forecast: &Forecast<'_, T>, n: usize) -> bool {
     let within = |x: T, limit: f64| x.finite() && x.abs() <= T::lit(limit);
+    let extent = |e: &[T]| {
+        e.is_empty()
+            || e.get(..n)
+                .is_some_and(|e| e.iter().all(|x| within(*x, MAX_SIZE) && *x >= T::zero()))
+    };
     match (forecast.s.get(..n), forecast.d.get(..n)) {
         (Some(s), Some(d)) => {
-            s.iter().all(|x| within(*x, MAX_POSITION)) && d.iter().all(|x| within(*x, MAX_LATERAL))
+            s.iter().all(|x| within(*x, MAX_POSITION))
+                && d.iter().all(|x| within(*x, MAX_LATERAL))
+                && extent(forecast.length)
+                && extent(forecast.width)
         }
         _ => false,
     }

@@ -120,6 +120,14 @@ impl<T: Real> Obstacle<T> {
 /// constant-velocity model of section 2.3 for the obstacle's tube (the set the box keeps the
 /// host out of). The planner reads the first `N` points of each slice; the obstacle's present
 /// state still decides which vehicles are followed and the time to collision.
+///
+/// The extent (`length`, `width`) is the size of the region the obstacle occupies along and
+/// across the road at each step: its footprint as it turns into a lane change (a 4.5 m car
+/// at a 5 degree heading is 2.2 m wide across the road, not 1.8 m) grown by the forecast's
+/// uncertainty. The tube at step `k` is built on it in place of the present size. A forecast
+/// never shrinks the footprint the track measures: a value below the obstacle's
+/// [`Obstacle::size`] (0 included) stands for that size, and empty slices for the present
+/// size at every step. The safety margins stay those of the present size.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Forecast<'a, T> {
     /// The [`Obstacle::id`] it is for.
@@ -128,6 +136,23 @@ pub struct Forecast<'a, T> {
     pub s: &'a [T],
     /// Centre across the road at steps `1..=N`, m.
     pub d: &'a [T],
+    /// Extent along the road at steps `1..=N`, m; empty: the present length.
+    pub length: &'a [T],
+    /// Extent across the road at steps `1..=N`, m; empty: the present width.
+    pub width: &'a [T],
+}
+
+impl<T> Forecast<'_, T> {
+    /// A forecast of the centre only, the obstacle keeping its present size.
+    pub fn centre<'a>(id: u32, s: &'a [T], d: &'a [T]) -> Forecast<'a, T> {
+        Forecast {
+            id,
+            s,
+            d,
+            length: &[],
+            width: &[],
+        }
+    }
 }
 
 /// Points a [`CurvatureProfile`] holds at most.

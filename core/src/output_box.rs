@@ -45,7 +45,7 @@
 //! is in [`planner::Rocmpc`](crate::planner::Rocmpc); enumerated MPC uses the same cuts with
 //! every combination and no feedback box.
 
-use crate::model::{cast_real, AxisState, Cast, Dimensions, Obstacle, Road};
+use crate::model::{cast_real, AxisState, Cast, Dimensions, Forecast, Obstacle, Road};
 use crate::real::Real;
 
 /// How the host gets by an obstacle.
@@ -80,9 +80,9 @@ pub struct OutputBox<T, const N: usize> {
     pub d_hi: [T; N],
 }
 
-/// A forecast of an obstacle's centre for [`Tube::new`]: positions along the road (road
-/// frame) and across it at steps 1..=N, and the host's position along the road to subtract.
-pub type ForecastPoints<'a, T> = (&'a [T], &'a [T], T);
+/// A prediction module's forecast for [`Tube::new`], and the host's position along the road
+/// to subtract from its `s` (the tube is in the planning frame).
+pub type ForecastFrom<'a, 'b, T> = (&'a Forecast<'b, T>, T);
 
 /// An obstacle's predicted footprint over the horizon, grown by the host's half size and the
 /// safety margin: the set the host's centre must avoid at each step.
@@ -169,13 +169,14 @@ impl<T: Real, const N: usize> Tube<T, N> {
     /// `room_ahead` (>= 0, m) grows the tube's front: the gap a host that moves in front of
     /// the obstacle must leave it (see `Frame`'s cut-in room).
     ///
-    /// `forecast`, the centre's positions `(s, d)` at steps 1..=N (at least N points each,
-    /// validated by [`forecast_usable`](crate::input::forecast_usable)) with `s` in the
-    /// road frame and the host's `s0` to subtract, replaces all of the above: constant
-    /// velocity, the queue, the lateral stop and the braking shown.
+    /// `forecast`, a prediction module's [`Forecast`] (validated by
+    /// [`forecast_usable`](crate::input::forecast_usable)) with `s` in the road frame and the
+    /// host's `s0` to subtract, replaces all of the above: constant velocity, the queue, the
+    /// lateral stop and the braking shown. Its extent, where given, replaces the obstacle's
+    /// size at each step, never below it.
     pub fn new(
         o: &Obstacle<T>,
-        (braking, queue, forecast): (T, &[T; N], Option<ForecastPoints<'_, T>>),
+        (braking, queue, forecast): (T, &[T; N], Option<ForecastFrom<'_, '_, T>>),
         room_ahead: T,
         host: &Dimensions<T>,
         set: &BoxSettings<T>,
@@ -226,10 +227,14 @@ impl<T: Real, const N: usize> Tube<T, N> {
             T::one() / T::zero()
         };
         for k in 0..N {
-            if let Some((Some(&s), Some(&d), s0)) =
-                forecast.map(|(fs, fd, s0)| (fs.get(k), fd.get(k), s0))
+            if let Some((Some(&s), Some(&d), fc, s0)) =
+                forecast.map(|(fc, s0)| (fc.s.get(k), fc.d.get(k), fc, s0))
             {
                 let s = s - s0;
+                let grow =
+                    |e: &[T], size: T| e.get(k).map_or(T::zero(), |e| half * (e.max(size) - size));
+                let hs = hs + grow(fc.length, o.size.length);
+                let hd = hd + grow(fc.width, o.size.width);
                 t.hard_s_lo[k] = s - (hs - t.margin_s);
                 t.s_lo[k] = s - hs;
                 t.s_hi[k] = s + hs + t.room_ahead;

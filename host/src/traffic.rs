@@ -637,30 +637,78 @@ pub enum Forecasting {
     Recorded,
 }
 
-/// The recorded future of each of `obstacles` at steps `1..=HORIZON` from `t`, as
-/// `(id, s, d)`; vehicles whose recording ends within the horizon are left out.
+/// Speed below which a recorded heading is differencing noise, m/s (see [`recorded_future`]).
+const HEADING_MIN_SPEED: f64 = 5.0;
+
+/// A vehicle's recorded future over the horizon: centre and extent at steps `1..=HORIZON`.
+struct RecordedFuture {
+    id: u32,
+    s: [f64; HORIZON],
+    d: [f64; HORIZON],
+    length: [f64; HORIZON],
+    width: [f64; HORIZON],
+}
+
+impl RecordedFuture {
+    fn forecast(&self) -> Forecast<'_, f64> {
+        Forecast {
+            id: self.id,
+            s: &self.s,
+            d: &self.d,
+            length: &self.length,
+            width: &self.width,
+        }
+    }
+}
+
+/// The recorded future of each of `obstacles` at steps `1..=HORIZON` from `t`; vehicles
+/// whose recording ends within the horizon are left out. The extent is the recorded
+/// footprint turned by its recorded heading to the road, measured along and across it
+/// (`L |cos h| + W |sin h|`, `L |sin h| + W |cos h|`): a car changing lanes is wider across
+/// the road than its width. Below [`HEADING_MIN_SPEED`] the heading is taken as the road's:
+/// NGSIM headings come from differenced positions, and in a queue at 2 m/s they swing by
+/// 0.1 rad from one 0.1 s step to the next (US-101-4, car 468 at 7.2 s), which a prediction
+/// module's filter would not pass on.
 fn recorded_future(
     rec: &Recording,
     obstacles: &[Obstacle<f64>],
     t: f64,
     ts: f64,
-) -> Vec<(u32, [f64; HORIZON], [f64; HORIZON])> {
+) -> Vec<RecordedFuture> {
     let mut out = Vec::with_capacity(obstacles.len());
     for o in obstacles {
         let Some(tr) = rec.tracks.iter().find(|tr| tr.id == o.id) else {
             continue;
         };
-        let (mut s, mut d) = ([0.0; HORIZON], [0.0; HORIZON]);
-        let whole = (0..HORIZON).all(|k| match tr.at(t + (k + 1) as f64 * ts) {
-            Some(x) => {
-                s[k] = x.s.p;
-                d[k] = x.d.p;
-                true
+        let mut f = RecordedFuture {
+            id: o.id,
+            s: [0.0; HORIZON],
+            d: [0.0; HORIZON],
+            length: [0.0; HORIZON],
+            width: [0.0; HORIZON],
+        };
+        let (l, w) = (tr.size.length, tr.size.width);
+        let whole = (0..HORIZON).all(|k| {
+            let tk = t + (k + 1) as f64 * ts;
+            match tr.at(tk) {
+                Some(x) => {
+                    let h = if x.s.v.hypot(x.d.v) >= HEADING_MIN_SPEED {
+                        tr.heading_at(tk)
+                    } else {
+                        0.0
+                    };
+                    let (sin, cos) = h.sin_cos();
+                    f.s[k] = x.s.p;
+                    f.d[k] = x.d.p;
+                    f.length[k] = l * cos.abs() + w * sin.abs();
+                    f.width[k] = l * sin.abs() + w * cos.abs();
+                    true
+                }
+                None => false,
             }
-            None => false,
         });
         if whole {
-            out.push((o.id, s, d));
+            out.push(f);
         }
     }
     out
@@ -750,10 +798,8 @@ pub fn run(
             Forecasting::ConstantVelocity => Vec::new(),
             Forecasting::Recorded => recorded_future(rec, &obstacles, t, ts),
         };
-        let forecasts: Vec<Forecast<'_, f64>> = future
-            .iter()
-            .map(|(id, s, d)| Forecast { id: *id, s, d })
-            .collect();
+        let forecasts: Vec<Forecast<'_, f64>> =
+            future.iter().map(RecordedFuture::forecast).collect();
         let t0 = Instant::now();
         let result = planner.plan_forecast(&scene, &forecasts);
         times.push(t0.elapsed().as_secs_f64() * 1e6);

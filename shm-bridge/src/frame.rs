@@ -2,12 +2,13 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use rocmpc_core::{
-    AxisState, CurvatureProfile, Dimensions, EgoState, Obstacle, Road, Scene, Target,
+    AxisState, CurvatureProfile, Dimensions, EgoState, Forecast, Obstacle, Road, Scene, Target,
     CURVATURE_POINTS,
 };
 
-/// Frame layout version; a frame of another version is refused (2: the curvature ahead).
-pub const FRAME_VERSION: u32 = 2;
+/// Frame layout version; a frame of another version is refused (2: the curvature ahead;
+/// 3: the obstacles' forecasts).
+pub const FRAME_VERSION: u32 = 3;
 /// Obstacles a sensor frame carries at most.
 pub const FRAME_OBSTACLES: usize = 8;
 /// Horizon of a plan frame.
@@ -21,6 +22,24 @@ pub struct AxisFrame {
     pub p: f64,
     /// Velocity, m/s.
     pub v: f64,
+}
+
+/// A prediction module's forecast of one obstacle over the planner's steps 1..=
+/// [`FRAME_HORIZON`] (the core's [`Forecast`]): its centre, and the extent of the region it
+/// may occupy (below the obstacle's size, 0 included: its size).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct ForecastFrame {
+    /// 1: the forecast is given and replaces constant velocity; 0: constant velocity.
+    pub given: u32,
+    /// Centre along the road at steps 1..=20, m.
+    pub s: [f64; FRAME_HORIZON],
+    /// Centre across the road at steps 1..=20, m.
+    pub d: [f64; FRAME_HORIZON],
+    /// Extent along the road at steps 1..=20, m.
+    pub length: [f64; FRAME_HORIZON],
+    /// Extent across the road at steps 1..=20, m.
+    pub width: [f64; FRAME_HORIZON],
 }
 
 /// An obstacle as perception reports it.
@@ -39,6 +58,8 @@ pub struct ObstacleFrame {
     pub s: AxisFrame,
     /// Across the road.
     pub d: AxisFrame,
+    /// The prediction module's forecast, if `forecast.given` is 1.
+    pub forecast: ForecastFrame,
 }
 
 /// What perception publishes every cycle.
@@ -156,6 +177,33 @@ pub fn scene<'a>(
     })
 }
 
+/// The forecasts a valid frame gives (obstacles `0..obstacle_count` whose
+/// `forecast.given` is not 0), borrowed from the frame into `buf`. A forecast the core
+/// cannot use (a NaN, out of range) is the core's to refuse: it predicts that obstacle at
+/// constant velocity and flags the plan ([`FLAG_DEGRADED`]). O(obstacles).
+pub fn forecasts<'a, 'b>(
+    f: &'a SensorFrame,
+    buf: &'b mut [Forecast<'a, f64>; FRAME_OBSTACLES],
+) -> &'b [Forecast<'a, f64>] {
+    let mut used = 0;
+    let n = (f.obstacle_count as usize).min(FRAME_OBSTACLES);
+    for o in f.obstacles.iter().take(n) {
+        if o.forecast.given != 0 {
+            if let Some(slot) = buf.get_mut(used) {
+                *slot = Forecast {
+                    id: o.id,
+                    s: &o.forecast.s,
+                    d: &o.forecast.d,
+                    length: &o.forecast.length,
+                    width: &o.forecast.width,
+                };
+                used += 1;
+            }
+        }
+    }
+    &buf[..used]
+}
+
 /// What a plan frame is: an optimal plan, or a safe plan and why.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
@@ -251,7 +299,8 @@ pub const FLAG_FRESH: u32 = 1;
 /// `flags` bit: planning took longer than the node's budget.
 pub const FLAG_LATE: u32 = 2;
 /// `flags` bit: an obstacle of the frame had a bad field and was planned around its last
-/// valid track (`rocmpc_core::planner::HOLD_STEPS`): degraded, not refused.
+/// valid track (`rocmpc_core::planner::HOLD_STEPS`), or its forecast was refused and it was
+/// predicted at constant velocity: degraded, not refused.
 pub const FLAG_DEGRADED: u32 = 4;
 
 /// What the planner node publishes for every sensor frame it receives, and for every
@@ -368,6 +417,7 @@ mod tests {
             width: 1.84,
             s: AxisFrame { p: 80.0, v: 0.0 },
             d: AxisFrame { p: 1.5, v: 0.0 },
+            forecast: ForecastFrame::default(),
         };
         f
     }
@@ -381,6 +431,24 @@ mod tests {
         assert_eq!(sc.obstacles.len(), 1);
         assert_eq!(sc.obstacles[0].id, 3);
         assert_eq!(sc.road.lanes, 2);
+    }
+
+    #[test]
+    fn the_given_forecasts_of_the_frames_obstacles_are_handed_on() {
+        let mut f = frame();
+        let mut buf = [Forecast::centre(0, &[], &[]); FRAME_OBSTACLES];
+        assert!(forecasts(&f, &mut buf).is_empty(), "none given");
+        f.obstacles[0].forecast.given = 1;
+        f.obstacles[0].forecast.s[19] = 99.0;
+        f.obstacles[0].forecast.width[3] = 2.5;
+        // A forecast on a slot past `obstacle_count` is not an obstacle's.
+        f.obstacles[1].forecast.given = 1;
+        let mut buf = [Forecast::centre(0, &[], &[]); FRAME_OBSTACLES];
+        let fc = forecasts(&f, &mut buf);
+        assert_eq!(fc.len(), 1);
+        assert_eq!(fc[0].id, 3);
+        assert_eq!((fc[0].s.len(), fc[0].s[19]), (FRAME_HORIZON, 99.0));
+        assert_eq!(fc[0].width[3], 2.5);
     }
 
     #[test]

@@ -13,12 +13,12 @@
 //! Nothing here allocates; the whole answer is written into the caller's (loaned) frame.
 
 use crate::frame::{
-    scene, Answer, HealthFrame, PlanFrame, Refusal, SensorFrame, FLAG_DEGRADED, FLAG_FRESH,
-    FLAG_LATE, FRAME_HORIZON, FRAME_OBSTACLES,
+    forecasts, scene, Answer, HealthFrame, PlanFrame, Refusal, SensorFrame, FLAG_DEGRADED,
+    FLAG_FRESH, FLAG_LATE, FRAME_HORIZON, FRAME_OBSTACLES,
 };
 use rocmpc_core::input::validate;
 use rocmpc_core::planner::{safe_stop, Decision, PlanStatus, Planner, Settings, SettingsError};
-use rocmpc_core::{Control, EgoState, Obstacle, Plan, Rocmpc};
+use rocmpc_core::{Control, EgoState, Forecast, Obstacle, Plan, Rocmpc};
 use std::time::Instant;
 
 /// The planner the node runs.
@@ -245,7 +245,10 @@ impl PlannerNode {
 
         let fresh = self.fresh;
         let started = Instant::now();
-        let result = self.planner.plan(&sc);
+        let mut given = [Forecast::centre(0, &[], &[]); FRAME_OBSTACLES];
+        let result = self
+            .planner
+            .plan_forecast(&sc, forecasts(frame, &mut given));
         let took = u32::try_from(started.elapsed().as_nanos()).unwrap_or(u32::MAX);
         self.times.record(i64::from(took));
         match result {
@@ -253,7 +256,7 @@ impl PlannerNode {
                 self.remember(&sc.ego, sc.road.curvature);
                 write_plan(&plan, out);
                 out.flags = if fresh { FLAG_FRESH } else { 0 };
-                if plan.held.iter().any(|h| *h) {
+                if plan.held.iter().chain(&plan.forecast_refused).any(|h| *h) {
                     out.flags |= FLAG_DEGRADED;
                 }
                 if u64::from(took) > self.settings.budget_ns {
@@ -398,7 +401,7 @@ pub fn decision_code(d: Decision) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frame::{AxisFrame, ObstacleFrame, FRAME_VERSION};
+    use crate::frame::{AxisFrame, ObstacleFrame, FRAME_HORIZON, FRAME_VERSION};
 
     const PERIOD: u64 = 25_000_000;
     const T0: u64 = 1_000_000_000_000;
@@ -434,6 +437,7 @@ mod tests {
             width: 1.84,
             s: AxisFrame { p: 120.0, v: 0.0 },
             d: AxisFrame { p: 1.5, v: 0.0 },
+            forecast: Default::default(),
         };
         f
     }
@@ -508,6 +512,43 @@ mod tests {
         assert_eq!(p.flags & FLAG_FRESH, 0, "the planner's memory was kept");
         let h = n.health(0);
         assert_eq!((h.invalid, h.safe_stops), (0, 0));
+    }
+
+    #[test]
+    fn a_frames_forecast_is_planned_with_and_a_bad_one_flagged_degraded() {
+        // The van's forecast moves it into the next lane by 2 s: the node plans as the core
+        // does with that forecast, not as with constant velocity.
+        let mut f = frame(0);
+        let fc = &mut f.obstacles[0].forecast;
+        fc.given = 1;
+        for k in 0..FRAME_HORIZON {
+            let t = (k + 1) as f64 * Settings::<f64>::paper().ts;
+            fc.s[k] = 40.0;
+            fc.d[k] = 1.5 + 3.0 * (t / 2.0).min(1.0);
+        }
+        f.obstacles[0].s.p = 40.0;
+        let p = answer(&mut node(), &f, on_time(0));
+        assert_eq!(Answer::from_code(p.answer), Some(Answer::Solved));
+        assert_eq!(p.flags & FLAG_DEGRADED, 0);
+        let mut buf = [Obstacle::default(); FRAME_OBSTACLES];
+        let sc = scene(&f, &mut buf).expect("valid");
+        let mut given = [Forecast::centre(0, &[], &[]); FRAME_OBSTACLES];
+        let with = NodePlanner::new(Settings::paper())
+            .expect("settings")
+            .plan_forecast(&sc, forecasts(&f, &mut given))
+            .expect("plan");
+        let without = NodePlanner::new(Settings::paper())
+            .expect("settings")
+            .plan(&sc)
+            .expect("plan");
+        assert_eq!((p.a_s, p.a_d), (with.control.a_s, with.control.a_d));
+        assert_ne!(with.states, without.states, "the forecast changes the plan");
+        // A NaN in it: planned at constant velocity, flagged, not a safe stop.
+        f.obstacles[0].forecast.d[4] = f64::NAN;
+        let p = answer(&mut node(), &f, on_time(0));
+        assert_eq!(Answer::from_code(p.answer), Some(Answer::Solved));
+        assert_ne!(p.flags & FLAG_DEGRADED, 0);
+        assert_eq!((p.a_s, p.a_d), (without.control.a_s, without.control.a_d));
     }
 
     #[test]

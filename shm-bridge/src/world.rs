@@ -7,7 +7,7 @@
 //! is measured, so jitter in the sender is jitter in the data, as in a car.
 
 use crate::frame::{
-    AxisFrame, ObstacleFrame, PlanFrame, SensorFrame, FRAME_OBSTACLES, FRAME_VERSION,
+    AxisFrame, ForecastFrame, ObstacleFrame, PlanFrame, SensorFrame, FRAME_OBSTACLES, FRAME_VERSION,
 };
 use rocmpc_core::{AxisState, Control, EgoState};
 use rocmpc_host::scenario::{Class, Scenario};
@@ -170,6 +170,9 @@ impl World {
                     width: o.size.width,
                     s: AxisFrame { p: o.s.p, v: o.s.v },
                     d: AxisFrame { p: o.d.p, v: o.d.v },
+                    // The scenarios' vehicles keep constant velocity: the planner's own
+                    // prediction.
+                    forecast: ForecastFrame::default(),
                 }
             } else {
                 ObstacleFrame::default()

@@ -212,6 +212,13 @@ typedef struct RocmpcForecast {
   float s[ROCMPC_HORIZON];
   // Centre across the road at steps 1..=20, m.
   float d[ROCMPC_HORIZON];
+  // Extent along the road at steps 1..=20, m (the footprint as it turns, grown by the
+  // forecast's uncertainty); a value below the obstacle's length, 0 included, stands for
+  // that length.
+  float length[ROCMPC_HORIZON];
+  // Extent across the road at steps 1..=20, m; below the obstacle's width (0 included):
+  // its width.
+  float width[ROCMPC_HORIZON];
 } RocmpcForecast;
 
 // Fill `settings` with the paper's (a 4.30 m x 1.67 m car, 250 ms steps).

@@ -220,6 +220,13 @@ pub struct RocmpcForecast {
     pub s: [f32; ROCMPC_HORIZON],
     /// Centre across the road at steps 1..=20, m.
     pub d: [f32; ROCMPC_HORIZON],
+    /// Extent along the road at steps 1..=20, m (the footprint as it turns, grown by the
+    /// forecast's uncertainty); a value below the obstacle's length, 0 included, stands for
+    /// that length.
+    pub length: [f32; ROCMPC_HORIZON],
+    /// Extent across the road at steps 1..=20, m; below the obstacle's width (0 included):
+    /// its width.
+    pub width: [f32; ROCMPC_HORIZON],
 }
 
 /// What a C caller sets of the planner: the host's footprint, the sampling time and the
@@ -505,16 +512,14 @@ pub unsafe extern "C" fn rocmpc_plan_forecast(
     if scene.obstacle_count as usize > ROCMPC_MAX_OBSTACLES {
         return RocmpcError::TooManyObstacles;
     }
-    let mut fc = [Forecast {
-        id: 0,
-        s: &[],
-        d: &[],
-    }; ROCMPC_MAX_OBSTACLES];
+    let mut fc = [Forecast::centre(0, &[], &[]); ROCMPC_MAX_OBSTACLES];
     for (f, g) in fc.iter_mut().zip(given) {
         *f = Forecast {
             id: g.id,
             s: &g.s,
             d: &g.d,
+            length: &g.length,
+            width: &g.width,
         };
     }
     let mut obstacles = [Obstacle::default(); ROCMPC_MAX_OBSTACLES];

@@ -4,8 +4,9 @@
    refused with the right code and field; every other error code is produced by the input it
    names, with its field; settings out of range are refused naming the field, and a longer
    host passes the van with more room; reset_from ramps the next plan from the control it is
-   given; a forecast at constant velocity plans as none, an unusable one is flagged and not
-   used; uninitialised storage and NULL pointers are refused. Exit 0 on pass. */
+   given; a forecast at constant velocity plans as none, an unusable one (a NaN point, a
+   negative extent) is flagged and not used; uninitialised storage and NULL pointers are
+   refused. Exit 0 on pass. */
 #include "rocmpc.h"
 #include <math.h>
 #include <stdio.h>
@@ -265,6 +266,16 @@ int main(void) {
              plan.forecast_refused, plan.a_s, without.a_s);
       return 1;
     }
+  }
+  /* The extent: zeros (above) stand for the van's own size; a negative width at one step
+     refuses the forecast, flagged, and the van is predicted as without one. */
+  fc[0].s[3] = good.obstacles[0].state.s + good.obstacles[0].state.vs * 4.0f * ts;
+  fc[0].width[5] = -1.0f;
+  if (rocmpc_init(&planner) != RocmpcError_Ok ||
+      rocmpc_plan_forecast(&planner, &good, fc, 1, &plan) != RocmpcError_Ok ||
+      plan.forecast_refused != 1u || fabsf(plan.a_s - without.a_s) > 1e-3f) {
+    printf("FAIL: forecast with a negative width: refused %u\n", plan.forecast_refused);
+    return 1;
   }
   /* safe_stop: from 80 km/h with the host drifting left at 0.5 m/s and nothing applied, the
      stop brakes within one step's longitudinal jerk (20 m/s^3 x 0.25 s), keeps braking

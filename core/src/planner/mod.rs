@@ -549,7 +549,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             // A forecast replaces constant velocity, and the queue, which it answers for: the
             // queue is not built for it.
             let forecast = match forecasts.iter().find(|fc| fc.id == o.id) {
-                Some(fc) if forecast_usable(fc, N) => Some((fc.s, fc.d, s0)),
+                Some(fc) if forecast_usable(fc, N) => Some((fc, s0)),
                 Some(_) => {
                     forecast_refused[j] = true;
                     None

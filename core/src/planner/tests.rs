@@ -1375,11 +1375,7 @@ fn a_forecast_cut_in_is_kept_clear_of_where_constant_velocity_is_not() {
         s[k] = car.s.p + car.s.v * t;
         d[k] = 4.5 - 3.0 * (t / 2.0).min(1.0);
     }
-    let forecast = [Forecast {
-        id: car.id,
-        s: &s,
-        d: &d,
-    }];
+    let forecast = [Forecast::centre(car.id, &s, &d)];
     let scene = scene_with(0.0, ego(22.0), core::slice::from_ref(&car));
     let cv = Rocmpc::<f64, N, M>::new(Settings::paper())
         .unwrap()
@@ -1411,6 +1407,59 @@ fn a_forecast_cut_in_is_kept_clear_of_where_constant_velocity_is_not() {
     assert!(g.iter().all(|g| *g > 0.0), "with the forecast: {g:?}");
 }
 
+/// A prediction module that is unsure where a car in the next lane will be across the road
+/// widens its forecast's extent: from 1 s on, the region it may occupy reaches 1.1 m into the
+/// host's lane. A careful driver does not drive beside it there: the plan keeps the host's
+/// footprint clear of the widened region at every step. Given only the centre, the plan
+/// drives into that region (the test sees the difference).
+#[test]
+fn a_forecast_extent_keeps_the_host_clear_of_where_the_car_may_be() {
+    let ts = Settings::<f64>::paper().ts;
+    let mut car = obstacle(12.0, 16.0, VehicleClass::Sedan);
+    car.d.p = 4.5;
+    let (mut s, d, mut width) = ([0.0; N], [car.d.p; N], [0.0; N]);
+    for k in 0..N {
+        let t = (k + 1) as f64 * ts;
+        s[k] = car.s.p + car.s.v * t;
+        // 1.7 m more on each side from 1 s on: the near side 1.1 m into the host's lane.
+        width[k] = car.size.width + if t >= 1.0 { 3.4 } else { 0.0 };
+    }
+    let scene = scene_with(0.0, ego(22.0), core::slice::from_ref(&car));
+    let host = Settings::<f64>::paper().host;
+    let gaps = |plan: &Plan<f64, N, M>| -> [f64; N] {
+        let mut g = [0.0; N];
+        for k in 0..N {
+            let x = &plan.states[k];
+            let region = Dimensions {
+                length: car.size.length,
+                width: width[k],
+            };
+            g[k] = clearance((x.s.p, x.d.p), host, (s[k], d[k]), region);
+        }
+        g
+    };
+    let plan_with = |forecast: &[Forecast<'_, f64>]| {
+        Rocmpc::<f64, N, M>::new(Settings::paper())
+            .unwrap()
+            .plan_forecast(&scene, forecast)
+            .unwrap()
+    };
+    let centre = plan_with(&[Forecast::centre(car.id, &s, &d)]);
+    assert!(
+        gaps(&centre).iter().any(|g| *g <= 0.0),
+        "centre only: {:?}",
+        gaps(&centre)
+    );
+    let plan = plan_with(&[Forecast {
+        width: &width,
+        ..Forecast::centre(car.id, &s, &d)
+    }]);
+    assert_eq!(plan.status, PlanStatus::Solved);
+    assert_eq!(plan.forecast_refused, [false; M]);
+    let g = gaps(&plan);
+    assert!(g.iter().all(|g| *g > 0.0), "with the extent: {g:?}");
+}
+
 /// A forecast the planner cannot use (too short, or a NaN in it) does not stop the car: its
 /// obstacle is predicted at constant velocity, as with no forecast, and the plan says so.
 #[test]
@@ -1426,11 +1475,7 @@ fn an_unusable_forecast_falls_back_to_constant_velocity_and_is_flagged() {
     nan[3] = f64::NAN;
     let d = [car.d.p; N];
     for s in [&short[..], &nan[..]] {
-        let forecast = [Forecast {
-            id: car.id,
-            s,
-            d: &d,
-        }];
+        let forecast = [Forecast::centre(car.id, s, &d)];
         let plan = Rocmpc::<f64, N, M>::new(Settings::paper())
             .unwrap()
             .plan_forecast(&scene, &forecast)
@@ -1439,12 +1484,27 @@ fn an_unusable_forecast_falls_back_to_constant_velocity_and_is_flagged() {
         assert_eq!(plan.control, without.control, "{} points", s.len());
         assert_eq!(plan.decision, without.decision);
     }
+    // An extent that is too short, NaN or negative refuses the forecast as a whole.
+    let s = [car.s.p; N];
+    let wide = [3.0; N];
+    let mut bad_width = [3.0; N];
+    bad_width[5] = -1.0;
+    let mut nan_width = [3.0; N];
+    nan_width[5] = f64::NAN;
+    for width in [&wide[..N - 1], &bad_width[..], &nan_width[..]] {
+        let forecast = [Forecast {
+            width,
+            ..Forecast::centre(car.id, &s, &d)
+        }];
+        let plan = Rocmpc::<f64, N, M>::new(Settings::paper())
+            .unwrap()
+            .plan_forecast(&scene, &forecast)
+            .unwrap();
+        assert!(plan.forecast_refused[0], "width {width:?}");
+        assert_eq!(plan.control, without.control);
+    }
     // A forecast for an id the scene does not hold is not used, and flags nothing.
-    let forecast = [Forecast {
-        id: car.id + 1,
-        s: &nan,
-        d: &d,
-    }];
+    let forecast = [Forecast::centre(car.id + 1, &nan, &d)];
     let plan = Rocmpc::<f64, N, M>::new(Settings::paper())
         .unwrap()
         .plan_forecast(&scene, &forecast)

@@ -7,7 +7,8 @@
 use libfuzzer_sys::fuzz_target;
 use rocmpc_core::{Obstacle, Real, Settings};
 use rocmpc_shm_bridge::frame::{
-    scene, Answer, AxisFrame, ObstacleFrame, PlanFrame, Refusal, SensorFrame, FRAME_OBSTACLES,
+    scene, Answer, AxisFrame, ForecastFrame, ObstacleFrame, PlanFrame, Refusal, SensorFrame,
+    FRAME_OBSTACLES,
 };
 use rocmpc_shm_bridge::node::{NodeSettings, PlannerNode};
 
@@ -77,7 +78,21 @@ fuzz_target!(|data: &[u8]| {
                     width: b.f64(),
                     s: b.axis(),
                     d: b.axis(),
+                    forecast: ForecastFrame::default(),
                 };
+                // Some obstacles with a forecast of arbitrary values.
+                if b.u32() % 2 == 1 {
+                    o.forecast.given = b.u32() % 3;
+                    let fc = &mut o.forecast;
+                    for x in
+                        fc.s.iter_mut()
+                            .chain(&mut fc.d)
+                            .chain(&mut fc.length)
+                            .chain(&mut fc.width)
+                    {
+                        *x = b.f64();
+                    }
+                }
             }
             // The validation alone must be total too.
             let mut buf = [Obstacle::default(); FRAME_OBSTACLES];
