@@ -385,8 +385,9 @@ fn main() {
     }
     let check = args.iter().any(|a| a == "--check");
     let update = args.iter().any(|a| a == "--update");
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let dir = root.join("target").join("counts");
+    // This package is `benches/`; the recordings go to the workspace's target directory.
+    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = here.join("..").join("target").join("counts");
     std::fs::create_dir_all(&dir).unwrap();
     eprintln!("recording scenes from the shipped scenarios (ROCMPC, linear plant)");
     let recording = dir.join("scenes.json");
@@ -508,12 +509,12 @@ fn main() {
     .unwrap();
     // `--check` only compares: it leaves the committed figures alone.
     if !check {
-        std::fs::write(root.join("benches").join("COUNTS.md"), &md).unwrap();
+        std::fs::write(here.join("COUNTS.md"), &md).unwrap();
         eprintln!("wrote benches/COUNTS.md");
     }
     print!("{md}");
 
-    let ref_path = root.join("benches").join("counts-reference.json");
+    let ref_path = here.join("counts-reference.json");
     if update {
         std::fs::write(
             &ref_path,

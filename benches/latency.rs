@@ -1004,13 +1004,10 @@ fn main() {
     println!("{md}");
 
     if !quick {
-        std::fs::write(
-            concat!(env!("CARGO_MANIFEST_DIR"), "/benches/RESULTS.md"),
-            &md,
-        )
-        .expect("write RESULTS.md");
+        std::fs::write(concat!(env!("CARGO_MANIFEST_DIR"), "/RESULTS.md"), &md)
+            .expect("write RESULTS.md");
         plot_scaling(
-            concat!(env!("CARGO_MANIFEST_DIR"), "/benches/latency.svg"),
+            concat!(env!("CARGO_MANIFEST_DIR"), "/latency.svg"),
             &scaling,
         );
     }

@@ -254,7 +254,8 @@ fn main() {
         started.elapsed().as_secs_f64()
     )
     .unwrap();
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches");
+    // This package is `benches/`.
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     std::fs::write(dir.join("SEARCH.md"), &md).expect("writes SEARCH.md");
     std::fs::write(
         dir.join("search-worst.json"),
