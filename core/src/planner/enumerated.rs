@@ -1,10 +1,11 @@
 //! Enumerated MPC (eq. 4), the paper's baseline: one QP per pass-left / pass-right
 //! combination of the obstacles in range, best feasible cost wins.
 
-use super::{Engine, Plan, PlanStats, Planner, Settings, SettingsError, Side, Sides, WarmStart};
+use super::{Engine, Plan, PlanStats, Planner, Settings, SettingsError, Side, WarmStart};
 use crate::input::InputError;
 use crate::model::Scene;
 use crate::model::{Control, Forecast, Obstacle};
+use crate::output_box::{longitudinal_box, Sides};
 use crate::real::Real;
 
 /// The best path so far: its solution, sides, box and final working sets.
@@ -44,7 +45,7 @@ impl<T: Real, const N: usize, const M: usize> EnumeratedMpc<T, N, M> {
     pub fn new(settings: Settings<T>) -> Result<Self, SettingsError> {
         if M > 16 {
             return Err(SettingsError::Invalid {
-                field: "M",
+                field: super::SettingField::Capacity,
                 expected: "at most 16 obstacles: 2^M paths",
             });
         }
@@ -78,10 +79,10 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
                 base[j] = Side::Behind;
             }
         }
-        let (s_lo, s_hi) = e.longitudinal_box(&f, &Sides::of(base));
+        let (s_lo, s_hi) = longitudinal_box(&f.boxing, &Sides::of(base));
         let mut in_range = [0usize; M];
         let mut k = 0;
-        for (j, tube) in f.tubes.iter().enumerate() {
+        for (j, tube) in f.boxing.tubes.iter().enumerate() {
             if let Some(tube) = tube {
                 if base[j] == Side::Clear && tube.meets(&s_lo, &s_hi).iter().any(|m| *m) {
                     if let Some(slot) = in_range.get_mut(k) {

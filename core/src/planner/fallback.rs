@@ -69,7 +69,7 @@ pub(crate) fn minimal_risk<T: Real, const N: usize, const M: usize>(
     .max(T::lit(1e-3));
     let stop_d = f.ego.d.p + v_d * v_d.abs() / (T::lit(2.0) * brake_d);
     let edge = half * set.host.width;
-    let leaves = stop_d > f.d_max_hard - edge || stop_d < f.d_min_hard + edge;
+    let leaves = stop_d > f.boxing.d_max_hard - edge || stop_d < f.boxing.d_min_hard + edge;
     let (lat, lat_jerk, lane_d) = if leaves {
         // Cancel the lateral speed at the physical limit, reached within one step.
         let phys = set.lateral_physical_limit;

@@ -28,8 +28,7 @@ use memory::Memory;
 pub use memory::HOLD_STEPS;
 pub use plan::{FallbackReason, Plan, PlanStats, PlanStatus, Planner, Threat, CONTINUE_CYCLES};
 pub use rocmpc::{Problems, Rocmpc, BLOCKED_HOLD, FASTER_LANE, STEADY_GAP};
-use settings::{non_negative, ordered, positive};
-pub use settings::{Settings, SettingsError};
+pub use settings::{LimitTerm, SettingField, Settings, SettingsError, WeightTerm};
 
 pub use crate::decision::{Decision, DecisionSettings};
 pub use crate::input::InputError;
@@ -46,7 +45,9 @@ use crate::model::{
     cast_real, AxisState, Cast, Control, Dimensions, EgoState, Forecast, Obstacle, Road, Scene,
     VehicleClass,
 };
-use crate::output_box::{push, queue_limit, reach, relax, settles, Tube};
+use crate::output_box::{
+    lateral_cuts, longitudinal_box, queue_limit, reach, settles, BoxInputs, Sides, Tube,
+};
 use crate::qp::{AxisQp, AxisStep};
 use crate::real::{seconds_between, Real};
 use crate::solver::{Solution, WorkingSet};
@@ -55,39 +56,8 @@ use core::fmt;
 /// Deceleration an obstacle must show before it is predicted to go on braking, m/s^2.
 const BRAKING_SHOWN: f64 = 1.0;
 
-/// How far inside the corridor the obstacles leave the lateral reference is put where the
-/// corridor excludes the target lane's centre, m ([`Cuts::reference`]): room for a pass's
-/// drift (the bicycle plant's one-cycle tracking error stays under 4 cm, but a pass lasts
-/// seconds). In recorded traffic the corridor's middle instead brought one run of hard
-/// braking the situation did not require (US-101, a start 2 m behind a slower car).
-const CORRIDOR_INSET: f64 = 0.5;
-
 /// Lateral speed always allowed, m/s: what a plant's tracking error leaves at a standstill.
 const LATERAL_CREEP: f64 = 0.3;
-
-/// The side of every obstacle and, for a pass, the step from which it applies: before it
-/// the host stays behind the obstacle (a pass that begins by following, so that a host
-/// close behind a slower vehicle can still overtake it).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Sides<const M: usize> {
-    pub side: [Side; M],
-    pub from: [usize; M],
-    /// For an obstacle followed because its pass was given up: the id of the vehicle beside
-    /// the host's path that the pass left no side (ROCMPC remembers it, so that the pass is
-    /// not begun again next cycle only to be given up once more).
-    pub blocked_by: [Option<(u32, Side)>; M],
-}
-
-impl<const M: usize> Sides<M> {
-    /// Every pass from the first step.
-    pub fn of(side: [Side; M]) -> Self {
-        Sides {
-            side,
-            from: [0; M],
-            blocked_by: [None; M],
-        }
-    }
-}
 
 /// Speed along the road, m/s, below which a vehicle ahead counts as standing for the speed
 /// reference behind a vehicle the host follows.
@@ -106,15 +76,8 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub obstacles: &'a [Obstacle<T>],
     pub s0: T,
     pub ego: EgoState<T>,
-    pub tubes: [Option<Tube<T, N>>; M],
-    pub centre_s: [T; N],
-    pub centre_d: [T; N],
-    /// Road limits of the host centre, with the edge margin.
-    pub d_min: T,
-    pub d_max: T,
-    /// Road limits of the host centre where it would leave the road.
-    pub d_min_hard: T,
-    pub d_max_hard: T,
+    /// What the box is assembled from (eq. 8).
+    pub boxing: BoxInputs<T, N, M>,
     pub lane_d: T,
     /// The road (for the fallback's lane centres).
     pub road: Road<T>,
@@ -124,19 +87,12 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub rate_fraction: T,
     /// The curvature each step meets: lateral input bounds and the speed cap.
     pub curve: CurveAhead<T, N>,
-    pub reach_d: ([T; N], [T; N]),
-    /// What the host can reach along the road (planning frame) braking at most at
-    /// `margin_braking` and no further than standstill: where a margin asks for more, the
-    /// margin gives (rule 5), down to the hard set.
-    pub reach_s: ([T; N], [T; N]),
     /// The deceleration a margin is closed at (> 0): `comfortable_braking`, or more where
     /// closing at it would carry the host nearly onto a vehicle ahead in its lane
     /// ([`firm_braking`]), up to the limit.
     pub margin_braking: T,
     /// Lateral speed bounds of this cycle (coupled to the forward speed).
     pub v_lat: (T, T),
-    pub half_s: T,
-    pub half_d: T,
     pub threat: Option<Threat<T>>,
     /// Sides forced by the decision rule (Table 3) before any choice.
     pub braking: [bool; M],
@@ -196,62 +152,14 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     pub fn new(settings: Settings<T>) -> Result<Self, SettingsError> {
         if N == 0 || N > 250 {
             return Err(SettingsError::Invalid {
-                field: "N",
+                field: SettingField::Horizon,
                 expected: "1 ..= 250 steps",
             });
         }
+        settings.validate()?;
         let s = &settings;
-        positive(s.ts, "ts")?;
-        positive(s.host.length, "host.length")?;
-        positive(s.host.width, "host.width")?;
-        for (w, name) in [(&s.longitudinal, "longitudinal"), (&s.lateral, "lateral")] {
-            non_negative(w.q, name)?;
-            non_negative(w.q_v, name)?;
-            positive(w.r, name)?;
-            non_negative(w.s, name)?;
-        }
-        for (lim, name) in [
-            (&s.longitudinal_limits, "longitudinal_limits"),
-            (&s.lateral_limits, "lateral_limits"),
-        ] {
-            ordered(lim.a_min, lim.a_max, name)?;
-            positive(lim.jerk, name)?;
-            if !(lim.v_min.finite() && lim.v_max.finite() && lim.v_min < lim.v_max) {
-                return Err(SettingsError::Invalid {
-                    field: name,
-                    expected: "finite speed limits, v_min < v_max",
-                });
-            }
-        }
-        positive(s.lateral_physical_limit, "lateral_physical_limit")?;
-        positive(s.comfortable_braking, "comfortable_braking")?;
-        non_negative(s.cut_in_headway, "cut_in_headway")?;
-        if !(s.heading_limit.finite()
-            && s.heading_limit > T::zero()
-            && s.heading_limit < T::lit(1.0))
-        {
-            return Err(SettingsError::Invalid {
-                field: "heading_limit",
-                expected: "finite, 0 < heading_limit < 1 rad",
-            });
-        }
-        let b = &s.output_box;
-        positive(b.length_factor, "output_box.length_factor")?;
-        positive(b.width_factor, "output_box.width_factor")?;
-        non_negative(b.margin_length_factor, "output_box.margin_length_factor")?;
-        non_negative(b.margin_width_factor, "output_box.margin_width_factor")?;
-        non_negative(b.edge_margin, "output_box.edge_margin")?;
-        positive(b.margin_recovery_time, "output_box.margin_recovery_time")?;
-        non_negative(s.decision.ttc_threshold, "decision.ttc_threshold")?;
-        non_negative(s.decision.overlap_threshold, "decision.overlap_threshold")?;
-        if s.solver.max_iterations == 0 {
-            return Err(SettingsError::Invalid {
-                field: "solver.max_iterations",
-                expected: ">= 1",
-            });
-        }
         let invalid_weights = SettingsError::Invalid {
-            field: "weights",
+            field: SettingField::Weights,
             expected: "a positive definite Hessian",
         };
         let lon =
@@ -656,24 +564,27 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             obstacles: scene.obstacles,
             s0,
             ego,
-            tubes,
-            centre_s,
-            centre_d,
-            d_min,
-            d_max,
-            d_min_hard,
-            d_max_hard,
+            boxing: BoxInputs {
+                tubes,
+                centre_s,
+                centre_d,
+                half_s,
+                half_d,
+                d_min,
+                d_max,
+                d_min_hard,
+                d_max_hard,
+                reach_d,
+                reach_s,
+                fade: ts / set.output_box.margin_recovery_time,
+            },
             lane_d: scene.road.lane_centre(scene.target.lane),
             road: scene.road,
             a_prev,
             rate_fraction,
             curve,
-            reach_d,
-            reach_s,
             margin_braking,
             v_lat,
-            half_s,
-            half_d,
             threat,
             braking,
             followed,
@@ -684,98 +595,6 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
 }
 
 impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
-    /// The longitudinal box for `sides`: nominal about the centre, cut by `Behind` / `Ahead`
-    /// obstacles at every step, pushed (rules 1, 3, 4). O(M N).
-    pub fn longitudinal_box(&self, f: &Frame<'_, T, N, M>, sides: &Sides<M>) -> ([T; N], [T; N]) {
-        let inf = T::one() / T::zero();
-        let mut lo = [T::zero(); N];
-        let mut hi = [T::zero(); N];
-        let mut hard_lo = [-inf; N];
-        let mut hard_hi = [inf; N];
-        let mut cut_lo = [-inf; N];
-        let mut cut_hi = [inf; N];
-        // A rear margin the host is in now is restored linearly over
-        // `margin_recovery_time`: the share still given up falls by `fade` per step.
-        let fade = self.settings.ts / self.settings.output_box.margin_recovery_time;
-        // Obstacle by obstacle, each a pass over the steps (O(M N)).
-        for ((tube, side), from) in f.tubes.iter().zip(&sides.side).zip(&sides.from) {
-            let Some(tube) = tube else { continue };
-            // A pass that begins by following (`from > 0`) is behind the obstacle until then.
-            let behind_until = match side {
-                Side::Behind => N,
-                Side::Left | Side::Right => (*from).min(N),
-                _ => 0,
-            };
-            let mut share = T::one();
-            for k in 0..behind_until {
-                share = (share - fade).max(T::zero());
-                let soft = tube.s_lo[k] + tube.rear_intrusion * share;
-                cut_hi[k] = cut_hi[k].min(soft);
-                hard_hi[k] = hard_hi[k].min(tube.hard_s_lo[k]);
-            }
-            if *side == Side::Ahead {
-                for k in 0..N {
-                    cut_lo[k] = cut_lo[k].max(tube.s_hi[k]);
-                    hard_lo[k] = hard_lo[k].max(tube.s_hi[k] - tube.margin_s);
-                }
-            }
-        }
-        for k in 0..N {
-            let c = f.centre_s[k];
-            (lo[k], hi[k]) = push(
-                c - f.half_s,
-                c + f.half_s,
-                cut_lo[k],
-                cut_hi[k],
-                f.half_s + f.half_s,
-            );
-        }
-        // Rule 5 along the road too: a host already inside a margin (a lead that braked, a
-        // vehicle that cut in close) closes the margin at the comfortable deceleration
-        // rather than give up the plan or restore the margin at the limit; the hard set
-        // where the footprints touch stays, and may ask for more, up to the limit.
-        relax(
-            &mut lo,
-            &mut hi,
-            &hard_lo,
-            &hard_hi,
-            &f.reach_s.0,
-            &f.reach_s.1,
-        );
-        // Where an upper bound now rides the comfortable reach, the nominal box's lower
-        // bound (the previous plan's centre less half the box) gives way down to that reach
-        // too, so that closing the margin at the comfortable deceleration is a plan the box
-        // admits; an obstacle's cut from below stays.
-        if (0..N).any(|k| hi[k] == f.reach_s.0[k]) {
-            for k in 0..N {
-                lo[k] = lo[k].min(f.reach_s.0[k]).max(cut_lo[k]);
-            }
-        }
-        (lo, hi)
-    }
-
-    /// The lateral cuts of the road edges and of the `Left` / `Right` obstacles, at the steps
-    /// where the longitudinal box meets their tubes. O(M N).
-    pub fn lateral_cuts(
-        &self,
-        f: &Frame<'_, T, N, M>,
-        sides: &Sides<M>,
-        s_lo: &[T; N],
-        s_hi: &[T; N],
-    ) -> Cuts<T, N> {
-        let mut c = Cuts::road(f);
-        for (j, tube) in f.tubes.iter().enumerate() {
-            if let Some(tube) = tube {
-                let mut meets = tube.meets(s_lo, s_hi);
-                for m in meets.iter_mut().take(sides.from[j]) {
-                    *m = false;
-                }
-                c.cut(tube, &meets, sides.side[j]);
-            }
-        }
-        c
-    }
-
     /// The whole box, and the lateral reference that goes with it ([`Cuts::reference`]).
     /// With `feedback` (ROCMPC) the lateral box is the nominal box about the previous plan,
     /// cut and pushed; without it (enumerated MPC) it is the road between the cuts; both
@@ -786,9 +605,9 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         sides: &Sides<M>,
         feedback: bool,
     ) -> (OutputBox<T, N>, References<T, N>) {
-        let (s_lo, s_hi) = self.longitudinal_box(f, sides);
-        let cuts = self.lateral_cuts(f, sides, &s_lo, &s_hi);
-        let (d_lo, d_hi) = cuts.lateral_box(f, feedback);
+        let (s_lo, s_hi) = longitudinal_box(&f.boxing, sides);
+        let cuts = lateral_cuts(&f.boxing, sides, &s_lo, &s_hi);
+        let (d_lo, d_hi) = cuts.lateral_box(&f.boxing, feedback);
         let bx = OutputBox {
             s_lo,
             s_hi,
@@ -816,7 +635,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let comfortable = self.settings.comfortable_braking;
         let step_time = |k: usize| T::from_int(k as u32 + 1) * ts;
         let mut v_ref = f.curve.speed;
-        let each = f.tubes.iter().zip(&sides.side).zip(f.obstacles);
+        let each = f.boxing.tubes.iter().zip(&sides.side).zip(f.obstacles);
         for ((tube, side), o) in each {
             let Some(tube) = tube.as_ref().filter(|_| *side == Side::Behind) else {
                 continue;
@@ -934,7 +753,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             // f32 (staggered-parked-vans step 2 was infeasible at exactly -3 in f32 and fell
             // to the physical limit, planning 0.87 m apart from f64) and are 1.2e-8 m/s^2 in
             // f64.
-            a_lo: [if margin_gives(&bx.s_lo, &bx.s_hi, &f.reach_s.0) {
+            a_lo: [if margin_gives(&bx.s_lo, &bx.s_hi, &f.boxing.reach_s.0) {
                 (-f.margin_braking * (T::one() + T::lit(4.0) * T::PRIMAL_TOL)).max(lim.a_min)
             } else {
                 lim.a_min
@@ -967,12 +786,14 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     /// in the next lane is passed, not braked for. O(M N).
     pub fn braking_sides(&self, f: &Frame<'_, T, N, M>, sides: &Sides<M>) -> [Side; M] {
         let mut out = sides.side;
-        let (s_lo, s_hi) = self.longitudinal_box(f, sides);
+        let (s_lo, s_hi) = longitudinal_box(&f.boxing, sides);
         for (j, o) in f.obstacles.iter().enumerate().take(M) {
             if o.s.p <= f.s0 || !matches!(sides.side[j], Side::Left | Side::Right) {
                 continue;
             }
-            let Some(tube) = &f.tubes[j] else { continue };
+            let Some(tube) = &f.boxing.tubes[j] else {
+                continue;
+            };
             if in_path(f, tube, &tube.meets(&s_lo, &s_hi)) {
                 out[j] = Side::Behind;
             }
@@ -1026,10 +847,10 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 return None;
             }
             z = z.step(a, ts);
-            if z.s.v < -T::lit(0.05) || z.d.p < f.d_min_hard || z.d.p > f.d_max_hard {
+            if z.s.v < -T::lit(0.05) || z.d.p < f.boxing.d_min_hard || z.d.p > f.boxing.d_max_hard {
                 return None;
             }
-            for (j, tube) in f.tubes.iter().enumerate() {
+            for (j, tube) in f.boxing.tubes.iter().enumerate() {
                 let follower = f.followed.get(j).copied().unwrap_or(false);
                 if let (Some(tube), false) = (tube, follower) {
                     if tube.hits(k, z.s.p, z.d.p) {
@@ -1146,118 +967,6 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             held: self.memory.held,
             forecast_refused: f.forecast_refused,
         }
-    }
-}
-
-/// The lateral cuts of the road and the obstacles: with their margins (`lo`, `hi`) and
-/// without (`hard_lo`, `hard_hi`, where footprints would touch or leave the road).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Cuts<T, const N: usize> {
-    pub lo: [T; N],
-    pub hi: [T; N],
-    pub hard_lo: [T; N],
-    pub hard_hi: [T; N],
-}
-
-impl<T: Real, const N: usize> Cuts<T, N> {
-    /// The road alone: edge margin soft, the road edge itself hard.
-    pub fn road<const M: usize>(f: &Frame<'_, T, N, M>) -> Self {
-        Cuts {
-            lo: [f.d_min; N],
-            hi: [f.d_max; N],
-            hard_lo: [f.d_min_hard; N],
-            hard_hi: [f.d_max_hard; N],
-        }
-    }
-
-    /// Apply one obstacle's side at the steps in `meets`.
-    pub fn cut(&mut self, tube: &Tube<T, N>, meets: &[bool; N], side: Side) {
-        for k in 0..N {
-            if !meets[k] {
-                continue;
-            }
-            match side {
-                Side::Left => {
-                    self.lo[k] = self.lo[k].max(tube.d_hi[k]);
-                    self.hard_lo[k] = self.hard_lo[k].max(tube.d_hi[k] - tube.margin_d);
-                }
-                Side::Right => {
-                    self.hi[k] = self.hi[k].min(tube.d_lo[k]);
-                    self.hard_hi[k] = self.hard_hi[k].min(tube.d_lo[k] + tube.margin_d);
-                }
-                _ => {}
-            }
-        }
-    }
-
-    /// The lateral reference over the horizon: the target lane's centre, except at the steps
-    /// where the corridor the obstacles leave excludes it; there the point nearest to it
-    /// [`CORRIDOR_INSET`] inside the corridor (the corridor's middle where it is narrower than
-    /// twice that). A driver passes with room to spare, not along the edge of the margin:
-    /// with the target lane's centre as the reference throughout, ROCMPC's plans pressed on
-    /// the margin's edge for the whole pass (s2-straight-car-50: at 3.59 m, the edge), so each
-    /// cycle's tracking error on the bicycle took the host across it and the next plan pushed
-    /// it back (a lateral jerk of 2.5 m/s^3 against MPC's 1.0). Enumerated MPC steered for the
-    /// middle of its box wherever any cut narrowed it; both planners now use this rule. O(N).
-    pub fn reference(&self, lane_d: T) -> [T; N] {
-        let inset = T::lit(CORRIDOR_INSET);
-        let mut d_ref = [lane_d; N];
-        for (k, r) in d_ref.iter_mut().enumerate() {
-            let (lo, hi) = (self.lo[k], self.hi[k]);
-            if lane_d < lo || lane_d > hi {
-                *r = if hi - lo < inset + inset {
-                    (lo + hi) * T::lit(0.5)
-                } else {
-                    lane_d.max(lo + inset).min(hi - inset)
-                };
-            }
-        }
-        d_ref
-    }
-
-    /// The lateral box: with `feedback` (ROCMPC) the nominal box about the previous plan,
-    /// cut and pushed (rules 1-4), else the road between the cuts; then relaxed to what the
-    /// host can reach (rule 5).
-    pub fn lateral_box<const M: usize>(
-        &self,
-        f: &Frame<'_, T, N, M>,
-        feedback: bool,
-    ) -> ([T; N], [T; N]) {
-        let (mut lo, mut hi) = self.nominal_box(f, feedback);
-        relax(
-            &mut lo,
-            &mut hi,
-            &self.hard_lo,
-            &self.hard_hi,
-            &f.reach_d.0,
-            &f.reach_d.1,
-        );
-        (lo, hi)
-    }
-
-    /// The lateral box before rule 5: with `feedback` the nominal box about the previous
-    /// plan, cut and pushed (rules 1-4), else the road between the cuts.
-    pub fn nominal_box<const M: usize>(
-        &self,
-        f: &Frame<'_, T, N, M>,
-        feedback: bool,
-    ) -> ([T; N], [T; N]) {
-        if !feedback {
-            return (self.lo, self.hi);
-        }
-        let mut lo = [T::zero(); N];
-        let mut hi = [T::zero(); N];
-        for k in 0..N {
-            let c = f.centre_d[k];
-            (lo[k], hi[k]) = push(
-                c - f.half_d,
-                c + f.half_d,
-                self.lo[k],
-                self.hi[k],
-                f.half_d + f.half_d,
-            );
-        }
-        (lo, hi)
     }
 }
 

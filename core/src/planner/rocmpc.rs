@@ -1,13 +1,13 @@
 //! ROCMPC (eq. 5, 8): one side per obstacle, chosen by rule, so one convex QP per axis.
 
 use super::{
-    firm_braking, in_path, Cuts, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError,
-    Side, Sides, WarmStart,
+    firm_braking, in_path, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side,
+    WarmStart,
 };
 use crate::input::InputError;
 use crate::model::Scene;
 use crate::model::{Control, Forecast, Obstacle};
-use crate::output_box::{reachable_steps, traversable};
+use crate::output_box::{longitudinal_box, reachable_steps, traversable, Cuts, Sides};
 use crate::qp::{AxisQp, AxisStep, QpData};
 use crate::real::{seconds_between, Real};
 
@@ -262,9 +262,10 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         for (j, slot) in order.iter_mut().enumerate() {
             *slot = j;
         }
-        let (b_lo, b_hi) = self.engine.longitudinal_box(f, &Sides::of(sides));
+        let (b_lo, b_hi) = longitudinal_box(&f.boxing, &Sides::of(sides));
         let key = |j: usize| {
             let meets = f
+                .boxing
                 .tubes
                 .get(j)
                 .and_then(|t| t.as_ref())
@@ -284,7 +285,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 k -= 1;
             }
         }
-        let lane_tenth = T::lit(0.1) * (f.d_max - f.d_min).abs().min(T::lit(3.5));
+        let lane_tenth = T::lit(0.1) * (f.boxing.d_max - f.boxing.d_min).abs().min(T::lit(3.5));
         // Bound: every restart turns one more obstacle into Behind/Followed, at most M.
         'pass: for _ in 0..=M {
             // A restart chooses every pass anew: a pass that began by following (`from > 0`)
@@ -296,15 +297,15 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     *k0 = 0;
                 }
             }
-            let (s_lo, s_hi) = self.engine.longitudinal_box(
-                f,
+            let (s_lo, s_hi) = longitudinal_box(
+                &f.boxing,
                 &Sides {
                     side: sides,
                     from,
                     blocked_by,
                 },
             );
-            let mut cuts = Cuts::road(f);
+            let mut cuts = Cuts::road(&f.boxing);
             for &j in order.iter().take(n_obs) {
                 let j = j.min(last);
                 let Some(obstacle) = f.obstacles.get(j) else {
@@ -313,7 +314,9 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 if matches!(sides[j], Side::Behind | Side::Ahead | Side::Followed) {
                     continue;
                 }
-                let Some(tube) = &f.tubes[j] else { continue };
+                let Some(tube) = &f.boxing.tubes[j] else {
+                    continue;
+                };
                 let meets = tube.meets(&s_lo, &s_hi);
                 let Some(first) = meets.iter().position(|m| *m) else {
                     sides[j] = Side::Clear;
@@ -321,13 +324,13 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 };
                 let geometric = {
                     let obs_d = (tube.d_lo[first] + tube.d_hi[first]) * T::lit(0.5);
-                    let c = f.centre_d[first];
+                    let c = f.boxing.centre_d[first];
                     if c > obs_d + lane_tenth {
                         Side::Left
                     } else if c < obs_d - lane_tenth {
                         Side::Right
-                    } else if f.d_max - tube.d_hi[first] + T::lit(0.01)
-                        >= tube.d_lo[first] - f.d_min
+                    } else if f.boxing.d_max - tube.d_hi[first] + T::lit(0.01)
+                        >= tube.d_lo[first] - f.boxing.d_min
                     {
                         // Ties within a centimetre go left, in f32 as in f64.
                         Side::Left
@@ -456,7 +459,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         s_hi: &[T; N],
     ) -> bool {
         let ahead = f.obstacles.get(i).is_some_and(|o| o.s.p > f.s0);
-        match f.tubes.get(i) {
+        match f.boxing.tubes.get(i) {
             Some(Some(tube)) => ahead && in_path(f, tube, &tube.meets(s_lo, s_hi)),
             _ => false,
         }
@@ -482,15 +485,15 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         whole_margins: bool,
         prior: bool,
     ) -> Option<(usize, Cuts<T, N>)> {
-        let (r_lo, r_hi) = (&f.reach_d.0, &f.reach_d.1);
-        let (bl, bh) = cuts.lateral_box(f, true);
+        let (r_lo, r_hi) = (&f.boxing.reach_d.0, &f.boxing.reach_d.1);
+        let (bl, bh) = cuts.lateral_box(&f.boxing, true);
         let without = reachable_steps(&bl, &bh, r_lo, r_hi);
         if without.iter().any(|ok| !*ok) {
             return None;
         }
         let mut all = *cuts;
         all.cut(tube, meets, side);
-        let (bl, bh) = all.lateral_box(f, true);
+        let (bl, bh) = all.lateral_box(&f.boxing, true);
         let with = reachable_steps(&bl, &bh, r_lo, r_hi);
         let crossable = |bl: &[T; N], bh: &[T; N]| {
             traversable(f.ego.d.p, bl, bh, f.v_lat, self.engine.settings.ts)
@@ -504,7 +507,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         // A pass that begins later is planned with its margins whole (rule 5 would put its
         // bound on the very edge of the reachable set, which a QP may not meet exactly), and
         // with a tenth of a lane to spare.
-        let (nl, nh) = all.nominal_box(f, true);
+        let (nl, nh) = all.nominal_box(&f.boxing, true);
         let spare = T::lit(0.1) * f.road.lane_width;
         // The step after the last meeting step whose cut does not fit `spare` inside the reach.
         let start = |spare: T| {
@@ -529,7 +532,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         // full lateral acceleration, 1 m past lane 1's centre and a failed cycle).
         if prior && whole_margins {
             let held = (0..N)
-                .find(|&k| meets[k] && f.centre_s[k] > tube.s_lo[k])
+                .find(|&k| meets[k] && f.boxing.centre_s[k] > tube.s_lo[k])
                 .unwrap_or(N);
             k0 = k0.min(held.max(start(T::zero())));
         }
@@ -547,7 +550,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         }
         let mut trial = *cuts;
         trial.cut(tube, &masked, side);
-        let (bl, bh) = trial.lateral_box(f, true);
+        let (bl, bh) = trial.lateral_box(&f.boxing, true);
         crossable(&bl, &bh).then_some((k0, trial))
     }
 }

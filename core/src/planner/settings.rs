@@ -123,13 +123,143 @@ impl<T: Real> Settings<T> {
     }
 }
 
+/// A field of [`Settings`] (or of the planner's shape), as a [`SettingsError`] names it.
+/// Displayed as the settings spell it (`lateral.r`, `output_box.edge_margin`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SettingField {
+    /// The horizon `N`, a const generic.
+    Horizon,
+    /// The obstacle capacity `M`, a const generic.
+    Capacity,
+    /// [`Settings::ts`].
+    Ts,
+    /// `host.length`.
+    HostLength,
+    /// `host.width`.
+    HostWidth,
+    /// A weight of [`Settings::longitudinal`] (`axis` 0) or [`Settings::lateral`] (1).
+    Weight {
+        /// 0 along the road, 1 across it.
+        axis: u8,
+        /// Which weight.
+        term: WeightTerm,
+    },
+    /// A limit of [`Settings::longitudinal_limits`] (`axis` 0) or
+    /// [`Settings::lateral_limits`] (1).
+    Limit {
+        /// 0 along the road, 1 across it.
+        axis: u8,
+        /// Which limit.
+        term: LimitTerm,
+    },
+    /// The weights together: the QP's Hessian is not positive definite.
+    Weights,
+    /// [`Settings::lateral_physical_limit`].
+    LateralPhysicalLimit,
+    /// [`Settings::comfortable_braking`].
+    ComfortableBraking,
+    /// [`Settings::cut_in_headway`].
+    CutInHeadway,
+    /// [`Settings::heading_limit`].
+    HeadingLimit,
+    /// `output_box.length_factor`.
+    BoxLengthFactor,
+    /// `output_box.width_factor`.
+    BoxWidthFactor,
+    /// `output_box.margin_length_factor`.
+    BoxMarginLengthFactor,
+    /// `output_box.margin_width_factor`.
+    BoxMarginWidthFactor,
+    /// `output_box.edge_margin`.
+    BoxEdgeMargin,
+    /// `output_box.margin_recovery_time`.
+    BoxMarginRecoveryTime,
+    /// `decision.ttc_threshold`.
+    TtcThreshold,
+    /// `decision.overlap_threshold`.
+    OverlapThreshold,
+    /// `solver.max_iterations`.
+    SolverMaxIterations,
+}
+
+/// A weight of [`AxisWeights`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WeightTerm {
+    /// `q`, position.
+    Q,
+    /// `q_v`, speed.
+    QV,
+    /// `r`, input.
+    R,
+    /// `s`, input rate.
+    S,
+}
+
+/// A limit of [`AxisLimits`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LimitTerm {
+    /// `a_min` and `a_max` together.
+    Acceleration,
+    /// `jerk`.
+    Jerk,
+    /// `v_min` and `v_max` together.
+    Speed,
+}
+
+impl fmt::Display for SettingField {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let axis = |a: u8| if a == 0 { "longitudinal" } else { "lateral" };
+        match self {
+            SettingField::Weight { axis: a, term } => {
+                let t = match term {
+                    WeightTerm::Q => "q",
+                    WeightTerm::QV => "q_v",
+                    WeightTerm::R => "r",
+                    WeightTerm::S => "s",
+                };
+                write!(f, "{}.{t}", axis(*a))
+            }
+            SettingField::Limit { axis: a, term } => {
+                let t = match term {
+                    LimitTerm::Acceleration => "a_min, a_max",
+                    LimitTerm::Jerk => "jerk",
+                    LimitTerm::Speed => "v_min, v_max",
+                };
+                write!(f, "{}_limits.{t}", axis(*a))
+            }
+            other => f.write_str(match other {
+                SettingField::Horizon => "N",
+                SettingField::Capacity => "M",
+                SettingField::Ts => "ts",
+                SettingField::HostLength => "host.length",
+                SettingField::HostWidth => "host.width",
+                SettingField::Weights => "weights",
+                SettingField::LateralPhysicalLimit => "lateral_physical_limit",
+                SettingField::ComfortableBraking => "comfortable_braking",
+                SettingField::CutInHeadway => "cut_in_headway",
+                SettingField::HeadingLimit => "heading_limit",
+                SettingField::BoxLengthFactor => "output_box.length_factor",
+                SettingField::BoxWidthFactor => "output_box.width_factor",
+                SettingField::BoxMarginLengthFactor => "output_box.margin_length_factor",
+                SettingField::BoxMarginWidthFactor => "output_box.margin_width_factor",
+                SettingField::BoxEdgeMargin => "output_box.edge_margin",
+                SettingField::BoxMarginRecoveryTime => "output_box.margin_recovery_time",
+                SettingField::TtcThreshold => "decision.ttc_threshold",
+                SettingField::OverlapThreshold => "decision.overlap_threshold",
+                SettingField::SolverMaxIterations => "solver.max_iterations",
+                SettingField::Weight { .. } | SettingField::Limit { .. } => "",
+            }),
+        }
+    }
+}
+
 /// Why a planner could not be built.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SettingsError {
     /// A setting is out of range.
     Invalid {
-        /// The field of [`Settings`].
-        field: &'static str,
+        /// The setting.
+        field: SettingField,
         /// What it must be.
         expected: &'static str,
     },
@@ -147,7 +277,66 @@ impl fmt::Display for SettingsError {
 
 impl core::error::Error for SettingsError {}
 
-pub(super) fn positive<T: Real>(x: T, field: &'static str) -> Result<(), SettingsError> {
+impl<T: Real> Settings<T> {
+    /// Check every field's range, in declaration order. O(1). Whether the weights make the
+    /// QP's Hessian positive definite, and the horizon and capacity, are checked when a
+    /// planner is built from them.
+    ///
+    /// # Errors
+    /// [`SettingsError::Invalid`] naming the first field out of range.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        use SettingField as F;
+        positive(self.ts, F::Ts)?;
+        positive(self.host.length, F::HostLength)?;
+        positive(self.host.width, F::HostWidth)?;
+        for (axis, w) in [(0, &self.longitudinal), (1, &self.lateral)] {
+            let weight = |term| F::Weight { axis, term };
+            non_negative(w.q, weight(WeightTerm::Q))?;
+            non_negative(w.q_v, weight(WeightTerm::QV))?;
+            positive(w.r, weight(WeightTerm::R))?;
+            non_negative(w.s, weight(WeightTerm::S))?;
+        }
+        for (axis, lim) in [(0, &self.longitudinal_limits), (1, &self.lateral_limits)] {
+            let limit = |term| F::Limit { axis, term };
+            ordered(lim.a_min, lim.a_max, limit(LimitTerm::Acceleration))?;
+            positive(lim.jerk, limit(LimitTerm::Jerk))?;
+            if !(lim.v_min.finite() && lim.v_max.finite() && lim.v_min < lim.v_max) {
+                return Err(SettingsError::Invalid {
+                    field: limit(LimitTerm::Speed),
+                    expected: "finite speed limits, v_min < v_max",
+                });
+            }
+        }
+        positive(self.lateral_physical_limit, F::LateralPhysicalLimit)?;
+        positive(self.comfortable_braking, F::ComfortableBraking)?;
+        non_negative(self.cut_in_headway, F::CutInHeadway)?;
+        let h = self.heading_limit;
+        if !(h.finite() && h > T::zero() && h < T::one()) {
+            return Err(SettingsError::Invalid {
+                field: F::HeadingLimit,
+                expected: "finite, 0 < heading_limit < 1 rad",
+            });
+        }
+        let b = &self.output_box;
+        positive(b.length_factor, F::BoxLengthFactor)?;
+        positive(b.width_factor, F::BoxWidthFactor)?;
+        non_negative(b.margin_length_factor, F::BoxMarginLengthFactor)?;
+        non_negative(b.margin_width_factor, F::BoxMarginWidthFactor)?;
+        non_negative(b.edge_margin, F::BoxEdgeMargin)?;
+        positive(b.margin_recovery_time, F::BoxMarginRecoveryTime)?;
+        non_negative(self.decision.ttc_threshold, F::TtcThreshold)?;
+        non_negative(self.decision.overlap_threshold, F::OverlapThreshold)?;
+        if self.solver.max_iterations == 0 {
+            return Err(SettingsError::Invalid {
+                field: F::SolverMaxIterations,
+                expected: ">= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+fn positive<T: Real>(x: T, field: SettingField) -> Result<(), SettingsError> {
     if x.finite() && x > T::zero() {
         Ok(())
     } else {
@@ -158,7 +347,7 @@ pub(super) fn positive<T: Real>(x: T, field: &'static str) -> Result<(), Setting
     }
 }
 
-pub(super) fn non_negative<T: Real>(x: T, field: &'static str) -> Result<(), SettingsError> {
+fn non_negative<T: Real>(x: T, field: SettingField) -> Result<(), SettingsError> {
     if x.finite() && x >= T::zero() {
         Ok(())
     } else {
@@ -169,7 +358,7 @@ pub(super) fn non_negative<T: Real>(x: T, field: &'static str) -> Result<(), Set
     }
 }
 
-pub(super) fn ordered<T: Real>(lo: T, hi: T, field: &'static str) -> Result<(), SettingsError> {
+fn ordered<T: Real>(lo: T, hi: T, field: SettingField) -> Result<(), SettingsError> {
     if lo.finite() && hi.finite() && lo <= T::zero() && hi >= T::zero() && lo < hi {
         Ok(())
     } else {

@@ -495,19 +495,55 @@ fn bad_settings_are_refused_by_name() {
     assert_eq!(
         Rocmpc::<f64, N, M>::new(s).err(),
         Some(SettingsError::Invalid {
-            field: "ts",
+            field: SettingField::Ts,
             expected: "finite and > 0"
         })
     );
+    // Each weight and limit by name, not by its axis alone.
     let mut s = Settings::<f64>::paper();
     s.lateral.r = 0.0;
-    assert!(matches!(
-        EnumeratedMpc::<f64, N, M>::new(s),
-        Err(SettingsError::Invalid {
-            field: "lateral",
-            ..
+    let e = EnumeratedMpc::<f64, N, M>::new(s).err();
+    assert!(
+        matches!(
+            e,
+            Some(SettingsError::Invalid {
+                field: SettingField::Weight {
+                    axis: 1,
+                    term: WeightTerm::R
+                },
+                ..
+            })
+        ),
+        "{e:?}"
+    );
+    assert_eq!(
+        e.map(|e| e.to_string()).as_deref(),
+        Some("setting lateral.r: expected finite and > 0")
+    );
+    let mut s = Settings::<f64>::paper();
+    s.longitudinal.q_v = f64::NAN;
+    let e = Rocmpc::<f64, N, M>::new(s).err().map(|e| e.to_string());
+    assert_eq!(
+        e.as_deref(),
+        Some("setting longitudinal.q_v: expected finite and >= 0")
+    );
+    let mut s = Settings::<f64>::paper();
+    s.lateral_limits.jerk = -1.0;
+    let e = Rocmpc::<f64, N, M>::new(s).err().map(|e| e.to_string());
+    assert_eq!(
+        e.as_deref(),
+        Some("setting lateral_limits.jerk: expected finite and > 0")
+    );
+    let mut s = Settings::<f64>::paper();
+    s.output_box.edge_margin = -0.1;
+    assert_eq!(
+        s.validate().err(),
+        Some(SettingsError::Invalid {
+            field: SettingField::BoxEdgeMargin,
+            expected: "finite and >= 0"
         })
-    ));
+    );
+    assert_eq!(Settings::<f64>::paper().validate(), Ok(()));
 }
 
 #[test]

@@ -40,10 +40,16 @@
 //! (`Clear` obstacles are covered: their tubes never meet the longitudinal box, which the
 //! plan's `s` stays in.)
 //!
+//! The box of one cycle is assembled from these parts in `output_box/assembly.rs`
+//! (`longitudinal_box`, `lateral_cuts`, `Cuts`), for the sides a planner chose.
+//!
 //! Choosing one side per obstacle leaves one convex region, hence one QP per axis (eq. 5),
 //! where enumerated MPC solves one per combination of sides (eq. 4). How ROCMPC chooses
 //! is in [`planner::Rocmpc`](crate::planner::Rocmpc); enumerated MPC uses the same cuts with
 //! every combination and no feedback box.
+
+mod assembly;
+pub(crate) use assembly::{lateral_cuts, longitudinal_box, BoxInputs, Cuts, Sides};
 
 use crate::model::{cast_real, AxisState, Cast, Dimensions, Forecast, Obstacle, Road};
 use crate::real::Real;
