@@ -8,7 +8,7 @@
 
 /// Road geometry: the reference line.
 #[derive(Clone, Copy, Debug)]
-pub struct Frame {
+pub struct ReferenceLine {
     /// Curvature of the arc, 1/m.
     pub k: f64,
     /// Where the curvature builds up from zero to `k`: `(start, length)` along the line, m.
@@ -20,10 +20,10 @@ pub struct Frame {
 /// fourth power of the interval: below a micrometre for 100 m turning 0.25 rad).
 const CLOTHOID_INTERVALS: usize = 64;
 
-impl Frame {
+impl ReferenceLine {
     /// An arc (a straight line for `k = 0`) from the origin.
     pub fn arc(k: f64) -> Self {
-        Frame { k, entry: None }
+        ReferenceLine { k, entry: None }
     }
 
     /// Curvature at `s`, 1/m.
@@ -285,7 +285,7 @@ mod tests {
     #[test]
     fn frame_round_trips_on_arcs() {
         for k in [0.0, 1.0 / 300.0, -1.0 / 300.0] {
-            let f = Frame::arc(k);
+            let f = ReferenceLine::arc(k);
             for (s, d) in [(0.0, 0.0), (100.0, 1.5), (400.0, -2.0), (900.0, 4.5)] {
                 let (x, y) = f.to_xy(s, d);
                 let (s2, d2) = f.to_sd(x, y);
@@ -300,7 +300,7 @@ mod tests {
     #[test]
     fn frame_round_trips_through_a_clothoid_into_an_arc() {
         for k in [1.0 / 200.0, -1.0 / 200.0] {
-            let f = Frame {
+            let f = ReferenceLine {
                 k,
                 entry: Some((150.0, 80.0)),
             };

@@ -2,7 +2,7 @@
 //! and a dynamic bicycle model with tyre forces and a quarter-car vertical model over a road
 //! profile (the role CarSim played in the paper).
 
-use crate::geometry::Frame;
+use crate::geometry::ReferenceLine;
 use rocmpc_core::{AxisState, Control, EgoState};
 
 /// Which plant.
@@ -82,13 +82,13 @@ impl Reference<'_> {
 #[derive(Clone, Debug)]
 pub struct Linear {
     ego: EgoState<f64>,
-    frame: Frame,
+    frame: ReferenceLine,
     last: Control<f64>,
 }
 
 impl Linear {
     /// Start at `ego`.
-    pub fn new(ego: EgoState<f64>, frame: Frame) -> Self {
+    pub fn new(ego: EgoState<f64>, frame: ReferenceLine) -> Self {
         Linear {
             ego,
             frame,
@@ -291,7 +291,7 @@ fn quarter_car_step(z0: [f64; 4], zr: f64, dt: f64) -> ([f64; 4], f64) {
 #[derive(Clone, Debug)]
 pub struct Bicycle {
     p: VehicleParams,
-    frame: Frame,
+    frame: ReferenceLine,
     /// X, Y, psi, vx, vy, r.
     x: [f64; 6],
     /// zs, vzs, zu, vzu.
@@ -304,7 +304,7 @@ pub struct Bicycle {
 
 impl Bicycle {
     /// Start at `ego` (road frame) on `frame`, over a profile of r.m.s. height `roughness`.
-    pub fn new(ego: EgoState<f64>, frame: Frame, roughness: f64) -> Self {
+    pub fn new(ego: EgoState<f64>, frame: ReferenceLine, roughness: f64) -> Self {
         let (x, y) = frame.to_xy(ego.s.p, ego.d.p);
         let psi = frame.heading(ego.s.p) + ego.d.v.atan2(ego.s.v.max(1e-6));
         let v = (ego.s.v * ego.s.v + ego.d.v * ego.d.v).sqrt();

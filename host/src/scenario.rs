@@ -2,7 +2,7 @@
 //! `host/scenarios/`. The format is documented in the README; every field is checked, and a
 //! bad file gets an error that names the file, the field and what was expected.
 
-use crate::geometry::Frame;
+use crate::geometry::ReferenceLine;
 use rocmpc_core::{Dimensions, VehicleClass};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -351,8 +351,8 @@ impl ObstacleSpec {
 
 impl Scenario {
     /// The road's reference line.
-    pub fn frame(&self) -> Frame {
-        Frame {
+    pub fn frame(&self) -> ReferenceLine {
+        ReferenceLine {
             k: self.road.curvature_per_m,
             entry: self.road.curve_entry_m.zip(self.road.clothoid_m),
         }

@@ -4,7 +4,7 @@
 //! (`plant::VERTICAL_SUBSTEPS`: W_k's band reaches 80 Hz), the planner runs every `Ts`, and the trajectory is recorded at 40 Hz (CarSim's 25 ms).
 
 use crate::comfort::{score, Comfort, Factors};
-use crate::geometry::{clearance, Footprint, Frame};
+use crate::geometry::{clearance, Footprint, ReferenceLine};
 use crate::plant::{Bicycle, Linear, PlantKind, PlantOutput, Reference, VERTICAL_SUBSTEPS};
 use crate::reference_solver::{self, DenseQp, Deviation};
 use crate::scenario::{Behaviour, Scenario, CAPACITY};
@@ -533,7 +533,7 @@ fn cross_check_step<const N: usize>(
 /// `tk`, and each obstacle's position there (road frame and Cartesian) for the sample.
 fn clearance_at(
     sc: &Scenario,
-    frame: &Frame,
+    frame: &ReferenceLine,
     dims: &[Dimensions<f64>],
     host_fp: &Footprint,
     tk: f64,
@@ -594,12 +594,20 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
     let mut steps = Vec::with_capacity(sc.steps);
     let mut qps = Vec::new();
     let mut scenes = Vec::with_capacity(sc.steps);
-    let mut times = Vec::with_capacity(sc.steps);
-    let (mut min_clear, mut max_lat, mut min_speed) = (f64::INFINITY, 0.0f64, f64::INFINITY);
-    let (mut steer, mut brake, mut fallbacks, mut max_it, mut qp_count) = (0, 0, 0, 0u16, 0usize);
-    let mut cross: Option<CrossSummary> = None;
-    let mut aborted = None;
-    let mut left_road = None;
+    let mut tally = Tally {
+        times: Vec::with_capacity(sc.steps),
+        min_clear: f64::INFINITY,
+        max_lat: 0.0,
+        min_speed: f64::INFINITY,
+        steer: 0,
+        brake: 0,
+        fallbacks: 0,
+        max_iterations: 0,
+        qps: 0,
+        cross: None,
+        aborted: None,
+        left_road: None,
+    };
     let mut obstacles: Vec<Obstacle<f64>> = Vec::with_capacity(sc.obstacles.len());
     let dims: Vec<_> = sc.obstacles.iter().map(|o| o.size()).collect();
 
@@ -617,7 +625,12 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         };
         if opt.crosscheck {
             if let AnyPlanner::Roc(p) = &planner {
-                cross_check_step(p, &scene, &mut cross, opt.keep_qps.then_some(&mut qps));
+                cross_check_step(
+                    p,
+                    &scene,
+                    &mut tally.cross,
+                    opt.keep_qps.then_some(&mut qps),
+                );
             }
         }
         scenes.push((t, now.ego, obstacles.clone()));
@@ -631,14 +644,14 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
             Ok(plan) => plan,
             // The footprints already overlap: the collision is recorded and the run ends.
             Err(rocmpc_core::planner::InputError::ObstacleOverlapsHost { .. }) => {
-                min_clear = min_clear.min(0.0);
-                aborted = Some(step);
+                tally.min_clear = tally.min_clear.min(0.0);
+                tally.aborted = Some(step);
                 break;
             }
             // The plant carried the host's centre off the road: a result of the run (its
             // CSV shows how), not an input error of the scenario.
             Err(rocmpc_core::planner::InputError::EgoOffRoad) => {
-                left_road = Some(step);
+                tally.left_road = Some(step);
                 break;
             }
             Err(error) => {
@@ -649,17 +662,17 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
                 })
             }
         };
-        times.push(us);
+        tally.times.push(us);
         match plan.decision {
-            Decision::Steer => steer += 1,
-            Decision::Brake => brake += 1,
+            Decision::Steer => tally.steer += 1,
+            Decision::Brake => tally.brake += 1,
             Decision::Cruise => {}
         }
         if plan.status != PlanStatus::Solved {
-            fallbacks += 1;
+            tally.fallbacks += 1;
         }
-        max_it = max_it.max(plan.stats.max_iterations);
-        qp_count += plan.stats.qps as usize;
+        tally.max_iterations = tally.max_iterations.max(plan.stats.max_iterations);
+        tally.qps += plan.stats.qps as usize;
         let OutputBox {
             s_lo,
             s_hi,
@@ -690,8 +703,8 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
             let out = output(&linear, &bicycle);
             let tk = t + (k + 1) as f64 * DT;
             let c = comfort.push(out.ax, out.ay, &out.az);
-            max_lat = max_lat.max(out.ay.abs());
-            min_speed = min_speed.min(out.ego.s.v);
+            tally.max_lat = tally.max_lat.max(out.ay.abs());
+            tally.min_speed = tally.min_speed.min(out.ego.s.v);
             let host_fp = Footprint {
                 x: out.x,
                 y: out.y,
@@ -700,7 +713,7 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
                 width: host.width,
             };
             let (here, obs_rec) = clearance_at(sc, &frame, &dims, &host_fp, tk);
-            min_clear = min_clear.min(here);
+            tally.min_clear = tally.min_clear.min(here);
             if (step * sub + k + 1) % RECORD_EVERY == 0 {
                 samples.push(Sample {
                     t: tk,
@@ -727,9 +740,54 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
         }
     }
     let end = output(&linear, &bicycle);
+    let run = Run {
+        summary: summarise(
+            sc,
+            opt,
+            &tally,
+            (&samples, &steps, &scenes),
+            &comfort,
+            &end.ego,
+        ),
+        samples,
+        steps,
+        qps,
+        scenes,
+    };
+    Ok(run)
+}
+
+/// What a closed loop counted as it ran, for its [`Summary`].
+struct Tally {
+    times: Vec<f64>,
+    min_clear: f64,
+    max_lat: f64,
+    min_speed: f64,
+    steer: usize,
+    brake: usize,
+    fallbacks: usize,
+    max_iterations: u16,
+    qps: usize,
+    cross: Option<CrossSummary>,
+    aborted: Option<usize>,
+    left_road: Option<usize>,
+}
+
+/// The summary of a closed loop from what it counted and recorded; `end` is the host's
+/// state when it ended.
+fn summarise(
+    sc: &Scenario,
+    opt: Options,
+    t: &Tally,
+    (samples, steps, scenes): (&[Sample], &[Step], &[Seen]),
+    comfort: &Comfort,
+    end: &EgoState<f64>,
+) -> Summary {
+    let set = settings(sc);
+    let (road, target) = road_and_target(sc, 0.0);
     let bands = |f: &dyn Fn(&Sample) -> u8| {
         let mut b = [0.0; 6];
-        for s in &samples {
+        for s in samples {
             b[(5 - f(s) / 2) as usize] += 1.0;
         }
         let n = samples.len().max(1) as f64;
@@ -738,15 +796,19 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
     let mean = |f: &dyn Fn(&Sample) -> u8| {
         samples.iter().map(|s| f64::from(f(s))).sum::<f64>() / samples.len().max(1) as f64
     };
-    let summary = Summary {
+    Summary {
         scenario: sc.name.clone(),
         family: sc.family,
         controller: opt.controller,
         plant: opt.plant,
         steps: sc.steps,
-        collision: min_clear <= 0.0 || aborted.is_some(),
-        min_clearance_m: if dims.is_empty() { f64::NAN } else { min_clear },
-        max_abs_lateral_accel: max_lat,
+        collision: t.min_clear <= 0.0 || t.aborted.is_some(),
+        min_clearance_m: if sc.obstacles.is_empty() {
+            f64::NAN
+        } else {
+            t.min_clear
+        },
+        max_abs_lateral_accel: t.max_lat,
         comfort_score: mean(&|s| s.score),
         comfort_score_paper: mean(&|s| s.score_paper),
         comfort_bands: bands(&|s| s.score),
@@ -757,22 +819,22 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
             DT * RECORD_EVERY as f64,
             ((set.ts / (DT * RECORD_EVERY as f64)).round() as usize).max(1),
         ),
-        decision: if brake > 0 {
+        decision: if t.brake > 0 {
             "brake"
-        } else if steer > 0 {
+        } else if t.steer > 0 {
             "steer"
         } else {
             "cruise"
         },
-        steer_steps: steer,
-        brake_steps: brake,
-        fallback_steps: fallbacks,
-        solve_us: Percentiles::of(&times),
-        max_looks_preempted: looks_preempted(&steps),
-        max_iterations: max_it,
-        qps_per_step: qp_count as f64 / sc.steps.max(1) as f64,
-        final_lane_error_m: (end.ego.d.p - road.lane_centre(sc.host.lane)).abs(),
-        min_speed_mps: min_speed,
+        steer_steps: t.steer,
+        brake_steps: t.brake,
+        fallback_steps: t.fallbacks,
+        solve_us: Percentiles::of(&t.times),
+        max_looks_preempted: looks_preempted(steps),
+        max_iterations: t.max_iterations,
+        qps_per_step: t.qps as f64 / sc.steps.max(1) as f64,
+        final_lane_error_m: (end.d.p - road.lane_centre(sc.host.lane)).abs(),
+        min_speed_mps: t.min_speed,
         avoidable: sc.expect.avoidable,
         overtook: {
             let t_end = samples.last().map_or(0.0, |x| x.t);
@@ -783,20 +845,13 @@ fn run_n<const N: usize>(sc: &Scenario, opt: Options) -> Result<Run, SimError> {
                 })
                 .all(|i| {
                     let o = obstacle_at(sc, i, t_end);
-                    end.ego.s.p > o.s.p + 0.5 * (o.size.length + host.length)
+                    end.s.p > o.s.p + 0.5 * (o.size.length + set.host.length)
                 })
         },
         max_braking_mps2: samples.iter().map(|x| -x.ax).fold(0.0, f64::max),
-        tracking_error_d_m: Percentiles::of(&lateral_tracking_errors(&steps, &scenes)),
-        crosscheck: cross,
-        ended_at_step: aborted,
-        left_road_at_step: left_road,
-    };
-    Ok(Run {
-        summary,
-        samples,
-        steps,
-        qps,
-        scenes,
-    })
+        tracking_error_d_m: Percentiles::of(&lateral_tracking_errors(steps, scenes)),
+        crosscheck: t.cross,
+        ended_at_step: t.aborted,
+        left_road_at_step: t.left_road,
+    }
 }

@@ -27,7 +27,7 @@
 
 use crate::comfort::{score, Comfort, Factors};
 use crate::commonroad::{CommonRoad, ReadError};
-use crate::geometry::{clearance, Footprint, Frame};
+use crate::geometry::{clearance, Footprint, ReferenceLine};
 use crate::plant::{Bicycle, Linear, PlantKind, Reference};
 use crate::road_frame::{FrameError, RoadFrame};
 use crate::scenario::CAPACITY;
@@ -741,7 +741,7 @@ pub fn run(
     };
     // The plant's Cartesian frame is an arc of the line's mean curvature; the planner gets
     // the local curvature of the profile.
-    let frame = Frame::arc(rec.frame.mean_curvature());
+    let frame = ReferenceLine::arc(rec.frame.mean_curvature());
     let mut linear = Linear::new(ego0, frame);
     let mut bicycle = Bicycle::new(ego0, frame, 0.003);
     let output = |lin: &Linear, bic: &Bicycle| match plant {
