@@ -16,6 +16,9 @@ use rocmpc_host::traffic;
 
 const N: usize = 20;
 const M: usize = 8;
+/// Plans the arbitrary-input test must have checked (both planners, every cycle), and a
+/// third as many solved: 40 runs of its 300 random cases gave 76 to 152 plans, 28 to 71 solved.
+const MIN_PLANNED: usize = 30;
 
 fn road(lanes: u8) -> Road<f64> {
     Road {
@@ -343,58 +346,103 @@ fn any_obstacle() -> impl Strategy<Value = Obstacle<f64>> {
         })
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
-
-    /// Any scene: a plan satisfying the invariants, or a typed error; never a panic. Several
-    /// cycles, so memory and warm starts are exercised, with time sometimes going backwards.
-    #[test]
-    fn every_input_gets_a_plan_or_a_typed_error(
-        lanes in 0u8..5,
-        v in -5.0..60.0f64,
-        d in -1.0..12.0f64,
-        curvature in -0.02..0.02f64,
-        ahead in proptest::collection::vec((1.0..200.0f64, -0.03..0.03f64), 0..=4),
-        obstacles in proptest::collection::vec(any_obstacle(), 0..10),
-        dts in proptest::collection::vec(-0.1..0.6f64, 1..5),
-    ) {
-        // Points in increasing order of distance, as a map gives them.
-        let mut ahead = ahead;
-        ahead.sort_by(|a, b| a.0.total_cmp(&b.0));
-        ahead.dedup_by(|a, b| a.0 <= b.0);
-        let curvature_ahead = CurvatureProfile::from_points(&ahead).unwrap();
-        let r = Road { lanes, lane_width: 3.0, curvature, curvature_ahead };
-        let mut planners: (Rocmpc<f64, N, M>, EnumeratedMpc<f64, N, M>) =
-            (Rocmpc::new(Settings::paper()).unwrap(), EnumeratedMpc::new(Settings::paper()).unwrap());
-        let mut t = 0.0;
-        let mut accepted: Option<u64> = None;
-        for dt in dts {
-            t += dt;
-            let sc = Scene { time_ns: nanoseconds(t), ego: ego(0.0, v, d), road: r, target: Target { lane: 0, speed: 25.0 }, obstacles: &obstacles };
-            // An error only for a scene that is invalid or does not advance the clock, and
-            // a plan for every other: the errors were dropped unchecked.
-            let valid = validate(&sc, &Settings::paper().host, M);
-            let advancing = accepted.is_none_or(|a| sc.time_ns > a);
-            for answer in [planners.0.plan(&sc), planners.1.plan(&sc)] {
-                match answer {
-                    Ok(plan) => {
-                        prop_assert!(valid.is_ok() && advancing, "planned {valid:?} {advancing}");
-                        check_plan(&plan, &Settings::paper(), &r, v);
-                        if plan.status == PlanStatus::Solved {
-                            assert_clear(&plan, &Settings::paper(), &sc);
+/// Any scene: a plan satisfying the invariants, or a typed error; never a panic. Several
+/// cycles, so memory and warm starts are exercised, with time sometimes going backwards.
+/// Most generated scenes are invalid (a NaN, a car on the host): the test also asserts that
+/// enough of them were planned for the invariants to have been checked.
+#[test]
+fn every_input_gets_a_plan_or_a_typed_error() {
+    use proptest::test_runner::TestRunner;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    const CASES: u32 = 300;
+    let strategy = (
+        0u8..5,
+        -5.0..60.0f64,
+        -1.0..12.0f64,
+        -0.02..0.02f64,
+        proptest::collection::vec((1.0..200.0f64, -0.03..0.03f64), 0..=4),
+        proptest::collection::vec(any_obstacle(), 0..10),
+        proptest::collection::vec(-0.1..0.6f64, 1..5),
+    );
+    let config = ProptestConfig {
+        cases: CASES,
+        // The regressions of tests/robustness.proptest-regressions are replayed first.
+        source_file: Some(file!()),
+        ..ProptestConfig::default()
+    };
+    let (planned, solved) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let result = TestRunner::new(config).run(
+        &strategy,
+        |(lanes, v, d, curvature, ahead, obstacles, dts)| {
+            // Points in increasing order of distance, as a map gives them.
+            let mut ahead = ahead;
+            ahead.sort_by(|a, b| a.0.total_cmp(&b.0));
+            ahead.dedup_by(|a, b| a.0 <= b.0);
+            let curvature_ahead = CurvatureProfile::from_points(&ahead).unwrap();
+            let r = Road {
+                lanes,
+                lane_width: 3.0,
+                curvature,
+                curvature_ahead,
+            };
+            let mut planners: (Rocmpc<f64, N, M>, EnumeratedMpc<f64, N, M>) = (
+                Rocmpc::new(Settings::paper()).unwrap(),
+                EnumeratedMpc::new(Settings::paper()).unwrap(),
+            );
+            let mut t = 0.0;
+            let mut accepted: Option<u64> = None;
+            for dt in dts {
+                t += dt;
+                let sc = Scene {
+                    time_ns: nanoseconds(t),
+                    ego: ego(0.0, v, d),
+                    road: r,
+                    target: Target {
+                        lane: 0,
+                        speed: 25.0,
+                    },
+                    obstacles: &obstacles,
+                };
+                // An error only for a scene that is invalid or does not advance the clock,
+                // and a plan for every other: the errors were dropped unchecked.
+                let valid = validate(&sc, &Settings::paper().host, M);
+                let advancing = accepted.is_none_or(|a| sc.time_ns > a);
+                for answer in [planners.0.plan(&sc), planners.1.plan(&sc)] {
+                    match answer {
+                        Ok(plan) => {
+                            prop_assert!(
+                                valid.is_ok() && advancing,
+                                "planned {valid:?} {advancing}"
+                            );
+                            check_plan(&plan, &Settings::paper(), &r, v);
+                            planned.fetch_add(1, Ordering::Relaxed);
+                            if plan.status == PlanStatus::Solved {
+                                assert_clear(&plan, &Settings::paper(), &sc);
+                                solved.fetch_add(1, Ordering::Relaxed);
+                            }
                         }
+                        Err(e) => prop_assert!(
+                            valid.is_err() || (!advancing && e == InputError::TimeNotIncreasing),
+                            "{e} for a valid scene (advancing {advancing})"
+                        ),
                     }
-                    Err(e) => prop_assert!(
-                        valid.is_err() || (!advancing && e == InputError::TimeNotIncreasing),
-                        "{e} for a valid scene (advancing {advancing})"
-                    ),
+                }
+                if valid.is_ok() && advancing {
+                    accepted = Some(sc.time_ns);
                 }
             }
-            if valid.is_ok() && advancing {
-                accepted = Some(sc.time_ns);
-            }
-        }
+            Ok(())
+        },
+    );
+    if let Err(e) = result {
+        panic!("{e}");
     }
+    let (planned, solved) = (planned.into_inner(), solved.into_inner());
+    eprintln!("{planned} plans ({solved} solved) over {CASES} cases");
+    assert!(
+        planned >= MIN_PLANNED && solved >= MIN_PLANNED / 3,
+        "only {planned} plans ({solved} solved) over {CASES} cases: the invariants went unchecked"
+    );
 }
 
 // Randomized closed-loop traffic.
