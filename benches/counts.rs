@@ -343,7 +343,7 @@ fn count(
 }
 
 fn pct(sorted: &[u64], p: f64) -> u64 {
-    sorted[((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1]
+    sim::nearest_rank(sorted, p).unwrap_or(0)
 }
 
 fn figures(calls: &[Call]) -> Figures {

@@ -71,10 +71,7 @@ struct Stats {
 }
 
 fn pct(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    sorted[((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1]
+    sim::nearest_rank(sorted, p).unwrap_or(f64::NAN)
 }
 
 fn sorted(xs: impl Iterator<Item = f64>) -> Vec<f64> {

@@ -14,6 +14,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // a harness that cannot run should stop
 
 use rocmpc_core::{Obstacle, Plan, PlanStatus, Planner, Rocmpc, Scene};
+use rocmpc_host::crosscheck::Rng;
 use rocmpc_host::scenario::{self, CAPACITY};
 use rocmpc_host::sim;
 use rocmpc_host::traffic::{obstacle_record, ObstacleRecord};
@@ -61,20 +62,6 @@ struct SavedScene {
     obstacles: Vec<ObstacleRecord>,
     iterations: u16,
     qps: u16,
-}
-
-/// xorshift64*: a fixed seed, the same search on every machine.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn around(&mut self, x: f64, by: f64) -> f64 {
-        x + by * (2.0 * self.next() - 1.0)
-    }
 }
 
 /// The scene of a recorded (or perturbed) step of `sc`.
@@ -167,7 +154,8 @@ fn main() {
     let steps = seeds.len();
     seeds.sort_by_key(|s| std::cmp::Reverse(s.1.recorded));
     seeds.truncate(SEEDS);
-    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    // A fixed seed: the same search on every machine.
+    let mut rng = Rng::from_state(0x9E37_79B9_7F4A_7C15);
     let mut tried = 0usize;
     let mut refused = 0usize;
     for (i, f) in seeds.iter_mut() {

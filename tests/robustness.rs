@@ -12,6 +12,7 @@ use rocmpc_core::{
     nanoseconds, AxisState, CurvatureProfile, Dimensions, EgoState, EnumeratedMpc, Obstacle, Plan,
     PlanStatus, Planner, Road, Rocmpc, Scene, Settings, Target, VehicleClass,
 };
+use rocmpc_host::crosscheck::Rng;
 use rocmpc_host::traffic;
 
 const N: usize = 20;
@@ -447,20 +448,6 @@ fn every_input_gets_a_plan_or_a_typed_error() {
 
 // Randomized closed-loop traffic.
 
-/// xorshift64*.
-struct Rng(u64);
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.unit()
-    }
-}
-
 fn overlap(a: (f64, f64), da: Dimensions<f64>, b: (f64, f64), db: Dimensions<f64>) -> bool {
     (a.0 - b.0).abs() < 0.5 * (da.length + db.length)
         && (a.1 - b.1).abs() < 0.5 * (da.width + db.width)
@@ -495,7 +482,7 @@ fn randomized_closed_loop_traffic() {
     let mut rear_ended = 0;
     let settings = Settings::<f64>::paper();
     let ts = settings.ts;
-    let mut rng = Rng(0x5DEECE66D);
+    let mut rng = Rng::from_state(0x5DEECE66D);
     let scenarios = 1000;
     for case in 0..scenarios {
         let lanes = if case % 2 == 0 { 2 } else { 3 };

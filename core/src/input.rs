@@ -133,7 +133,7 @@ impl Field {
 /// on each axis, every one finite, not negative and no larger than an obstacle may be
 /// ([`ObstacleField::Length`]). O(n).
 pub fn forecast_usable<T: Real>(forecast: &Forecast<'_, T>, n: usize) -> bool {
-    let within = |x: T, limit: f64| x.finite() && x.abs() <= T::lit(limit);
+    let within = |x: T, limit: f64| x.is_finite() && x.abs() <= T::lit(limit);
     let extent = |e: &[T]| {
         e.is_empty()
             || e.get(..n)
@@ -231,7 +231,7 @@ pub(crate) const MAX_APPLIED: f64 = 20.0;
 
 /// `x` against [`Field::range`].
 pub(crate) fn check_field<T: Real>(x: T, field: Field) -> Result<(), InputError> {
-    if !x.finite() {
+    if !x.is_finite() {
         return Err(InputError::NonFinite(field));
     }
     let (lo, hi, _) = field.range();

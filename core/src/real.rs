@@ -29,10 +29,6 @@ pub trait Real: RealField + Copy + Default {
     fn whole(self) -> u32;
     /// Widen to `f64` (for reporting and cross-checks).
     fn to_f64(self) -> f64;
-    /// True when neither NaN nor infinite.
-    fn finite(self) -> bool;
-    /// True when NaN.
-    fn nan(self) -> bool;
 }
 
 impl Real for f64 {
@@ -56,14 +52,6 @@ impl Real for f64 {
     fn to_f64(self) -> f64 {
         self
     }
-    #[inline(always)]
-    fn finite(self) -> bool {
-        self.is_finite()
-    }
-    #[inline(always)]
-    fn nan(self) -> bool {
-        self.is_nan()
-    }
 }
 
 impl Real for f32 {
@@ -86,14 +74,6 @@ impl Real for f32 {
     #[inline(always)]
     fn to_f64(self) -> f64 {
         self as f64
-    }
-    #[inline(always)]
-    fn finite(self) -> bool {
-        self.is_finite()
-    }
-    #[inline(always)]
-    fn nan(self) -> bool {
-        self.is_nan()
     }
 }
 

@@ -183,7 +183,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                     mi[j] = acc / l[(j, j)];
                 }
                 let n2 = dot(&mi, &mi);
-                if n2 <= T::zero() || !n2.finite() {
+                if n2 <= T::zero() || !n2.is_finite() {
                     return None;
                 }
                 m[b][i] = mi;
@@ -312,14 +312,15 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             objective: T::zero(),
         };
         for i in 0..N {
-            if !f[i].finite() {
+            if !f[i].is_finite() {
                 ws.clear();
                 return out;
             }
         }
         for b in 0..BLOCKS {
             for i in 0..N {
-                if lo[b][i].nan() || hi[b][i].nan() {
+                // A NaN bound on either side: no order between them.
+                if lo[b][i].partial_cmp(&hi[b][i]).is_none() {
                     ws.clear();
                     return out;
                 }
@@ -355,7 +356,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             let id = ws.id[k];
             let (b, i) = id.at::<N>();
             let bound = if ws.upper[k] { dhi[b][i] } else { dlo[b][i] };
-            if bound.finite() {
+            if bound.is_finite() {
                 k += 1;
             } else {
                 ws.remove(k);

@@ -72,13 +72,19 @@ struct Dump<'a> {
     clarabel: &'a Answer,
 }
 
-/// xorshift64*, seeded.
+/// xorshift64*, seeded: the one random generator of the host, its tests and benches (the
+/// same sequence on every machine).
 pub struct Rng(u64);
 
 impl Rng {
     /// Seeded generator (seed 0 is mapped to 1).
     pub fn new(seed: u64) -> Self {
         Rng(seed.max(1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+    }
+    /// The generator in state `state` as it is (not 0: xorshift stays at 0), for a
+    /// sequence pinned by its raw state.
+    pub fn from_state(state: u64) -> Self {
+        Rng(state.max(1))
     }
     /// Uniform in [0, 1).
     pub fn unit(&mut self) -> f64 {
@@ -90,6 +96,10 @@ impl Rng {
     /// Uniform in [lo, hi).
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.unit()
+    }
+    /// Uniform in [x - by, x + by).
+    pub fn around(&mut self, x: f64, by: f64) -> f64 {
+        x + by * (2.0 * self.unit() - 1.0)
     }
 }
 

@@ -149,7 +149,7 @@ impl Percentiles {
         }
         let mut v = xs.to_vec();
         v.sort_by(f64::total_cmp);
-        let rank = |p: f64| v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
+        let rank = |p: f64| nearest_rank(&v, p).unwrap_or(f64::NAN);
         Percentiles {
             p50: rank(0.5),
             p99: rank(0.99),
@@ -157,6 +157,13 @@ impl Percentiles {
             mean: v.iter().sum::<f64>() / v.len() as f64,
         }
     }
+}
+
+/// The `p`-quantile (`p` in [0, 1]) of `sorted` by nearest rank, the one the harnesses,
+/// the report and the bridge tests quote; `None` when empty. O(1).
+pub fn nearest_rank<T: Copy>(sorted: &[T], p: f64) -> Option<T> {
+    let rank = (p.clamp(0.0, 1.0) * sorted.len() as f64).ceil() as usize;
+    sorted.get(rank.max(1) - 1).copied()
 }
 
 /// The summary of a run, as `summary.json` holds it.

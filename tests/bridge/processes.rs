@@ -327,7 +327,7 @@ fn gaps_ms(frames: &[&PlanFrame]) -> Vec<f64> {
 
 fn percentile(v: &mut [f64], p: f64) -> f64 {
     v.sort_by(f64::total_cmp);
-    v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
+    rocmpc_host::sim::nearest_rank(v, p).unwrap_or(f64::NAN)
 }
 
 /// Replay what the node saw, in the order it answered, through the same logic in this

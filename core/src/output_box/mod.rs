@@ -500,12 +500,12 @@ fn rises_and_settles<T: Real, const N: usize>(
     for k in 0..N {
         let t_k = ts * T::from_int(k as u32 + 1);
         // Coasting already gets there: the host need not arrive fast.
-        if lo[k] <= z0.p + z0.v * t_k + tol || !lo[k].finite() {
+        if lo[k] <= z0.p + z0.v * t_k + tol || !lo[k].is_finite() {
             continue;
         }
         let mut cap = None;
         for (j, h) in hi.iter().enumerate().skip(k + 1) {
-            if !h.finite() {
+            if !h.is_finite() {
                 continue;
             }
             let tau = ts * T::from_int((j - k) as u32);

@@ -108,12 +108,12 @@ pub fn safe_stop<T: Real, const N: usize>(
     elapsed: T,
     curvature: T,
 ) -> [Control<T>; N] {
-    let finite = ego.s.v.finite()
-        && ego.d.v.finite()
-        && applied.a_s.finite()
-        && applied.a_d.finite()
-        && elapsed.finite()
-        && curvature.finite();
+    let finite = ego.s.v.is_finite()
+        && ego.d.v.is_finite()
+        && applied.a_s.is_finite()
+        && applied.a_d.is_finite()
+        && elapsed.is_finite()
+        && curvature.is_finite();
     if !finite {
         return [Control::default(); N];
     }

@@ -300,7 +300,7 @@ impl<T: Real> Settings<T> {
             let limit = |term| F::Limit { axis, term };
             ordered(lim.a_min, lim.a_max, limit(LimitTerm::Acceleration))?;
             positive(lim.jerk, limit(LimitTerm::Jerk))?;
-            if !(lim.v_min.finite() && lim.v_max.finite() && lim.v_min < lim.v_max) {
+            if !(lim.v_min.is_finite() && lim.v_max.is_finite() && lim.v_min < lim.v_max) {
                 return Err(SettingsError::Invalid {
                     field: limit(LimitTerm::Speed),
                     expected: "finite speed limits, v_min < v_max",
@@ -311,7 +311,7 @@ impl<T: Real> Settings<T> {
         positive(self.comfortable_braking, F::ComfortableBraking)?;
         non_negative(self.cut_in_headway, F::CutInHeadway)?;
         let h = self.heading_limit;
-        if !(h.finite() && h > T::zero() && h < T::one()) {
+        if !(h.is_finite() && h > T::zero() && h < T::one()) {
             return Err(SettingsError::Invalid {
                 field: F::HeadingLimit,
                 expected: "finite, 0 < heading_limit < 1 rad",
@@ -337,7 +337,7 @@ impl<T: Real> Settings<T> {
 }
 
 fn positive<T: Real>(x: T, field: SettingField) -> Result<(), SettingsError> {
-    if x.finite() && x > T::zero() {
+    if x.is_finite() && x > T::zero() {
         Ok(())
     } else {
         Err(SettingsError::Invalid {
@@ -348,7 +348,7 @@ fn positive<T: Real>(x: T, field: SettingField) -> Result<(), SettingsError> {
 }
 
 fn non_negative<T: Real>(x: T, field: SettingField) -> Result<(), SettingsError> {
-    if x.finite() && x >= T::zero() {
+    if x.is_finite() && x >= T::zero() {
         Ok(())
     } else {
         Err(SettingsError::Invalid {
@@ -359,7 +359,7 @@ fn non_negative<T: Real>(x: T, field: SettingField) -> Result<(), SettingsError>
 }
 
 fn ordered<T: Real>(lo: T, hi: T, field: SettingField) -> Result<(), SettingsError> {
-    if lo.finite() && hi.finite() && lo <= T::zero() && hi >= T::zero() && lo < hi {
+    if lo.is_finite() && hi.is_finite() && lo <= T::zero() && hi >= T::zero() && lo < hi {
         Ok(())
     } else {
         Err(SettingsError::Invalid {

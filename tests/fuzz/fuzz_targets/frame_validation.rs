@@ -5,7 +5,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use rocmpc_core::{Obstacle, Real, Settings};
+use rocmpc_core::{Obstacle, Settings};
 use rocmpc_shm_bridge::frame::{
     scene, Answer, AxisFrame, ForecastFrame, ObstacleFrame, PlanFrame, Refusal, SensorFrame,
     FRAME_OBSTACLES,
@@ -105,7 +105,7 @@ fuzz_target!(|data: &[u8]| {
             "undefined refusal code"
         );
         for x in out.trajectory.iter().flatten().chain([&out.a_s, &out.a_d]) {
-            assert!(x.finite(), "non-finite plan frame: {out:?}");
+            assert!(x.is_finite(), "non-finite plan frame: {out:?}");
         }
         // A continued plan is the last solved one, checked against this frame's limits.
         if matches!(answer, Answer::Solved | Answer::Continued) {

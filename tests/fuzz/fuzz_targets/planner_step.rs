@@ -68,7 +68,7 @@ fn check<T: Real, const K: usize>(
 ) {
     for (z, u) in plan.states.iter().zip(&plan.inputs) {
         for x in [z.s.p, z.s.v, z.d.p, z.d.v, u.a_s, u.a_d] {
-            assert!(x.finite(), "non-finite output");
+            assert!(x.is_finite(), "non-finite output");
         }
         if plan.status == PlanStatus::Solved {
             // Solved plans hold their rows to the solver's verification tolerance relative to
