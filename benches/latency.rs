@@ -17,7 +17,7 @@ use rocmpc_core::{
     nanoseconds, AxisState, Cast, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Road,
     Rocmpc, Scene, Settings, Target,
 };
-use rocmpc_host::reference_solver::{self, DenseQp, Deviation};
+use rocmpc_host::reference_solver::{self, DenseQp, Deviation, Persistent, NO_BOUND};
 use rocmpc_host::scenario::{self, Family, Scenario, CAPACITY};
 use rocmpc_host::sim;
 use serde::Serialize;
@@ -719,18 +719,37 @@ fn main() {
     // Clarabel on the identical ROCMPC QPs: the QPs of each step, taken before the step.
     eprintln!("  clarabel: solving the identical ROCMPC QPs");
     let mut clar = Vec::new();
+    let mut clar_updated = Vec::new();
     let mut disagreements = 0usize;
+    let (mut updated_disagree, mut rebuilt) = (0usize, 0usize);
     let mut inhouse_qp = Vec::new();
+    // Clarabel as its users run it: one solver per axis, set up on the axis's first QP and
+    // updated in place after (a QP with another Hessian or rows, as a new scenario's, sets
+    // it up anew, untimed).
+    let mut persistent: [Option<Persistent>; 2] = [None, None];
     replay_qps(&rec, quick, |s| {
         let pr = s.problems;
         let (lon, lat) = s.planner.axes();
         let mut total = 0.0;
+        let mut updated_total = 0.0;
         let mut ours_total = 0.0;
-        for (axis, data) in [(lon, &pr.lon), (lat, &pr.lat)] {
+        for (slot, (axis, data)) in persistent.iter_mut().zip([(lon, &pr.lon), (lat, &pr.lat)]) {
             let dense = DenseQp::from_axis(axis, data);
             let t0 = Instant::now();
             let theirs = reference_solver::clarabel(&dense);
             total += t0.elapsed().as_secs_f64() * 1e6;
+            if !slot.as_ref().is_some_and(|p| p.fits(&dense)) {
+                *slot = Persistent::new(&dense);
+                rebuilt += 1;
+            }
+            if let Some(p) = slot {
+                let t2 = Instant::now();
+                let again = p.solve(&dense);
+                updated_total += t2.elapsed().as_secs_f64() * 1e6;
+                if again.status != theirs.status || !Deviation::of(&again, &theirs).ok() {
+                    updated_disagree += 1;
+                }
+            }
             let t1 = Instant::now();
             let ours = reference_solver::in_house(axis, data);
             ours_total += t1.elapsed().as_secs_f64() * 1e6;
@@ -739,6 +758,7 @@ fn main() {
             }
         }
         clar.push(s.sample(total));
+        clar_updated.push(s.sample(updated_total));
         inhouse_qp.push(s.sample(ours_total));
     });
     if disagreements > 0 {
@@ -773,6 +793,18 @@ fn main() {
         1.0,
     );
     all.push(cs);
+    let mut cu = stats(
+        "clarabel on the ROCMPC QPs (set up once per axis, q and b updated per step, presolve off)",
+        &clar_updated,
+        None,
+        Some(&inhouse_qp),
+    );
+    cu.ratios.insert(
+        "note: ratios against in-house cold solves of the same QPs".into(),
+        1.0,
+    );
+    let cr_updated = cu.ratios.get("overall").copied().unwrap_or(f64::NAN);
+    all.push(cu);
     all.push(stats(
         "in-house cold solve of the same QPs (both axes)",
         &inhouse_qp,
@@ -957,7 +989,7 @@ fn main() {
         .unwrap();
     }
     let cr = all[3].ratios.get("overall").copied().unwrap_or(f64::NAN);
-    writeln!(md, "\nClarabel on the identical QPs (setup and solve of both axes) against the in-house solver's cold solve of the same QPs: median ratio {cr:.1}x.\n\n{osqp_note}\n\n{tiny_note}\n").unwrap();
+    writeln!(md, "\nClarabel on the identical QPs against the in-house solver's cold solve of the same QPs (both axes), median ratio: **{:.1}x**, the faster of the two ways of running it: set up and solved per QP {cr:.1}x; set up once per axis with the linear term and bounds updated in place (`update_q`, `update_b`; presolve off, absent bounds as +-{NO_BOUND:.0e}) {cr_updated:.1}x, {rebuilt} set-ups (untimed), {updated_disagree} QPs where the updated solver's answer differs from the per-QP one.\n\n{osqp_note}\n\n{tiny_note}\n", cr.min(cr_updated)).unwrap();
     writeln!(md, "## Iterations per step (ROCMPC f64, largest of the step's QPs)\n\n| iterations | steps |\n|---|---|").unwrap();
     for (it, n) in &hist {
         writeln!(md, "| {it} | {n} |").unwrap();

@@ -181,3 +181,39 @@ fn an_infeasible_qp_whose_rows_cancel_in_rounding_is_proved_so_not_run_to_the_ca
         plan.stats
     );
 }
+
+/// Clarabel set up once and updated in place (how the latency harness times it as its users
+/// run it) gives the answer of Clarabel set up per QP on every QP of a shipped closed loop,
+/// both axes, and refuses a QP of another shape rather than solve the wrong problem.
+#[test]
+fn clarabel_updated_in_place_answers_as_clarabel_set_up_per_qp() {
+    let sc = rocmpc_host::scenario::resolve("multi-s2").expect("shipped");
+    let r = rocmpc_host::sim::run(
+        &sc,
+        rocmpc_host::sim::Options {
+            controller: rocmpc_host::sim::Controller::Rocmpc,
+            plant: rocmpc_host::plant::PlantKind::Linear,
+            crosscheck: true,
+            keep_qps: true,
+        },
+    )
+    .expect("runs");
+    assert_eq!(r.qps.len(), 2 * sc.steps);
+    // The QPs alternate longitudinal, lateral.
+    let mut solvers: Vec<reference_solver::Persistent> = r.qps[..2]
+        .iter()
+        .map(|(qp, _, _)| reference_solver::Persistent::new(qp).expect("set up"))
+        .collect();
+    let mut solved = 0;
+    for (i, (qp, _, per_qp)) in r.qps.iter().enumerate() {
+        let updated = solvers[i % 2].solve(qp);
+        assert_eq!(updated.status, per_qp.status, "QP {i}");
+        let d = Deviation::of(&updated, per_qp);
+        assert!(d.ok(), "QP {i}: {d:?}");
+        solved += usize::from(updated.status == Verdict::Solved);
+    }
+    assert!(solved > sc.steps, "{solved} of {} solved", r.qps.len());
+    // The lateral QP has other rows than the longitudinal one.
+    let other = solvers[0].solve(&r.qps[1].0);
+    assert_eq!(other.status, Verdict::Failed);
+}

@@ -108,53 +108,141 @@ pub struct Answer {
     pub primal: f64,
 }
 
-/// Solve with Clarabel at tight tolerances (the defaults, 1e-8, are too loose to compare
-/// primal points).
-pub fn clarabel(qp: &DenseQp) -> Answer {
-    let n = qp.f.len();
-    // Rows: A x + s = u (s >= 0) for finite upper bounds, -A x + s = -l for finite lower.
-    let (mut rows, mut b, mut sign, mut which) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for (i, row) in qp.A.iter().enumerate() {
-        if let Some(u) = qp.upper[i] {
-            rows.push(row.clone());
-            b.push(u);
-            sign.push(1.0);
-            which.push(i);
-        }
-        if let Some(l) = qp.lower[i] {
-            rows.push(row.iter().map(|v| -v).collect::<Vec<_>>());
-            b.push(-l);
-            sign.push(-1.0);
-            which.push(i);
-        }
-    }
-    let m = rows.len();
-    let p = dense_to_csc(&qp.H, n, n);
-    let a = dense_to_csc(&rows, m, n);
-    let cones = [SupportedConeT::NonnegativeConeT(m)];
-    let settings = DefaultSettingsBuilder::default()
+/// Clarabel's settings for the comparison: tight tolerances (the defaults, 1e-8, are too
+/// loose to compare primal points); `persistent` for data updated in place (presolve off:
+/// Clarabel refuses updates otherwise; structural zeros are kept in both).
+fn settings(persistent: bool) -> Option<clarabel::solver::DefaultSettings<f64>> {
+    DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(400)
         .tol_gap_abs(1e-10)
         .tol_gap_rel(1e-10)
         .tol_feas(1e-10)
         .tol_ktratio(1e-8)
-        .build();
-    let failed = |status| Answer {
-        x: Vec::new(),
-        objective: f64::NAN,
-        status,
-        stationarity: f64::NAN,
-        primal: f64::NAN,
-    };
-    let Ok(settings) = settings else {
+        .presolve_enable(!persistent)
+        .input_sparse_dropzeros(false)
+        .build()
+        .ok()
+}
+
+/// Clarabel's conic rows of `qp`: `A x + s = u` and `-A x + s = -l`, `s >= 0`, as
+/// `(rows, b, sign, which)` with `which` the row of `qp` and `sign` the side. Absent bounds
+/// are left out, or with `keep` written as [`NO_BOUND`] so that every QP of an axis has the
+/// same rows.
+#[allow(clippy::type_complexity)]
+fn conic_rows(qp: &DenseQp, keep: bool) -> (Vec<Vec<f64>>, Vec<f64>, Vec<f64>, Vec<usize>) {
+    let (mut rows, mut b, mut sign, mut which) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (i, row) in qp.A.iter().enumerate() {
+        if let Some(u) = qp.upper[i].or(keep.then_some(NO_BOUND)) {
+            rows.push(row.clone());
+            b.push(u);
+            sign.push(1.0);
+            which.push(i);
+        }
+        if let Some(l) = qp.lower[i].or(keep.then_some(-NO_BOUND)) {
+            rows.push(row.iter().map(|v| -v).collect::<Vec<_>>());
+            b.push(-l);
+            sign.push(-1.0);
+            which.push(i);
+        }
+    }
+    (rows, b, sign, which)
+}
+
+/// The bound that stands for an absent one in [`Persistent`]'s fixed rows: far beyond any
+/// position (m), speed (m/s) or input (m/s^2) of the planner's QPs, which are within 1e4.
+pub const NO_BOUND: f64 = 1e6;
+
+/// Solve with Clarabel at tight tolerances, set up for this QP alone (presolve on).
+pub fn clarabel(qp: &DenseQp) -> Answer {
+    let n = qp.f.len();
+    let (rows, b, sign, which) = conic_rows(qp, false);
+    let m = rows.len();
+    let p = dense_to_csc(&qp.H, n, n);
+    let a = dense_to_csc(&rows, m, n);
+    let cones = [SupportedConeT::NonnegativeConeT(m)];
+    let Some(settings) = settings(false) else {
         return failed(Verdict::Failed);
     };
     let Ok(mut solver) = DefaultSolver::new(&p, &qp.f, &a, &b, &cones, settings) else {
         return failed(Verdict::Failed);
     };
     solver.solve();
-    let sol = &solver.solution;
+    answer(qp, &solver.solution, &sign, &which)
+}
+
+/// Clarabel as its users run it on a stream of QPs of one shape (an axis of the planner):
+/// set up once, with every row kept ([`NO_BOUND`] for an absent bound), then per QP the
+/// linear term and the bounds updated in place (`update_q`, `update_b`) and solved. The
+/// set-up's symbolic factorisation and allocations are reused; an interior-point method
+/// does not warm-start, so its iterations are those of a cold solve.
+pub struct Persistent {
+    solver: DefaultSolver<f64>,
+    h: Vec<Vec<f64>>,
+    a: Vec<Vec<f64>>,
+    sign: Vec<f64>,
+    which: Vec<usize>,
+}
+
+impl Persistent {
+    /// Set up for QPs with `qp`'s Hessian and rows; `None` when Clarabel refuses them.
+    pub fn new(qp: &DenseQp) -> Option<Self> {
+        let n = qp.f.len();
+        let (rows, b, sign, which) = conic_rows(qp, true);
+        let m = rows.len();
+        let p = dense_to_csc(&qp.H, n, n);
+        let a = dense_to_csc(&rows, m, n);
+        let cones = [SupportedConeT::NonnegativeConeT(m)];
+        let solver = DefaultSolver::new(&p, &qp.f, &a, &b, &cones, settings(true)?).ok()?;
+        Some(Persistent {
+            solver,
+            h: qp.H.clone(),
+            a: qp.A.clone(),
+            sign,
+            which,
+        })
+    }
+
+    /// True when `qp` has the Hessian and rows this solver was set up with: only its linear
+    /// term and bounds can be updated in place.
+    pub fn fits(&self, qp: &DenseQp) -> bool {
+        self.h == qp.H && self.a == qp.A
+    }
+
+    /// Update the linear term and the bounds to `qp`'s and solve. `qp` must [`fit`](Self::fits);
+    /// `Failed` when it does not or an update is refused.
+    pub fn solve(&mut self, qp: &DenseQp) -> Answer {
+        if !self.fits(qp) {
+            return failed(Verdict::Failed);
+        }
+        let (_, b, _, _) = conic_rows(qp, true);
+        if self.solver.update_q(&qp.f).is_err() || self.solver.update_b(&b).is_err() {
+            return failed(Verdict::Failed);
+        }
+        self.solver.solve();
+        answer(qp, &self.solver.solution, &self.sign, &self.which)
+    }
+}
+
+fn failed(status: Verdict) -> Answer {
+    Answer {
+        x: Vec::new(),
+        objective: f64::NAN,
+        status,
+        stationarity: f64::NAN,
+        primal: f64::NAN,
+    }
+}
+
+/// The answer of a Clarabel solution of `qp` over conic rows `(sign, which)`: verdict, point,
+/// and the KKT residuals from Clarabel's own multipliers.
+fn answer(
+    qp: &DenseQp,
+    sol: &clarabel::solver::DefaultSolution<f64>,
+    sign: &[f64],
+    which: &[usize],
+) -> Answer {
+    let n = qp.f.len();
     let status = match sol.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => Verdict::Solved,
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
