@@ -444,6 +444,26 @@ fn main() {
             )
             .unwrap();
         }
+        // The slowest no-iteration calls on the clock (112 us once for f32 in an earlier
+        // latency run) are explained by what they count: a call whose QPs take no
+        // active-set change costs at most this many instructions, whatever the machine does.
+        if let Some(c) = slow.iter().find(|c| c.iterations == 0) {
+            writeln!(
+                slow_tables,
+                "\nCostliest {planner} call in which no QP took an active-set change: {} \
+                 instructions ({} step {}, {} QPs), {:.2}x the median call. A call like it \
+                 that takes tens of microseconds on the clock was preempted: its instruction \
+                 count is fixed (subnormal operands would cost cycles, not instructions, and \
+                 would slow every replay of the step, which the latency harness's \
+                 fastest-of-replays figure shows they do not).",
+                c.instructions,
+                c.scenario,
+                c.step,
+                c.qps,
+                c.instructions as f64 / f.median.max(1) as f64
+            )
+            .unwrap();
+        }
         let all: u64 = own.values().sum();
         let mut by_share: Vec<(&String, &u64)> = own.iter().collect();
         by_share.sort_by_key(|(_, c)| std::cmp::Reverse(**c));

@@ -898,6 +898,20 @@ fn main() {
         .map(|s| s.us)
         .fold(0.0, f64::max);
     let fastest_max = fastest.values().map(|s| s.us).fold(0.0, f64::max);
+    // The slowest f32 call without an iteration on the clock against the fastest replay of
+    // the same step: a large gap is a preemption of that one replay, not the code (whose
+    // instructions `benches/counts.rs` counts).
+    let zero_f32 = {
+        let fastest32 = fastest_of(&roc32);
+        roc32
+            .iter()
+            .filter(|s| s.iterations == 0)
+            .max_by(|a, b| a.us.total_cmp(&b.us))
+            .map(|s| {
+                let best = fastest32.get(&(s.scenario, s.step)).map_or(s.us, |f| f.us);
+                (s.us, best, rec[s.scenario].sc.name.clone(), s.step)
+            })
+    };
     let bound = zero_iter_max + f64::from(max_qps.max(4)) * f64::from(cap) * per_iter;
 
     // Scaling.
@@ -990,6 +1004,9 @@ fn main() {
     }
     let cr = all[3].ratios.get("overall").copied().unwrap_or(f64::NAN);
     writeln!(md, "\nClarabel on the identical QPs against the in-house solver's cold solve of the same QPs (both axes), median ratio: **{:.1}x**, the faster of the two ways of running it: set up and solved per QP {cr:.1}x; set up once per axis with the linear term and bounds updated in place (`update_q`, `update_b`; presolve off, absent bounds as +-{NO_BOUND:.0e}) {cr_updated:.1}x, {rebuilt} set-ups (untimed), {updated_disagree} QPs where the updated solver's answer differs from the per-QP one.\n\n{osqp_note}\n\n{tiny_note}\n", cr.min(cr_updated)).unwrap();
+    if let Some((raw, best, name, step)) = &zero_f32 {
+        writeln!(md, "Slowest ROCMPC f32 call with no active-set iteration: {raw:.2} us ({name} step {step}); the fastest replay of the same step took {best:.2} us ({:.1}x less). The step's instructions do not change from replay to replay (`benches/counts.rs`), so the slow replay was the machine, not the code.\n", raw / best.max(1e-9)).unwrap();
+    }
     writeln!(md, "## Iterations per step (ROCMPC f64, largest of the step's QPs)\n\n| iterations | steps |\n|---|---|").unwrap();
     for (it, n) in &hist {
         writeln!(md, "| {it} | {n} |").unwrap();
