@@ -46,32 +46,6 @@ fn car(id: u32, s: f64, v: f64, d: f64) -> Obstacle<f64> {
     }
 }
 
-/// The invariants of every answer: finite everywhere; when solved, inputs within their limits
-/// and the host's centre on the road.
-/// The lateral bounds as README states them: the comfort limits bound the manoeuvre part
-/// `a_d`, the physical limit bounds the total `a_d + v^2 k` and `a_d` itself; where they
-/// cannot both hold, physics wins.
-fn lateral_bounds(settings: &Settings<f64>, v: f64, k: f64) -> (f64, f64) {
-    let phys = settings.lateral_physical_limit;
-    let c = v * v * k;
-    let (p_lo, p_hi) = ((-phys - c).max(-phys), (phys - c).min(phys));
-    let (p_lo, p_hi) = if p_lo > p_hi {
-        let x = (-c).clamp(-phys, phys);
-        (x, x)
-    } else {
-        (p_lo, p_hi)
-    };
-    let lat = &settings.lateral_limits;
-    let (lo, hi) = (lat.a_min.max(p_lo), lat.a_max.min(p_hi));
-    if lo <= hi {
-        (lo, hi)
-    } else if p_hi < lat.a_min {
-        (p_hi, p_hi)
-    } else {
-        (p_lo, p_lo)
-    }
-}
-
 /// Where the planner predicts obstacle `j` at `t` s, as `core/src/output_box.rs` states its
 /// guarantee: constant velocity along the road, up to the vehicles queued ahead of it in its
 /// lane ([`queue_limit`]); a lateral speed under [`LANE_KEEPING`] kept in place, a larger one
@@ -130,6 +104,8 @@ fn assert_clear(plan: &Plan<f64, N, M>, settings: &Settings<f64>, scene: &Scene<
     }
 }
 
+/// The invariants of every answer: finite everywhere; when solved, inputs within their limits
+/// and the host's centre on the road.
 fn check_plan(plan: &Plan<f64, N, M>, settings: &Settings<f64>, road: &Road<f64>, speed: f64) {
     for (k, (z, u)) in plan.states.iter().zip(&plan.inputs).enumerate() {
         for x in [z.s.p, z.s.v, z.d.p, z.d.v, u.a_s, u.a_d] {
@@ -149,7 +125,7 @@ fn check_plan(plan: &Plan<f64, N, M>, settings: &Settings<f64>, road: &Road<f64>
             });
             let (lo, hi) = [(speed, k_lo), (speed, k_hi), (0.0, 0.0)]
                 .iter()
-                .map(|&(v, k)| lateral_bounds(settings, v, k))
+                .map(|&(v, k)| settings.lateral_bounds(v, k))
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (l, h)| {
                     (a.min(l), b.max(h))
                 });

@@ -3,33 +3,6 @@
 
 use super::*;
 
-/// Bounds of the lateral input `a_d` (road frame) at speed `v` on a road of `curvature`. The
-/// passenger feels `a_d + v^2 curvature`. The comfort limits of `lateral_limits` bound the
-/// manoeuvre part `a_d`; the physical limit bounds the total and the command itself. Where
-/// the two disagree (the curve alone asks for more than comfort leaves) physics wins: the
-/// bound nearest the comfort interval. Where the curve asks for more than the car can do at
-/// all, the result is the physical limit itself, never beyond.
-pub(crate) fn lateral_bounds<T: Real>(set: &Settings<T>, v: T, curvature: T) -> (T, T) {
-    let phys = set.lateral_physical_limit;
-    let c = v * v * curvature;
-    let clip = |x: T, lo: T, hi: T| x.max(lo).min(hi);
-    // Physically possible: |a_d + c| <= phys and |a_d| <= phys.
-    let (mut p_lo, mut p_hi) = ((-phys - c).max(-phys), (phys - c).min(phys));
-    if p_lo > p_hi {
-        let x = clip(-c, -phys, phys);
-        (p_lo, p_hi) = (x, x);
-    }
-    let (ll, lh) = (set.lateral_limits.a_min, set.lateral_limits.a_max);
-    let (lo, hi) = (ll.max(p_lo), lh.min(p_hi));
-    if lo <= hi {
-        (lo, hi)
-    } else if p_hi < ll {
-        (p_hi, p_hi)
-    } else {
-        (p_lo, p_lo)
-    }
-}
-
 /// The cruise speed over the horizon and the bounds of the lateral input, with the road's
 /// curvature as each step meets it. O(N).
 ///
@@ -42,7 +15,7 @@ pub(crate) fn lateral_bounds<T: Real>(set: &Settings<T>, v: T, curvature: T) -> 
 /// the comfortable deceleration over `t_j - t_k` (a careful driver is at a curve's speed when
 /// it begins, not after), but never below the present speed less that deceleration: braking
 /// harder than comfort for a curve is left to the lateral limits. The lateral bounds of step
-/// `k` are [`lateral_bounds`] at that step's curvature and the speed the host slows to (the
+/// `k` are [`Settings::lateral_bounds`] at that step's curvature and the speed the host slows to (the
 /// cruise speed where it is below the present one), not the one it has, so that the far
 /// steps of a curve it brakes for stay within reach of the lane. They shift only where the
 /// curve alone takes more than the physical limit less the comfort limit
@@ -95,11 +68,11 @@ pub(crate) fn curve_ahead<T: Real, const N: usize>(
     let mut a_lo = [T::zero(); N];
     let mut a_hi = [T::zero(); N];
     if !profiled && held >= v0 {
-        let (lo, hi) = lateral_bounds(set, v0, road.curvature);
+        let (lo, hi) = set.lateral_bounds(v0, road.curvature);
         (a_lo, a_hi) = ([lo; N], [hi; N]);
     } else {
         for k in 0..N {
-            (a_lo[k], a_hi[k]) = lateral_bounds(set, v0.min(speed[k]), kappa[k]);
+            (a_lo[k], a_hi[k]) = set.lateral_bounds(v0.min(speed[k]), kappa[k]);
         }
     }
     CurveAhead { speed, a_lo, a_hi }

@@ -12,7 +12,7 @@
 //!
 //! Closed form, O(M + N), finite for every validated input.
 
-use super::{lateral_bounds, Frame, Settings};
+use super::{Frame, Settings};
 use crate::model::{Control, EgoState};
 use crate::real::Real;
 
@@ -124,7 +124,7 @@ pub fn safe_stop<T: Real, const N: usize>(
         applied,
         fraction,
         (
-            lateral_bounds(settings, ego.s.v, curvature),
+            settings.lateral_bounds(ego.s.v, curvature),
             settings.lateral_limits.jerk,
         ),
         settings.longitudinal_limits.a_min,

@@ -21,7 +21,7 @@ mod settings;
 mod tests;
 
 use curve::hull;
-pub(crate) use curve::{curve_ahead, lateral_bounds, CurveAhead};
+pub(crate) use curve::{curve_ahead, CurveAhead};
 pub use enumerated::EnumeratedMpc;
 pub use fallback::safe_stop;
 use memory::Memory;

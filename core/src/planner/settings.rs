@@ -278,6 +278,34 @@ impl fmt::Display for SettingsError {
 impl core::error::Error for SettingsError {}
 
 impl<T: Real> Settings<T> {
+    /// Bounds of the lateral input `a_d` (road frame) at speed `v` on a road of `curvature`. The
+    /// passenger feels `a_d + v^2 curvature`. The comfort limits of `lateral_limits` bound the
+    /// manoeuvre part `a_d`; the physical limit bounds the total and the command itself. Where
+    /// the two disagree (the curve alone asks for more than comfort leaves) physics wins: the
+    /// bound nearest the comfort interval. Where the curve asks for more than the car can do at
+    /// all, the result is the physical limit itself, never beyond. What a monitor or a test
+    /// checks a plan's lateral input against. O(1).
+    pub fn lateral_bounds(&self, v: T, curvature: T) -> (T, T) {
+        let phys = self.lateral_physical_limit;
+        let c = v * v * curvature;
+        let clip = |x: T, lo: T, hi: T| x.max(lo).min(hi);
+        // Physically possible: |a_d + c| <= phys and |a_d| <= phys.
+        let (mut p_lo, mut p_hi) = ((-phys - c).max(-phys), (phys - c).min(phys));
+        if p_lo > p_hi {
+            let x = clip(-c, -phys, phys);
+            (p_lo, p_hi) = (x, x);
+        }
+        let (ll, lh) = (self.lateral_limits.a_min, self.lateral_limits.a_max);
+        let (lo, hi) = (ll.max(p_lo), lh.min(p_hi));
+        if lo <= hi {
+            (lo, hi)
+        } else if p_hi < ll {
+            (p_hi, p_hi)
+        } else {
+            (p_lo, p_lo)
+        }
+    }
+
     /// Check every field's range, in declaration order. O(1). Whether the weights make the
     /// QP's Hessian positive definite, and the horizon and capacity, are checked when a
     /// planner is built from them.

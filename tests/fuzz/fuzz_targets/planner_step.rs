@@ -38,28 +38,6 @@ impl Bytes<'_> {
     }
 }
 
-/// The lateral bounds as the README states them: comfort bounds the manoeuvre part `a_d`,
-/// the physical limit the total `a_d + v^2 k` and `a_d` itself; where both cannot hold,
-/// physics wins.
-fn lateral_bounds<T: Real>(s: &Settings<T>, v: T, k: T) -> (T, T) {
-    let phys = s.lateral_physical_limit;
-    let c = v * v * k;
-    let (mut p_lo, mut p_hi) = ((-phys - c).max(-phys), (phys - c).min(phys));
-    if p_lo > p_hi {
-        let x = (-c).max(-phys).min(phys);
-        (p_lo, p_hi) = (x, x);
-    }
-    let (ll, lh) = (s.lateral_limits.a_min, s.lateral_limits.a_max);
-    let (lo, hi) = (ll.max(p_lo), lh.min(p_hi));
-    if lo <= hi {
-        (lo, hi)
-    } else if p_hi < ll {
-        (p_hi, p_hi)
-    } else {
-        (p_lo, p_lo)
-    }
-}
-
 fn check<T: Real, const K: usize>(
     plan: &rocmpc_core::Plan<T, N, K>,
     s: &Settings<T>,
@@ -83,9 +61,9 @@ fn check<T: Real, const K: usize>(
                 k_lo = k_lo.min(*k);
                 k_hi = k_hi.max(*k);
             }
-            let (mut lo, mut hi) = lateral_bounds(s, T::zero(), T::zero());
+            let (mut lo, mut hi) = s.lateral_bounds(T::zero(), T::zero());
             for k in [k_lo, k_hi] {
-                let (l, h) = lateral_bounds(s, v, k);
+                let (l, h) = s.lateral_bounds(v, k);
                 lo = lo.min(l);
                 hi = hi.max(h);
             }
