@@ -215,7 +215,15 @@ impl Persistent {
         if !self.fits(qp) {
             return failed(Verdict::Failed);
         }
-        let (_, b, _, _) = conic_rows(qp, true);
+        // The right-hand side alone, in `conic_rows`' order: the rows are the set-up's.
+        let b: Vec<f64> = (0..qp.A.len())
+            .flat_map(|i| {
+                [
+                    qp.upper[i].unwrap_or(NO_BOUND),
+                    -qp.lower[i].unwrap_or(-NO_BOUND),
+                ]
+            })
+            .collect();
         if self.solver.update_q(&qp.f).is_err() || self.solver.update_b(&b).is_err() {
             return failed(Verdict::Failed);
         }
