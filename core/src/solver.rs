@@ -12,8 +12,9 @@
 //! ([`Ldp::shift`]) rebuilds it, in `O(|W|^2 N)`, no more than a few iterations cost.
 //!
 //! # Cost bound
-//! Per call: two triangular solves, `O(N^2)`, and one `A x`. Per iteration: building `u`
-//! from the working set, `O(|W| N)`; `a = R^-1 (u - v)` with the stored inverse, `O(N^2)`; one
+//! Per call: one product with the stored `H^-1`, `O(N^2)` (no division), and one `A x`. Per
+//! iteration: building `u` from the working set, `O(|W| N)`; `a = R^-1 u - H^-1 f` with the
+//! stored inverse, `O(N^2)`; one
 //! `A a` ([`Rows::apply`], O(N) for the planner's rows); and `O(|W|^2)` for the factor, with
 //! `|W| <= N`; an entering row costs `O(|W| N)` more for its Gram column. Iterations are
 //! capped by [`SolverSettings::max_iterations`], so the worst case is
@@ -137,14 +138,16 @@ pub struct Solution<T, const N: usize> {
 /// The constant part of one axis QP in least-distance form.
 #[derive(Clone, Debug)]
 pub struct Ldp<T: Real, const N: usize> {
-    /// Upper-triangular Cholesky factor, `H = R'R`, row by row: `r[j][c] = R(j, c)`. The back
-    /// substitution of every iteration walks along rows; the forward one, once per solve,
-    /// down columns.
-    r: [[T; N]; N],
-    /// `R^-1`, row by row (upper triangular): every iteration's `a = R^-1 (u - v)` is then
-    /// `N` independent dot products, not a back substitution whose every entry waits for the
-    /// division before it (DAQP keeps `R^-1` for the same reason).
+    /// `R^-1`, row by row (upper triangular), `H = R'R`: every iteration's
+    /// `a = R^-1 u - H^-1 f` is then `N` independent dot products, not a back substitution
+    /// whose every entry waits for the division before it (DAQP keeps `R^-1` for the same
+    /// reason).
     r_inv: [[T; N]; N],
+    /// `H^-1 = R^-1 R^-T`, row by row. The least-distance shift `v = R^-T f` enters a solve
+    /// only as `R^-1 v = H^-1 f` (the bounds' shift `M v = A H^-1 f`, the point's `- R^-1 v`)
+    /// and as `|v|^2 = f' H^-1 f` (the objective), so one product with `H^-1` replaces the
+    /// forward and back substitutions, with a division per entry, that a solve began with.
+    h_inv: [[T; N]; N],
     /// `m[b][i] = M[(b, i), ..]`, `M = A R^-1`, row by row: the two inner loops of an
     /// iteration, building `u` from the active rows and the Gram column of an entering row,
     /// both walk along rows, so they read contiguous memory.
@@ -191,47 +194,44 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 norm[b][i] = n2.sqrt();
             }
         }
-        let mut ldp = Ldp {
-            r,
-            r_inv: [[T::zero(); N]; N],
+        // Column c of R^-1 is R^-1 e_c: back substitution on R.
+        let mut r_inv = [[T::zero(); N]; N];
+        for c in 0..N {
+            let mut x = [T::zero(); N];
+            for j in (0..N).rev() {
+                let mut acc = T::from_int(u32::from(j == c));
+                for k in j + 1..N {
+                    acc -= r[j][k] * x[k];
+                }
+                x[j] = acc / r[j][j];
+            }
+            for (row, xj) in r_inv.iter_mut().zip(x) {
+                row[c] = xj;
+            }
+        }
+        let mut h_inv = [[T::zero(); N]; N];
+        for (i, row) in h_inv.iter_mut().enumerate() {
+            for (j, hij) in row.iter_mut().enumerate() {
+                *hij = dot(&r_inv[i], &r_inv[j]);
+            }
+        }
+        Some(Ldp {
+            r_inv,
+            h_inv,
             m,
             norm,
             norm2,
-        };
-        // Column c of R^-1 is R^-1 e_c, by the back substitution the solve uses once per call.
-        for c in 0..N {
-            let mut e = [T::zero(); N];
-            e[c] = T::one();
-            let col = ldp.back_substitute(&e);
-            for (row, x) in ldp.r_inv.iter_mut().zip(col) {
-                row[c] = x;
-            }
-        }
-        Some(ldp)
+        })
     }
 
-    /// `R^-1 y`, as products with the stored inverse.
+    /// `X y` for a stored `N x N` matrix `X`, row by row.
     #[inline]
-    fn inverse_times(&self, y: &[T; N]) -> [T; N] {
-        let mut x = [T::zero(); N];
-        for (xj, row) in x.iter_mut().zip(&self.r_inv) {
-            *xj = dot(row, y);
+    fn times(x: &[[T; N]; N], y: &[T; N]) -> [T; N] {
+        let mut out = [T::zero(); N];
+        for (oj, row) in out.iter_mut().zip(x) {
+            *oj = dot(row, y);
         }
-        x
-    }
-
-    /// `R^-1 y`, back substitution.
-    #[inline]
-    fn back_substitute(&self, y: &[T; N]) -> [T; N] {
-        let mut x = [T::zero(); N];
-        for j in (0..N).rev() {
-            let mut acc = y[j];
-            for c in j + 1..N {
-                acc -= self.r[j][c] * x[c];
-            }
-            x[j] = acc / self.r[j][j];
-        }
-        x
+        out
     }
 
     /// Move the working set `ws` one step earlier, for a horizon that has advanced by one
@@ -311,51 +311,41 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             active: 0,
             objective: T::zero(),
         };
-        for i in 0..N {
-            if !f[i].is_finite() {
-                ws.clear();
-                return out;
+        // Checked in one pass without an early exit, so that the checks vectorise; a NaN
+        // anywhere makes the input invalid, whatever else is wrong with it.
+        let mut finite = true;
+        for fi in f {
+            finite &= fi.is_finite();
+        }
+        let (mut ordered, mut crossed) = (true, false);
+        for (lo_b, hi_b) in lo.iter().zip(hi) {
+            for (l, h) in lo_b.iter().zip(hi_b) {
+                // A NaN bound on either side: no order between them.
+                ordered &= (l <= h) | (l > h);
+                crossed |= l > h;
             }
         }
-        for b in 0..BLOCKS {
-            for i in 0..N {
-                // A NaN bound on either side: no order between them.
-                if lo[b][i].partial_cmp(&hi[b][i]).is_none() {
-                    ws.clear();
-                    return out;
-                }
-                if lo[b][i] > hi[b][i] {
-                    out.status = SolveStatus::Infeasible;
-                    return out;
-                }
-            }
+        if !(finite && ordered) {
+            ws.clear();
+            return out;
+        }
+        if crossed {
+            out.status = SolveStatus::Infeasible;
+            return out;
         }
 
-        // v = R^-T f (forward substitution on R').
-        let mut v = [T::zero(); N];
-        for j in 0..N {
-            let mut acc = f[j];
-            for c in 0..j {
-                acc -= self.r[c][j] * v[c];
-            }
-            v[j] = acc / self.r[j][j];
-        }
-        // Shifted bounds of the least-distance problem: M v = A (R^-1 v).
-        let mv = rows.apply(&self.back_substitute(&v));
-        let mut dlo = [[T::zero(); N]; BLOCKS];
-        let mut dhi = [[T::zero(); N]; BLOCKS];
-        for b in 0..BLOCKS {
-            for i in 0..N {
-                dlo[b][i] = lo[b][i] + mv[b][i];
-                dhi[b][i] = hi[b][i] + mv[b][i];
-            }
-        }
+        // g = H^-1 f = R^-1 v with v = R^-T f; the least-distance bounds are the bounds
+        // shifted by M v = A g, which only the working set's rows need.
+        let g = Self::times(&self.h_inv, f);
+        let mv = rows.apply(&g);
+        let dlo = |b: usize, i: usize| lo[b][i] + mv[b][i];
+        let dhi = |b: usize, i: usize| hi[b][i] + mv[b][i];
         // A warm-start row whose active bound has become infinite cannot stay active.
         let mut k = 0;
         while k < ws.n() {
             let id = ws.id[k];
             let (b, i) = id.at::<N>();
-            let bound = if ws.upper[k] { dhi[b][i] } else { dlo[b][i] };
+            let bound = if ws.upper[k] { dhi(b, i) } else { dlo(b, i) };
             if bound.is_finite() {
                 k += 1;
             } else {
@@ -365,17 +355,10 @@ impl<T: Real, const N: usize> Ldp<T, N> {
 
         // A row misses its bound when it does so by more than the tolerance both in the
         // problem's units (relative to max(1, |bound|)) and as a distance in u (`excess /
-        // |m|`): by more than `tol * min(max(1, |bound|), |m|)`.
+        // |m|`): by more than `tol * min(max(1, |bound|), |m|)`, never less than
+        // `tol * min(1, |m|)`, the floor a first scan tests against.
         let tol = settings.primal_tol;
-        let mut miss_lo = [[T::zero(); N]; BLOCKS];
-        let mut miss_hi = [[T::zero(); N]; BLOCKS];
-        for b in 0..BLOCKS {
-            for i in 0..N {
-                let n = self.norm[b][i];
-                miss_lo[b][i] = tol * smaller(abs_or_one(lo[b][i]), n);
-                miss_hi[b][i] = tol * smaller(abs_or_one(hi[b][i]), n);
-            }
-        }
+        let miss = |bound: T, b: usize, i: usize| tol * smaller(abs_or_one(bound), self.norm[b][i]);
 
         let mut u = [T::zero(); N];
         let mut x = [T::zero(); N];
@@ -395,9 +378,9 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 |k| {
                     let (b, i) = ws.id[k].at::<N>();
                     if ws.upper[k] {
-                        -dhi[b][i]
+                        -dhi(b, i)
                     } else {
-                        dlo[b][i]
+                        dlo(b, i)
                     }
                 },
                 &mut z,
@@ -428,7 +411,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             }
             ws.lambda = lam_star;
 
-            // Primal point u = -sum lambda_k s_k m_k, and a = R^-1 (u - v).
+            // Primal point u = -sum lambda_k s_k m_k, and a = R^-1 (u - v) = R^-1 u - g.
             u = [T::zero(); N];
             for k in 0..ws.n() {
                 let id = ws.id[k];
@@ -442,30 +425,42 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                     *uj += w * *mj;
                 }
             }
-            let mut uv = [T::zero(); N];
-            for j in 0..N {
-                uv[j] = u[j] - v[j];
+            x = Self::times(&self.r_inv, &u);
+            for (xj, gj) in x.iter_mut().zip(&g) {
+                *xj -= *gj;
             }
-            x = self.inverse_times(&uv);
 
             // A row is violated when it misses its bound by more than the tolerance, either in
             // the problem's own units (relative to max(1, |bound|)) or as a distance from its
             // half-space in u; of those, the one farthest in u enters. Since m_i u - (hi_i + m_i v) = a_i x - hi_i,
             // both are read off `A x`, evaluated through the rows' structure
             // (`Rows::apply`), not as a dense product with M.
-            // Both tests in one threshold per bound, set once per solve (`miss_lo`, `miss_hi`).
+            // Both tests in one threshold per bound (`miss`).
             let ax = rows.apply(&x);
+            // First a scan against the floor of every threshold, branch-free so that it
+            // vectorises: at a solved point it clears every row, and only a row it does
+            // not clear is tested against its own threshold.
+            let mut suspect = false;
+            for b in 0..BLOCKS {
+                for i in 0..N {
+                    let th = tol * smaller(T::one(), self.norm[b][i]);
+                    suspect |= (ax[b][i] - hi[b][i] > th) | (lo[b][i] - ax[b][i] > th);
+                }
+            }
             let mut worst = T::zero();
             let mut add: Option<(RowId, bool)> = None;
             let mut near = false;
             for b in 0..BLOCKS {
+                if !suspect {
+                    break;
+                }
                 for i in 0..N {
                     let over = ax[b][i] - hi[b][i];
                     let under = lo[b][i] - ax[b][i];
-                    let (excess, upper) = if over > miss_hi[b][i] {
-                        (over, true)
-                    } else if under > miss_lo[b][i] {
-                        (under, false)
+                    let (excess, upper, miss) = if over > miss(hi[b][i], b, i) {
+                        (over, true, miss(hi[b][i], b, i))
+                    } else if under > miss(lo[b][i], b, i) {
+                        (under, false, miss(lo[b][i], b, i))
                     } else {
                         continue;
                     };
@@ -479,7 +474,6 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                         if !ws.contains(id) {
                             worst = viol;
                             add = Some((id, upper));
-                            let miss = if upper { miss_hi[b][i] } else { miss_lo[b][i] };
                             near = excess <= T::lit(NEAR_MISS) * miss;
                         }
                     }
@@ -568,8 +562,8 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         out.active = ws.len as u8;
         if status == SolveStatus::Solved {
             out.x = x;
-            // 1/2 a'Ha + f'a = 1/2 |u|^2 - 1/2 |v|^2.
-            out.objective = T::lit(0.5) * (dot(&u, &u) - dot(&v, &v));
+            // 1/2 a'Ha + f'a = 1/2 |u|^2 - 1/2 |v|^2, |v|^2 = f'g.
+            out.objective = T::lit(0.5) * (dot(&u, &u) - dot(f, &g));
         } else {
             ws.clear();
         }
