@@ -144,15 +144,19 @@ impl<T: Real, const N: usize> Rows<T, N> for AxisRows<T> {
         let ts = self.ts;
         let half_ts2 = T::lit(0.5) * ts * ts;
         let mut y = [[T::zero(); N]; BLOCKS];
-        let (mut p, mut v, mut prev) = (T::zero(), T::zero(), T::zero());
+        // The input and its differences vectorise; only the running sums are a chain.
+        y[INPUT] = *a;
+        let mut prev = T::zero();
+        for (r, ak) in y[RATE].iter_mut().zip(a) {
+            *r = *ak - prev;
+            prev = *ak;
+        }
+        let (mut p, mut v) = (T::zero(), T::zero());
         for k in 0..N {
             p += ts * v + half_ts2 * a[k];
             v += ts * a[k];
-            y[INPUT][k] = a[k];
-            y[RATE][k] = a[k] - prev;
             y[POSITION][k] = p;
             y[VELOCITY][k] = v;
-            prev = a[k];
         }
         y
     }

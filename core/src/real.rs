@@ -10,7 +10,11 @@ use nalgebra::RealField;
 pub trait Real: RealField + Copy + Default {
     /// Primal feasibility tolerance of the QP solver, in the units of the constraint rows.
     const PRIMAL_TOL: Self;
-    /// Relative pivot below which a new active row counts as linearly dependent.
+    /// Relative pivot below which a new active row counts as linearly dependent. In f64 1e-10,
+    /// not 1e-12: a row let in at a relative pivot of 5e-13 left a factor whose multipliers
+    /// were rounding, and the next row to enter was dropped at once with a zero step and
+    /// entered again, to the iteration cap, in a cold solve of a random lateral QP (qp.rs's
+    /// random KKT test, case 2692, once `H^-1 f` was summed column by column).
     const PIVOT_TOL: Self;
     /// Largest step along a dependent entry's dual direction that the solver takes: one
     /// longer means the dual is unbounded to working precision, so the problem is infeasible
@@ -33,8 +37,8 @@ pub trait Real: RealField + Copy + Default {
 
 impl Real for f64 {
     const PRIMAL_TOL: Self = 1e-9;
-    const PIVOT_TOL: Self = 1e-12;
-    const DUAL_BOUND: Self = 1e12;
+    const PIVOT_TOL: Self = 1e-10;
+    const DUAL_BOUND: Self = 1e10;
     const VERIFY_TOL: Self = 1e-7;
     #[inline(always)]
     fn lit(x: f64) -> Self {

@@ -138,12 +138,11 @@ pub struct Solution<T, const N: usize> {
 /// The constant part of one axis QP in least-distance form.
 #[derive(Clone, Debug)]
 pub struct Ldp<T: Real, const N: usize> {
-    /// `R^-1`, row by row (upper triangular), `H = R'R`: every iteration's
-    /// `a = R^-1 u - H^-1 f` is then `N` independent dot products, not a back substitution
-    /// whose every entry waits for the division before it (DAQP keeps `R^-1` for the same
-    /// reason).
+    /// `R^-1` (upper triangular), `H = R'R`, column by column: every iteration's
+    /// `a = R^-1 u - H^-1 f` is then a sum of scaled columns, not a back substitution whose
+    /// every entry waits for the division before it (DAQP keeps `R^-1` for the same reason).
     r_inv: [[T; N]; N],
-    /// `H^-1 = R^-1 R^-T`, row by row. The least-distance shift `v = R^-T f` enters a solve
+    /// `H^-1 = R^-1 R^-T`, symmetric, so its rows are its columns. The least-distance shift `v = R^-T f` enters a solve
     /// only as `R^-1 v = H^-1 f` (the bounds' shift `M v = A H^-1 f`, the point's `- R^-1 v`)
     /// and as `|v|^2 = f' H^-1 f` (the objective), so one product with `H^-1` replaces the
     /// forward and back substitutions, with a division per entry, that a solve began with.
@@ -205,14 +204,15 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 }
                 x[j] = acc / r[j][j];
             }
-            for (row, xj) in r_inv.iter_mut().zip(x) {
-                row[c] = xj;
-            }
+            r_inv[c] = x;
         }
+        // H^-1 (i, j) = sum_k R^-1 (i, k) R^-1 (j, k).
         let mut h_inv = [[T::zero(); N]; N];
         for (i, row) in h_inv.iter_mut().enumerate() {
             for (j, hij) in row.iter_mut().enumerate() {
-                *hij = dot(&r_inv[i], &r_inv[j]);
+                for col in &r_inv {
+                    *hij += col[i] * col[j];
+                }
             }
         }
         Some(Ldp {
@@ -224,12 +224,17 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         })
     }
 
-    /// `X y` for a stored `N x N` matrix `X`, row by row.
+    /// `X y` for a stored `N x N` matrix `X` given by its columns (`cols[j]` = column `j`):
+    /// a sum of columns scaled by `y`, which vectorises along the contiguous columns with the
+    /// result held in registers (a dot product per row was vectorised across rows, two
+    /// gathered entries per load).
     #[inline]
-    fn times(x: &[[T; N]; N], y: &[T; N]) -> [T; N] {
+    fn times(cols: &[[T; N]; N], y: &[T; N]) -> [T; N] {
         let mut out = [T::zero(); N];
-        for (oj, row) in out.iter_mut().zip(x) {
-            *oj = dot(row, y);
+        for (col, yj) in cols.iter().zip(y) {
+            for (o, c) in out.iter_mut().zip(col) {
+                *o += *c * *yj;
+            }
         }
         out
     }
@@ -311,26 +316,31 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             active: 0,
             objective: T::zero(),
         };
-        // Checked in one pass without an early exit, so that the checks vectorise; a NaN
-        // anywhere makes the input invalid, whatever else is wrong with it.
+        // One comparison per row, without an early exit, so that the check vectorises: a
+        // NaN and a crossed pair both fail `lo <= hi`, and only then are they told apart (a
+        // NaN anywhere makes the input invalid, whatever else is wrong with it).
         let mut finite = true;
         for fi in f {
             finite &= fi.is_finite();
         }
-        let (mut ordered, mut crossed) = (true, false);
+        let mut ordered = true;
         for (lo_b, hi_b) in lo.iter().zip(hi) {
             for (l, h) in lo_b.iter().zip(hi_b) {
-                // A NaN bound on either side: no order between them.
-                ordered &= (l <= h) | (l > h);
-                crossed |= l > h;
+                ordered &= l <= h;
             }
         }
         if !(finite && ordered) {
-            ws.clear();
-            return out;
-        }
-        if crossed {
-            out.status = SolveStatus::Infeasible;
+            let nan = !finite
+                || lo
+                    .iter()
+                    .flatten()
+                    .zip(hi.iter().flatten())
+                    .any(|(l, h)| l.partial_cmp(h).is_none());
+            if nan {
+                ws.clear();
+            } else {
+                out.status = SolveStatus::Infeasible;
+            }
             return out;
         }
 

@@ -262,27 +262,33 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         for (j, slot) in order.iter_mut().enumerate() {
             *slot = j;
         }
-        let (b_lo, b_hi) = longitudinal_box(&f.boxing, &Sides::of(sides));
-        let key = |j: usize| {
-            let meets = f
-                .boxing
-                .tubes
-                .get(j)
-                .and_then(|t| t.as_ref())
-                .map(|t| t.meets(&b_lo, &b_hi));
-            let first = meets.and_then(|m| m.iter().position(|x| *x)).unwrap_or(N);
-            let dist = f
-                .obstacles
-                .get(j)
-                .map_or(T::zero(), |o| (o.s.p - f.s0).abs());
-            (first, dist)
-        };
-        let later = |a: (usize, T), b: (usize, T)| a.0 > b.0 || (a.0 == b.0 && a.1 > b.1);
-        for i in 1..n_obs {
-            let mut k = i;
-            while k > 0 && later(key(order[k - 1]), key(order[k])) {
-                order.swap(k - 1, k);
-                k -= 1;
+        // One key per obstacle, computed once; none for a single obstacle, which has no
+        // order to find.
+        if n_obs > 1 {
+            let (b_lo, b_hi) = longitudinal_box(&f.boxing, &Sides::of(sides));
+            let mut keys = [(N, T::zero()); M];
+            for (j, key) in keys.iter_mut().enumerate().take(n_obs) {
+                let meets = f
+                    .boxing
+                    .tubes
+                    .get(j)
+                    .and_then(|t| t.as_ref())
+                    .map(|t| t.meets(&b_lo, &b_hi));
+                let first = meets.and_then(|m| m.iter().position(|x| *x)).unwrap_or(N);
+                let dist = f
+                    .obstacles
+                    .get(j)
+                    .map_or(T::zero(), |o| (o.s.p - f.s0).abs());
+                *key = (first, dist);
+            }
+            let key = |j: usize| keys[j.min(last)];
+            let later = |a: (usize, T), b: (usize, T)| a.0 > b.0 || (a.0 == b.0 && a.1 > b.1);
+            for i in 1..n_obs {
+                let mut k = i;
+                while k > 0 && later(key(order[k - 1]), key(order[k])) {
+                    order.swap(k - 1, k);
+                    k -= 1;
+                }
             }
         }
         let lane_tenth = T::lit(0.1) * (f.boxing.d_max - f.boxing.d_min).abs().min(T::lit(3.5));
