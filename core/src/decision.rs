@@ -61,9 +61,11 @@ pub fn time_to_collision<T: Real>(
 /// Lateral overlap of the two footprints as a fraction of the host width, in `[0, 1]`.
 pub fn overlap<T: Real>(ego: &EgoState<T>, host: &Dimensions<T>, obstacle: &Obstacle<T>) -> T {
     let half = T::lit(0.5);
-    let lo = (ego.d.p - half * host.width).max(obstacle.d.p - half * obstacle.size.width);
-    let hi = (ego.d.p + half * host.width).min(obstacle.d.p + half * obstacle.size.width);
-    ((hi - lo) / host.width).max(T::zero()).min(T::one())
+    let lo = (ego.d.p - half * host.width).at_least(obstacle.d.p - half * obstacle.size.width);
+    let hi = (ego.d.p + half * host.width).at_most(obstacle.d.p + half * obstacle.size.width);
+    ((hi - lo) / host.width)
+        .at_least(T::zero())
+        .at_most(T::one())
 }
 
 /// Table 3: brake when the TTC is below the threshold and the overlap above it.

@@ -4,7 +4,7 @@
 
 use crate::model::{cast_real, AxisState, Cast};
 use crate::prediction::{free_response, Prediction};
-use crate::real::{abs_or_one, dot, Real};
+use crate::real::{dot, Real};
 use crate::solver::{Ldp, Rows, Solution, SolveStatus, SolverSettings, WorkingSet, BLOCKS};
 use nalgebra::SMatrix;
 
@@ -275,8 +275,8 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
             hi[RATE][k] = du;
             lo[POSITION][k] = st.p_lo[k] - fp[k];
             hi[POSITION][k] = st.p_hi[k] - fp[k];
-            lo[VELOCITY][k] = st.v_lo.max(lim.v_min) - fv[k];
-            hi[VELOCITY][k] = st.v_hi.min(lim.v_max) - fv[k];
+            lo[VELOCITY][k] = st.v_lo.at_least(lim.v_min) - fv[k];
+            hi[VELOCITY][k] = st.v_hi.at_most(lim.v_max) - fv[k];
         }
         lo[RATE][0] = st.a_prev - st.first_rate;
         hi[RATE][0] = st.a_prev + st.first_rate;
@@ -285,10 +285,8 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
 
     /// Solve one step's data, warm-started from `ws`.
     ///
-    /// A `Solved` point is verified against the original rows, in physical units, before it
-    /// is returned: near an infeasible problem the least-distance point can satisfy its own
-    /// rows while `a = R^-1 (u - v)` loses the digits that made it feasible (seen in f32 with
-    /// multipliers near 1e6). Such a point is reported `Infeasible`, never used.
+    /// A `Solved` point has been verified against the original rows, in physical units, by
+    /// [`Ldp::solve`] (to `verify_tol`); one that fails is reported `Infeasible`, never used.
     ///
     /// A warm start gets half the iteration cap; one that has not converged by then starts
     /// again cold with the other half, so the cap still bounds the whole solve. From a warm
@@ -325,10 +323,6 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
             sol = self.ldp.solve(&self.rows, &qp.f, &qp.lo, &qp.hi, ws, &rest);
             sol.iterations = sol.iterations.saturating_add(spent);
         }
-        if sol.status == SolveStatus::Solved && !self.within(qp, &sol.x, settings.verify_tol) {
-            sol.status = SolveStatus::Infeasible;
-            ws.clear();
-        }
         sol
     }
 
@@ -346,9 +340,9 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         for b in 0..BLOCKS {
             for k in 0..N {
                 let (lo, hi) = (qp.lo[b][k], qp.hi[b][k]);
-                let over = (y[b][k] - hi) / T::one().max(hi.abs());
-                let under = (lo - y[b][k]) / T::one().max(lo.abs());
-                worst = worst.max(over).max(under);
+                let over = (y[b][k] - hi) / T::one().at_least(hi.abs());
+                let under = (lo - y[b][k]) / T::one().at_least(lo.abs());
+                worst = worst.at_least(over).at_least(under);
             }
         }
         worst
@@ -357,17 +351,7 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
     /// True when `a` meets every row to within `tol` relative to `max(1, |bound|)`: the test
     /// [`violation`](Self::violation) answers, without its divisions. O(N).
     pub fn within(&self, qp: &QpData<T, N>, a: &[T; N], tol: T) -> bool {
-        let y = self.rows.apply(a);
-        let mut ok = true;
-        for b in 0..BLOCKS {
-            for k in 0..N {
-                let (lo, hi) = (qp.lo[b][k], qp.hi[b][k]);
-                // `&` not `&&`: no branch per row; infinite bounds pass (inf <= inf).
-                ok &= y[b][k] - hi <= tol * abs_or_one(hi);
-                ok &= lo - y[b][k] <= tol * abs_or_one(lo);
-            }
-        }
-        ok
+        crate::solver::within(&self.rows.apply(a), &qp.lo, &qp.hi, tol)
     }
 
     fn h_times(&self, a: &[T; N]) -> [T; N] {
@@ -429,25 +413,25 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
             for j in 0..N {
                 grad[j] += sgn * row[j];
             }
-            dual_infeasibility = dual_infeasibility.max(-lam);
+            dual_infeasibility = dual_infeasibility.at_least(-lam);
             let y = dot(&row, a);
             let slack = if upper {
                 qp.hi[b][i] - y
             } else {
                 y - qp.lo[b][i]
             };
-            complementarity = complementarity.max((lam * slack).abs());
+            complementarity = complementarity.at_least((lam * slack).abs());
         }
         let mut primal = T::zero();
         for b in 0..BLOCKS {
             for i in 0..N {
                 let y = dot(&self.row(b, i), a);
-                primal = primal.max(y - qp.hi[b][i]).max(qp.lo[b][i] - y);
+                primal = primal.at_least(y - qp.hi[b][i]).at_least(qp.lo[b][i] - y);
             }
         }
         let mut stationarity = T::zero();
         for j in 0..N {
-            stationarity = stationarity.max(grad[j].abs());
+            stationarity = stationarity.at_least(grad[j].abs());
         }
         Kkt {
             stationarity,

@@ -33,6 +33,27 @@ pub trait Real: RealField + Copy + Default {
     fn whole(self) -> u32;
     /// Widen to `f64` (for reporting and cross-checks).
     fn to_f64(self) -> f64;
+    /// The larger of `self` and `lo` by one comparison (`lo` at a tie and when `self` is
+    /// NaN, as `max` gives it): one `maxsd` on x86-64 and a compare and select on the
+    /// Cortex-M4, where `max`'s NaN rules cost several instructions or a call to `fmaxf`.
+    /// The planning path takes bounds from validated input, so `lo` is never NaN there.
+    #[inline(always)]
+    fn at_least(self, lo: Self) -> Self {
+        if self > lo {
+            self
+        } else {
+            lo
+        }
+    }
+    /// The smaller of `self` and `hi` by one comparison; see [`Real::at_least`].
+    #[inline(always)]
+    fn at_most(self, hi: Self) -> Self {
+        if self < hi {
+            self
+        } else {
+            hi
+        }
+    }
 }
 
 impl Real for f64 {

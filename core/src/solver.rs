@@ -299,7 +299,8 @@ impl<T: Real, const N: usize> Ldp<T, N> {
 
     /// Solve with the bounds `lo`, `hi` (block-wise, `-inf` / `+inf` allowed for absent bounds)
     /// and linear term `f`, warm-started from `ws`, which is left holding the final working set
-    /// and its multipliers.
+    /// and its multipliers. A `Solved` point meets every original row to `verify_tol`
+    /// ([`within`]); a point that does not is reported `Infeasible`.
     pub fn solve(
         &self,
         rows: &impl Rows<T, N>,
@@ -374,6 +375,9 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         let mut x = [T::zero(); N];
         let mut iterations: u16 = 0;
         let mut status = SolveStatus::IterationLimit;
+        // `A x` of the last point and whether a row of it passed the first scan's floor.
+        let mut ax = [[T::zero(); N]; BLOCKS];
+        let mut suspect = true;
         // `L^-1 rhs` of the working set's leading `z_valid` rows (`WorkingSet::solve_gram`);
         // every `ws.remove(k)` below lowers `z_valid` to `k`.
         let mut z = [T::zero(); N];
@@ -446,11 +450,11 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             // both are read off `A x`, evaluated through the rows' structure
             // (`Rows::apply`), not as a dense product with M.
             // Both tests in one threshold per bound (`miss`).
-            let ax = rows.apply(&x);
+            ax = rows.apply(&x);
             // First a scan against the floor of every threshold, branch-free so that it
             // vectorises: at a solved point it clears every row, and only a row it does
             // not clear is tested against its own threshold.
-            let mut suspect = false;
+            suspect = false;
             for b in 0..BLOCKS {
                 for i in 0..N {
                     let th = tol * smaller(T::one(), self.norm[b][i]);
@@ -567,6 +571,18 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             iterations = iterations.saturating_add(1);
         }
 
+        // A solved point is verified against the original rows in the problem's units: near
+        // an infeasible problem the least-distance point can satisfy its own rows (the
+        // working set's are not scanned) while `a = R^-1 u - g` loses the digits that made
+        // it feasible (seen in f32 with multipliers near 1e6). Such a point is `Infeasible`,
+        // never used. A last scan that cleared every row at the floor has proved it already
+        // when `primal_tol <= verify_tol`.
+        if status == SolveStatus::Solved
+            && (suspect || settings.primal_tol > settings.verify_tol)
+            && !within(&ax, lo, hi, settings.verify_tol)
+        {
+            status = SolveStatus::Infeasible;
+        }
         out.status = status;
         out.iterations = iterations;
         out.active = ws.len as u8;
@@ -579,6 +595,25 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         }
         out
     }
+}
+
+/// True when every row value `y` is within its bounds to `tol` relative to `max(1, |bound|)`;
+/// infinite bounds pass (`inf <= inf`). Branch-free, `&` not `&&`, so it vectorises. O(N).
+pub fn within<T: Real, const N: usize>(
+    y: &[[T; N]; BLOCKS],
+    lo: &[[T; N]; BLOCKS],
+    hi: &[[T; N]; BLOCKS],
+    tol: T,
+) -> bool {
+    let mut ok = true;
+    for b in 0..BLOCKS {
+        for k in 0..N {
+            let (l, h) = (lo[b][k], hi[b][k]);
+            ok &= y[b][k] - h <= tol * abs_or_one(h);
+            ok &= l - y[b][k] <= tol * abs_or_one(l);
+        }
+    }
+    ok
 }
 
 /// The working set of the dual active-set method with the `L D L'` factor of its Gram matrix

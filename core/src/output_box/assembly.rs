@@ -99,15 +99,15 @@ pub(crate) fn longitudinal_box<T: Real, const N: usize, const M: usize>(
         };
         let mut share = T::one();
         for k in 0..behind_until {
-            share = (share - fade).max(T::zero());
+            share = (share - fade).at_least(T::zero());
             let soft = tube.s_lo[k] + tube.rear_intrusion * share;
-            cut_hi[k] = cut_hi[k].min(soft);
-            hard_hi[k] = hard_hi[k].min(tube.hard_s_lo[k]);
+            cut_hi[k] = cut_hi[k].at_most(soft);
+            hard_hi[k] = hard_hi[k].at_most(tube.hard_s_lo[k]);
         }
         if *side == Side::Ahead {
             for k in 0..N {
-                cut_lo[k] = cut_lo[k].max(tube.s_hi[k]);
-                hard_lo[k] = hard_lo[k].max(tube.s_hi[k] - tube.margin_s);
+                cut_lo[k] = cut_lo[k].at_least(tube.s_hi[k]);
+                hard_lo[k] = hard_lo[k].at_least(tube.s_hi[k] - tube.margin_s);
             }
         }
     }
@@ -139,7 +139,7 @@ pub(crate) fn longitudinal_box<T: Real, const N: usize, const M: usize>(
     // admits; an obstacle's cut from below stays.
     if (0..N).any(|k| hi[k] == b.reach_s.0[k]) {
         for k in 0..N {
-            lo[k] = lo[k].min(b.reach_s.0[k]).max(cut_lo[k]);
+            lo[k] = lo[k].at_most(b.reach_s.0[k]).at_least(cut_lo[k]);
         }
     }
     (lo, hi)
@@ -195,12 +195,12 @@ impl<T: Real, const N: usize> Cuts<T, N> {
             }
             match side {
                 Side::Left => {
-                    self.lo[k] = self.lo[k].max(tube.d_hi[k]);
-                    self.hard_lo[k] = self.hard_lo[k].max(tube.d_hi[k] - tube.margin_d);
+                    self.lo[k] = self.lo[k].at_least(tube.d_hi[k]);
+                    self.hard_lo[k] = self.hard_lo[k].at_least(tube.d_hi[k] - tube.margin_d);
                 }
                 Side::Right => {
-                    self.hi[k] = self.hi[k].min(tube.d_lo[k]);
-                    self.hard_hi[k] = self.hard_hi[k].min(tube.d_lo[k] + tube.margin_d);
+                    self.hi[k] = self.hi[k].at_most(tube.d_lo[k]);
+                    self.hard_hi[k] = self.hard_hi[k].at_most(tube.d_lo[k] + tube.margin_d);
                 }
                 _ => {}
             }
@@ -225,7 +225,7 @@ impl<T: Real, const N: usize> Cuts<T, N> {
                 *r = if hi - lo < inset + inset {
                     (lo + hi) * T::lit(0.5)
                 } else {
-                    lane_d.max(lo + inset).min(hi - inset)
+                    lane_d.at_least(lo + inset).at_most(hi - inset)
                 };
             }
         }

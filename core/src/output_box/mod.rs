@@ -202,9 +202,9 @@ impl<T: Real, const N: usize> Tube<T, N> {
             margin_d,
             margin_s,
             hard_s_lo: [T::zero(); N],
-            room_ahead: room_ahead.max(T::zero()),
+            room_ahead: room_ahead.at_least(T::zero()),
             // `o` is in the planning frame: the host's centre is at 0.
-            rear_intrusion: (hs - o.s.p).max(T::zero()).min(margin_s),
+            rear_intrusion: (hs - o.s.p).at_least(T::zero()).at_most(margin_s),
         };
         let w = road.lane_width;
         let top = T::from_int(u32::from(road.lanes.max(1) - 1));
@@ -215,7 +215,7 @@ impl<T: Real, const N: usize> Tube<T, N> {
         if o.d.v.abs() < T::lit(LANE_KEEPING) {
             o.d.v = T::zero();
         }
-        let lane_centre = |lane: T| (lane.max(T::zero()).min(top) + half) * w;
+        let lane_centre = |lane: T| (lane.at_least(T::zero()).at_most(top) + half) * w;
         let stop = if o.d.v > T::zero() {
             Some(lane_centre(rel.floor() + T::one()))
         } else if o.d.v < T::zero() {
@@ -223,12 +223,12 @@ impl<T: Real, const N: usize> Tube<T, N> {
         } else {
             None
         };
-        let braking = braking.min(T::zero());
+        let braking = braking.at_most(T::zero());
         // Time at which a braking obstacle stops (it does not reverse): now, if it stands
         // already (a stopped lead whose filtered braking has not yet decayed was predicted
         // backwards, onto the host, and the QP declared infeasible).
         let t_stop = if braking < T::zero() {
-            (-o.s.v / braking).max(T::zero())
+            (-o.s.v / braking).at_least(T::zero())
         } else {
             T::one() / T::zero()
         };
@@ -237,8 +237,10 @@ impl<T: Real, const N: usize> Tube<T, N> {
                 forecast.map(|(fc, s0)| (fc.s.get(k), fc.d.get(k), fc, s0))
             {
                 let s = s - s0;
-                let grow =
-                    |e: &[T], size: T| e.get(k).map_or(T::zero(), |e| half * (e.max(size) - size));
+                let grow = |e: &[T], size: T| {
+                    e.get(k)
+                        .map_or(T::zero(), |e| half * (e.at_least(size) - size))
+                };
                 let hs = hs + grow(fc.length, o.size.length);
                 let hd = hd + grow(fc.width, o.size.width);
                 t.hard_s_lo[k] = s - (hs - t.margin_s);
@@ -250,16 +252,16 @@ impl<T: Real, const N: usize> Tube<T, N> {
             }
             let t_k = T::from_int(k as u32 + 1) * ts;
             let (s, mut d) = o.predict(t_k);
-            let s = s.min(queue[k]);
+            let s = s.at_most(queue[k]);
             let mut s_braking = s;
             if braking < T::zero() {
-                let tb = t_k.min(t_stop);
+                let tb = t_k.at_most(t_stop);
                 s_braking = o.s.p + o.s.v * tb + T::lit(0.5) * braking * tb * tb;
             }
-            t.hard_s_lo[k] = s_braking.min(s) - (hs - t.margin_s);
+            t.hard_s_lo[k] = s_braking.at_most(s) - (hs - t.margin_s);
             match stop {
-                Some(c) if o.d.v > T::zero() => d = d.min(c.max(o.d.p)),
-                Some(c) => d = d.max(c.min(o.d.p)),
+                Some(c) if o.d.v > T::zero() => d = d.at_most(c.at_least(o.d.p)),
+                Some(c) => d = d.at_least(c.at_most(o.d.p)),
                 None => {}
             }
             t.s_lo[k] = s - hs;
@@ -321,12 +323,12 @@ pub fn queue_limit<T: Real, const N: usize>(obstacles: &[Obstacle<T>], j: usize,
         gap += half * (q.size.length + last.size.length);
         for (k, l) in limit.iter_mut().enumerate() {
             let t = T::from_int(k as u32 + 1) * ts;
-            *l = l.min(q.s.p + q.s.v.max(T::zero()) * t - gap);
+            *l = l.at_most(q.s.p + q.s.v.at_least(T::zero()) * t - gap);
         }
         last = *q;
     }
     for l in &mut limit {
-        *l = l.max(o.s.p);
+        *l = l.at_least(o.s.p);
     }
     limit
 }
@@ -336,11 +338,11 @@ pub fn queue_limit<T: Real, const N: usize>(obstacles: &[Obstacle<T>], j: usize,
 /// the cuts cross.
 #[inline]
 pub fn push<T: Real>(lo: T, hi: T, cut_lo: T, cut_hi: T, width: T) -> (T, T) {
-    let mut l = lo.max(cut_lo);
-    let mut h = hi.min(cut_hi);
+    let mut l = lo.at_least(cut_lo);
+    let mut h = hi.at_most(cut_hi);
     if h - l < width {
-        l = cut_lo.max(l.min(h - width));
-        h = cut_hi.min(h.max(l + width));
+        l = cut_lo.at_least(l.at_most(h - width));
+        h = cut_hi.at_most(h.at_least(l + width));
     }
     if cut_lo > cut_hi {
         return (cut_lo, cut_hi);
@@ -370,13 +372,13 @@ pub fn reach<T: Real, const N: usize>(
         // The first step's change is the QP's first rate row (`AxisStep::first_rate`).
         let du = if k == 0 { du0 } else { du };
         let (a_lo, a_hi) = (a.0[k], a.1[k]);
-        al = (al - du).max(a_lo).min(a_hi);
-        ah = (ah + du).min(a_hi).max(a_lo);
+        al = (al - du).at_least(a_lo).at_most(a_hi);
+        ah = (ah + du).at_most(a_hi).at_least(a_lo);
         if zl.v + ts * al < v.0 {
-            al = ((v.0 - zl.v) / ts).min(ah);
+            al = ((v.0 - zl.v) / ts).at_most(ah);
         }
         if zh.v + ts * ah > v.1 {
-            ah = ((v.1 - zh.v) / ts).max(al);
+            ah = ((v.1 - zh.v) / ts).at_least(al);
         }
         zl = zl.step(al, ts);
         zh = zh.step(ah, ts);
@@ -405,10 +407,10 @@ pub fn relax<T: Real, const N: usize>(
 ) {
     for k in 0..N {
         if lo[k] > r_hi[k] {
-            lo[k] = r_hi[k].max(hard_lo[k]);
+            lo[k] = r_hi[k].at_least(hard_lo[k]);
         }
         if hi[k] < r_lo[k] {
-            hi[k] = r_lo[k].min(hard_hi[k]);
+            hi[k] = r_lo[k].at_most(hard_hi[k]);
         }
     }
 }
@@ -444,8 +446,8 @@ pub fn traversable<T: Real, const N: usize>(
     let tol = T::lit(1e-3);
     let (mut a, mut b) = (p0, p0);
     for k in 0..N {
-        a = (a + v.0 * ts).max(lo[k]);
-        b = (b + v.1 * ts).min(hi[k]);
+        a = (a + v.0 * ts).at_least(lo[k]);
+        b = (b + v.1 * ts).at_most(hi[k]);
         if a > b + tol {
             return false;
         }
@@ -510,7 +512,7 @@ fn rises_and_settles<T: Real, const N: usize>(
             }
             let tau = ts * T::from_int((j - k) as u32);
             let v = (*h + tol - lo[k] - half * a_lo * tau * tau) / tau;
-            cap = Some(cap.map_or(v, |c: T| c.min(v)));
+            cap = Some(cap.map_or(v, |c: T| c.at_most(v)));
         }
         let Some(v_cap) = cap else { continue };
         // Inputs 0..=k; input i acts on position k through weight (k - i + 1/2) ts^2 and on
@@ -525,14 +527,14 @@ fn rises_and_settles<T: Real, const N: usize>(
         // Weights of inputs 0..n sum to n (k + 1) - n^2 / 2, ts^2 apart.
         let weight_sum = |n: T| n * T::from_int(steps as u32) - half * n * n;
         let full = if span > T::zero() {
-            (budget / span).min(T::from_int(steps as u32))
+            (budget / span).at_most(T::from_int(steps as u32))
         } else {
             T::zero()
         };
         let n_full = T::from_int(full.whole());
         let frac = full - n_full;
         let w_next = T::from_int(steps as u32) - n_full - half;
-        let raise = span * (weight_sum(n_full) + frac * w_next.max(T::zero()));
+        let raise = span * (weight_sum(n_full) + frac * w_next.at_least(T::zero()));
         let best = z0.p
             + z0.v * t_k
             + ts * ts * (a_lo * half * T::from_int((steps * steps) as u32) + raise);

@@ -27,7 +27,7 @@ pub(crate) fn curve_ahead<T: Real, const N: usize>(
     cruise: T,
 ) -> CurveAhead<T, N> {
     let ts = set.ts;
-    let v0 = v0.max(T::zero());
+    let v0 = v0.at_least(T::zero());
     let b = set.comfortable_braking;
     let v_max = set.longitudinal_limits.v_max;
     let a_max = set.lateral_limits.a_max;
@@ -35,17 +35,17 @@ pub(crate) fn curve_ahead<T: Real, const N: usize>(
     let curve_speed = |kappa: T| {
         let kappa = kappa.abs();
         if kappa > T::lit(1e-9) {
-            (a_max / kappa).sqrt().min(v_max)
+            (a_max / kappa).sqrt().at_most(v_max)
         } else {
             v_max
         }
     };
     let here = curve_speed(road.curvature);
-    let held = cruise.min(v_max).min(here);
+    let held = cruise.at_most(v_max).at_most(here);
     let mut speed = [held; N];
     if held < v0 {
         for (k, v) in speed.iter_mut().enumerate() {
-            *v = (v0 - T::lit(0.5) * b * t(k)).max(held);
+            *v = (v0 - T::lit(0.5) * b * t(k)).at_least(held);
         }
     }
     // Without points ahead the curvature is the host's at every step: the backward pass
@@ -59,9 +59,9 @@ pub(crate) fn curve_ahead<T: Real, const N: usize>(
             kappa[k] = road.curvature_at(v0 * t(k));
             let own = curve_speed(road.curvature_at(v0 * (t(k) + T::lit(CURVE_LEAD))));
             if own < here {
-                later = later.min(own);
+                later = later.at_most(own);
             }
-            speed[k] = speed[k].min(later.max(v0 - b * t(k)));
+            speed[k] = speed[k].at_most(later.at_least(v0 - b * t(k)));
             later += T::lit(0.5) * b * ts;
         }
     }
@@ -72,7 +72,7 @@ pub(crate) fn curve_ahead<T: Real, const N: usize>(
         (a_lo, a_hi) = ([lo; N], [hi; N]);
     } else {
         for k in 0..N {
-            (a_lo[k], a_hi[k]) = set.lateral_bounds(v0.min(speed[k]), kappa[k]);
+            (a_lo[k], a_hi[k]) = set.lateral_bounds(v0.at_most(speed[k]), kappa[k]);
         }
     }
     CurveAhead { speed, a_lo, a_hi }
@@ -81,8 +81,8 @@ pub(crate) fn curve_ahead<T: Real, const N: usize>(
 /// The loosest of per-step bounds: for a test whose `false` must prove the QP infeasible
 /// under all of them ([`settles`]). O(N).
 pub(super) fn hull<T: Real, const N: usize>(lo: &[T; N], hi: &[T; N]) -> (T, T) {
-    let lo = lo.iter().fold(lo[0], |m, x| m.min(*x));
-    let hi = hi.iter().fold(hi[0], |m, x| m.max(*x));
+    let lo = lo.iter().fold(lo[0], |m, x| m.at_most(*x));
+    let hi = hi.iter().fold(hi[0], |m, x| m.at_least(*x));
     (lo, hi)
 }
 

@@ -55,13 +55,16 @@ impl<T: Real, const N: usize, const M: usize> Memory<T, N, M> {
                 pd[last].p + pd[last].v * extra,
             );
         }
-        let whole = tau.round();
+        // `round` and `floor` by conversion to an integer (`tau >= 0`): both are library
+        // calls on x86-64's baseline and on the Cortex-M4, and this runs N + 1 times a call.
+        // Truncating `tau + 1/2` differs from `round` only at a tie, which is not snapped.
+        let whole = T::from_int((tau + T::lit(0.5)).whole());
         // Snapped so that a planner called every `ts` reads exactly the plan's points.
         if whole >= T::one() && (tau - whole).abs() < T::lit(1e-6) {
             let i = (whole.whole() as usize).saturating_sub(1).min(last);
             return (ps[i].p, pd[i].p);
         }
-        let j = (tau.floor().whole() as usize).min(last);
+        let j = (tau.whole() as usize).min(last);
         let (a_s, a_d) = match j.checked_sub(1) {
             Some(i) => ((ps[j].v - ps[i].v) / ts, (pd[j].v - pd[i].v) / ts),
             None => (self.last.a_s, self.last.a_d),

@@ -336,7 +336,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         if dt > T::one() {
             return T::zero();
         }
-        let raw = ((o.s.v - v) / dt).max(self.settings.longitudinal_limits.a_min);
+        let raw = ((o.s.v - v) / dt).at_least(self.settings.longitudinal_limits.a_min);
         T::lit(0.5) * (a + raw)
     }
 
@@ -414,12 +414,12 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         // keeping half of what is spare on each side: the band the centre may use is about
         // the road's middle, never empty (a 2.0 m lane for a 1.67 m host: 0.08 m a side).
         let spare = half * (scene.road.width() - set.host.width);
-        let edge = half * set.host.width + set.output_box.edge_margin.min(half * spare);
+        let edge = half * set.host.width + set.output_box.edge_margin.at_most(half * spare);
         // A host already inside the edge margin (a wide car near the line, a plant that drifted)
         // is not forced back out of it at once: the soft edge is where it is, and the lane
         // reference brings it back (rule 5 for the road edge).
-        let d_min = edge.min(scene.ego.d.p);
-        let d_max = (scene.road.width() - edge).max(scene.ego.d.p);
+        let d_min = edge.at_most(scene.ego.d.p);
+        let d_max = (scene.road.width() - edge).at_least(scene.ego.d.p);
         // Over the edge is not a collision: the hard limit is the centre on the road.
         let d_min_hard = T::zero();
         let d_max_hard = scene.road.width();
@@ -435,7 +435,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             rel.s.p -= s0;
             let beside = (o.d.p - ego.d.p).abs() < half * (o.size.width + set.host.width);
             if beside && rel.s.p > T::zero() {
-                margin_braking = margin_braking.max(firm_braking(set, &ego, &rel));
+                margin_braking = margin_braking.at_least(firm_braking(set, &ego, &rel));
             }
             shown[j] = self.braking_filtered(o, scene.time_ns);
             // Only braking beyond BRAKING_SHOWN is predicted: recorded speeds jitter by that.
@@ -450,8 +450,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             // vehicles ahead too, the ones a pass will cut in front of: were it added only
             // once the host is past, the box would jump then and strand the pass.
             let room = {
-                let closing = (o.s.v - ego.s.v).max(T::zero());
-                o.s.v.max(T::zero()) * set.cut_in_headway
+                let closing = (o.s.v - ego.s.v).at_least(T::zero());
+                o.s.v.at_least(T::zero()) * set.cut_in_headway
                     + closing * closing / (T::lit(2.0) * set.comfortable_braking)
             };
             // A forecast replaces constant velocity, and the queue, which it answers for: the
@@ -523,7 +523,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             Some(t) if scene.time_ns <= t => T::zero(),
             // More than 4.29 s ago (`seconds_between`'s None) is a whole step and more.
             Some(t) => seconds_between::<T>(scene.time_ns, t).map_or(T::one(), |e| {
-                let r = (e / ts).min(T::one());
+                let r = (e / ts).at_most(T::one());
                 if r > T::one() - T::lit(1e-6) {
                     T::one()
                 } else {
@@ -535,12 +535,15 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let du_d = ll.jerk * ts;
         // A car moves across the road only as it moves along it: |v_d| <= v_s tan(psi_max),
         // with a floor for what a plant's tracking error leaves at a standstill.
-        let v_lat = (scene.ego.s.v.max(T::zero()) * self.heading_slope)
-            .max(T::lit(LATERAL_CREEP))
-            .min(ll.v_max.min(-ll.v_min));
+        let v_lat = (scene.ego.s.v.at_least(T::zero()) * self.heading_slope)
+            .at_least(T::lit(LATERAL_CREEP))
+            .at_most(ll.v_max.at_most(-ll.v_min));
         // Never tighter than the lateral speed the host already has: it cannot be cancelled
         // in no time, and a bound just under it leaves the QP degenerate (f32 cycled on one).
-        let v_lat = ((-v_lat).min(scene.ego.d.v), v_lat.max(scene.ego.d.v));
+        let v_lat = (
+            (-v_lat).at_most(scene.ego.d.v),
+            v_lat.at_least(scene.ego.d.v),
+        );
         let reach_d = reach(
             ego.d,
             a_prev.a_d,
@@ -554,7 +557,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let reach_s = reach(
             ego.s,
             a_prev.a_s,
-            (&[(-margin_braking).max(lim.a_min); N], &[lim.a_max; N]),
+            (&[(-margin_braking).at_least(lim.a_min); N], &[lim.a_max; N]),
             du_s * rate_fraction,
             du_s,
             (lim.v_min, lim.v_max),
@@ -652,10 +655,10 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             // at its speed, a host inside the margin of a lead stopping at 1.5 m/s^2 braked at
             // 3.1 m/s^2, beyond the comfortable deceleration.
             if o.s.v < T::lit(STANDING) {
-                let cap = (T::lit(2.0) * comfortable * room.max(T::zero())).sqrt();
+                let cap = (T::lit(2.0) * comfortable * room.at_least(T::zero())).sqrt();
                 let half = T::lit(0.5) * comfortable;
                 for (k, v) in v_ref.iter_mut().enumerate() {
-                    *v = v.min(cap.max(f.ego.s.v - half * step_time(k)));
+                    *v = v.at_most(cap.at_least(f.ego.s.v - half * step_time(k)));
                 }
             }
             if closing <= T::zero() || room <= T::zero() {
@@ -665,9 +668,9 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             if a < T::lit(0.5) * comfortable {
                 continue;
             }
-            let a = a.min(comfortable);
+            let a = a.at_most(comfortable);
             for (k, v) in v_ref.iter_mut().enumerate() {
-                *v = v.min((f.ego.s.v - a * step_time(k)).max(o.s.v));
+                *v = v.at_most((f.ego.s.v - a * step_time(k)).at_least(o.s.v));
             }
         }
         v_ref
@@ -754,7 +757,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             // to the physical limit, planning 0.87 m apart from f64) and are 1.2e-8 m/s^2 in
             // f64.
             a_lo: [if margin_gives(&bx.s_lo, &bx.s_hi, &f.boxing.reach_s.0) {
-                (-f.margin_braking * (T::one() + T::lit(4.0) * T::PRIMAL_TOL)).max(lim.a_min)
+                (-f.margin_braking * (T::one() + T::lit(4.0) * T::PRIMAL_TOL)).at_least(lim.a_min)
             } else {
                 lim.a_min
             }; N],
@@ -992,10 +995,10 @@ pub(crate) fn in_path<T: Real, const N: usize, const M: usize>(
 /// 14 m, on the bicycle: a pass then begun from 0.9 m touched it). O(1).
 pub(crate) fn firm_braking<T: Real>(set: &Settings<T>, ego: &EgoState<T>, rel: &Obstacle<T>) -> T {
     let half = T::lit(0.5);
-    let closing = (ego.s.v - rel.s.v).max(T::zero());
+    let closing = (ego.s.v - rel.s.v).at_least(T::zero());
     let gap = rel.s.p - half * (rel.size.length + set.host.length);
     let keep = half * set.output_box.margin_length_factor * set.host.length;
-    let room = (gap - keep).max(half * gap);
+    let room = (gap - keep).at_least(half * gap);
     if room > T::zero() {
         closing * closing / (T::lit(2.0) * room)
     } else {

@@ -239,7 +239,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         let mut sides = [Side::Clear; M];
         let mut from = [0usize; M];
         let mut blocked_by = [None; M];
-        // `.min(M)`, `get` and the clamps below restate what validation guarantees (at most M
+        // `.at_most(M)`, `get` and the clamps below restate what validation guarantees (at most M
         // obstacles, indices below M) so that the compiler needs no bounds check: no panic
         // path (tests/firmware's panic-check links with panic-never).
         let n_obs = f.obstacles.len().min(M);
@@ -291,7 +291,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 }
             }
         }
-        let lane_tenth = T::lit(0.1) * (f.boxing.d_max - f.boxing.d_min).abs().min(T::lit(3.5));
+        let lane_tenth = T::lit(0.1) * (f.boxing.d_max - f.boxing.d_min).abs().at_most(T::lit(3.5));
         // Bound: every restart turns one more obstacle into Behind/Followed, at most M.
         'pass: for _ in 0..=M {
             // A restart chooses every pass anew: a pass that began by following (`from > 0`)
@@ -395,7 +395,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                                 if passed && i != j && self.passed_in_path(f, i, &s_lo, &s_hi) {
                                     in_path_passes[i] = true;
                                     let v = f.obstacles.get(i).map_or(T::zero(), |o| o.s.v);
-                                    slowest = Some(slowest.map_or(v, |s: T| s.min(v)));
+                                    slowest = Some(slowest.map_or(v, |s: T| s.at_most(v)));
                                 }
                             }
                             if let Some(slowest) = slowest {
