@@ -42,9 +42,11 @@ impl<const M: usize> Sides<M> {
 /// and what the host can reach (rule 5). Prepared once per cycle, shared by every box the
 /// cycle tries.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct BoxInputs<T, const N: usize, const M: usize> {
-    /// The obstacles' tubes, in scene order (`None` past the scene's obstacles).
-    pub tubes: [Option<Tube<T, N>>; M],
+pub(crate) struct BoxInputs<'a, T, const N: usize, const M: usize> {
+    /// The obstacles' tubes, in scene order (`None` past the scene's obstacles), built in
+    /// the caller's buffer: the frame refers to them rather than moving 6.7 kB (f64, eight
+    /// obstacles) out of the function that builds it and out of a `Result`, twice a call.
+    pub tubes: &'a [Option<Tube<T, N>>; M],
     /// Rule 1: the centre of the box at each step, the previous plan or the free response.
     pub centre_s: [T; N],
     /// Rule 1, across the road.
@@ -75,7 +77,7 @@ pub(crate) struct BoxInputs<T, const N: usize, const M: usize> {
 /// The longitudinal box for `sides`: nominal about the centre, cut by `Behind` / `Ahead`
 /// obstacles at every step, pushed (rules 1, 3, 4). O(M N).
 pub(crate) fn longitudinal_box<T: Real, const N: usize, const M: usize>(
-    b: &BoxInputs<T, N, M>,
+    b: &BoxInputs<'_, T, N, M>,
     sides: &Sides<M>,
 ) -> ([T; N], [T; N]) {
     let inf = T::one() / T::zero();
@@ -148,7 +150,7 @@ pub(crate) fn longitudinal_box<T: Real, const N: usize, const M: usize>(
 /// The lateral cuts of the road edges and of the `Left` / `Right` obstacles, at the steps
 /// where the longitudinal box meets their tubes. O(M N).
 pub(crate) fn lateral_cuts<T: Real, const N: usize, const M: usize>(
-    b: &BoxInputs<T, N, M>,
+    b: &BoxInputs<'_, T, N, M>,
     sides: &Sides<M>,
     s_lo: &[T; N],
     s_hi: &[T; N],
@@ -178,7 +180,7 @@ pub(crate) struct Cuts<T, const N: usize> {
 
 impl<T: Real, const N: usize> Cuts<T, N> {
     /// The road alone: edge margin soft, the road edge itself hard.
-    pub fn road<const M: usize>(b: &BoxInputs<T, N, M>) -> Self {
+    pub fn road<const M: usize>(b: &BoxInputs<'_, T, N, M>) -> Self {
         Cuts {
             lo: [b.d_min; N],
             hi: [b.d_max; N],
@@ -237,7 +239,7 @@ impl<T: Real, const N: usize> Cuts<T, N> {
     /// host can reach (rule 5).
     pub fn lateral_box<const M: usize>(
         &self,
-        b: &BoxInputs<T, N, M>,
+        b: &BoxInputs<'_, T, N, M>,
         feedback: bool,
     ) -> ([T; N], [T; N]) {
         let (mut lo, mut hi) = self.nominal_box(b, feedback);
@@ -256,7 +258,7 @@ impl<T: Real, const N: usize> Cuts<T, N> {
     /// plan, cut and pushed (rules 1-4), else the road between the cuts.
     pub fn nominal_box<const M: usize>(
         &self,
-        b: &BoxInputs<T, N, M>,
+        b: &BoxInputs<'_, T, N, M>,
         feedback: bool,
     ) -> ([T; N], [T; N]) {
         if !feedback {

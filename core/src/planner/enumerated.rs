@@ -63,7 +63,8 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for EnumeratedMpc
         forecasts: &[Forecast<'_, T>],
     ) -> Result<Plan<T, N, M>, InputError> {
         let mut buf = [Obstacle::default(); M];
-        let (held_scene, f) = self.engine.accept(scene, forecasts, &mut buf)?;
+        let mut tubes = [None; M];
+        let (held_scene, f) = self.engine.accept(scene, forecasts, &mut buf, &mut tubes)?;
         let scene = &held_scene;
         self.warm.advance(&self.engine, &f);
         let e = &self.engine;

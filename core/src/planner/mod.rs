@@ -70,6 +70,9 @@ pub(crate) struct References<T, const N: usize> {
     pub v: [T; N],
 }
 
+/// The tubes of a cycle's obstacles, in scene order: the buffer a frame is built in.
+pub(crate) type Tubes<T, const N: usize, const M: usize> = [Option<Tube<T, N>>; M];
+
 /// One cycle's inputs, in the planning frame (`s` relative to the host), prepared once and
 /// shared by every QP the cycle solves.
 pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
@@ -77,7 +80,7 @@ pub(crate) struct Frame<'a, T, const N: usize, const M: usize> {
     pub s0: T,
     pub ego: EgoState<T>,
     /// What the box is assembled from (eq. 8).
-    pub boxing: BoxInputs<T, N, M>,
+    pub boxing: BoxInputs<'a, T, N, M>,
     pub lane_d: T,
     /// The road (for the fallback's lane centres).
     pub road: Road<T>,
@@ -264,6 +267,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         scene: &Scene<'_, T>,
         forecasts: &[Forecast<'_, T>],
         buf: &'b mut [Obstacle<T>; M],
+        tubes: &'b mut Tubes<T, N, M>,
     ) -> Result<(Scene<'b, T>, Frame<'b, T, N, M>), InputError> {
         let host = self.settings.host;
         validate_scene(scene, &host, M)?;
@@ -283,7 +287,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             }
             check_clear_of_host(&held_scene, &host, o, index)?;
         }
-        let f = self.frame_of_valid(&held_scene, forecasts)?;
+        let f = self.frame_of_valid(&held_scene, forecasts, tubes)?;
         self.memory.tracks = tracks;
         self.memory.held = held;
         Ok((held_scene, f))
@@ -344,22 +348,28 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     ///
     /// # Errors
     /// The scene's first [`InputError`] ([`validate`]), or `TimeNotIncreasing`.
-    pub fn frame<'a>(&self, scene: &Scene<'a, T>) -> Result<Frame<'a, T, N, M>, InputError> {
+    pub fn frame<'a>(
+        &self,
+        scene: &Scene<'a, T>,
+        tubes: &'a mut Tubes<T, N, M>,
+    ) -> Result<Frame<'a, T, N, M>, InputError> {
         validate(scene, &self.settings.host, M)?;
-        self.frame_of_valid(scene, &[])
+        self.frame_of_valid(scene, &[], tubes)
     }
 
     /// The frame of a scene whose fields were validated. O(M^2 + M N).
-    // Inlined on a hosted target so that the frame (8.5 kB in f64 with 8 obstacles) is built
-    // where the planner uses it instead of moved out of two `Result`s: the moves were a
-    // quarter of the f64 planning call's instructions under callgrind (`rep movsb`, counted
-    // byte by byte). Not on bare metal: on the Cortex-M4 image inlining took the stack of a
+    // Inlined on a hosted target so that the frame is built where the planner uses it
+    // instead of moved out of two `Result`s: when it held its tubes (8.5 kB in f64 with 8
+    // obstacles) the moves were a quarter of the f64 planning call's instructions under
+    // callgrind (`rep movsb`, counted byte by byte); the tubes are now built in the
+    // caller's buffer. Not on bare metal: on the Cortex-M4 image inlining took the stack of a
     // planning call from 7.8 kB to 17.9 kB and the median call 2 % up.
     #[cfg_attr(not(target_os = "none"), inline(always))]
     fn frame_of_valid<'a>(
         &self,
         scene: &Scene<'a, T>,
         forecasts: &[Forecast<'_, T>],
+        tubes: &'a mut Tubes<T, N, M>,
     ) -> Result<Frame<'a, T, N, M>, InputError> {
         let set = &self.settings;
         if let Some(t) = self.memory.time {
@@ -423,7 +433,9 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         // Over the edge is not a collision: the hard limit is the centre on the road.
         let d_min_hard = T::zero();
         let d_max_hard = scene.road.width();
-        let mut tubes = [None; M];
+        for tube in tubes.iter_mut() {
+            *tube = None;
+        }
         let mut braking = [false; M];
         let mut followed = [false; M];
         let mut shown = [T::zero(); M];
@@ -563,6 +575,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             (lim.v_min, lim.v_max),
             ts,
         );
+        let tubes: &'a Tubes<T, N, M> = tubes;
         Ok(Frame {
             obstacles: scene.obstacles,
             s0,

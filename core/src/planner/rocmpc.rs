@@ -122,7 +122,8 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
     /// # Errors
     /// The same [`InputError`]s as `plan`.
     pub fn problems(&self, scene: &Scene<'_, T>) -> Result<Problems<T, N, M>, InputError> {
-        let f = self.engine.frame(scene)?;
+        let mut tubes = [None; M];
+        let f = self.engine.frame(scene, &mut tubes)?;
         let barred = self.barred(&f, scene.time_ns);
         let sides = self.choose_sides_from(&f, [None; M], &barred, false);
         let (output_box, refs) = self.engine.output_box(&f, &sides, true);
@@ -568,7 +569,8 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
         forecasts: &[Forecast<'_, T>],
     ) -> Result<Plan<T, N, M>, InputError> {
         let mut buf = [Obstacle::default(); M];
-        let (held_scene, f) = self.engine.accept(scene, forecasts, &mut buf)?;
+        let mut tubes = [None; M];
+        let (held_scene, f) = self.engine.accept(scene, forecasts, &mut buf, &mut tubes)?;
         let scene = &held_scene;
         self.warm.advance(&self.engine, &f);
         let barred = self.barred(&f, scene.time_ns);

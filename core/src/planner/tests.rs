@@ -995,7 +995,8 @@ fn the_minimal_risk_fallback_keeps_the_host_on_the_road() {
         let inside = edge / 2.0 - 0.5 * set.host.width - 0.25;
         e.d.p = edge / 2.0 + side * inside;
         e.d.v = side * 1.2;
-        let frame = engine.frame(&scene_with(0.0, e, &[])).unwrap();
+        let mut tubes = [None; M];
+        let frame = engine.frame(&scene_with(0.0, e, &[]), &mut tubes).unwrap();
         let u: [Control<f64>; N] = fallback::minimal_risk(&set, &frame);
         let mut z = e;
         for (k, c) in u.iter().enumerate() {
@@ -1062,16 +1063,28 @@ fn one_bad_track_does_not_stop_the_car() {
     // many frames it has been held for.
     let mut engine = Engine::<f64, N, M>::new(Settings::paper()).unwrap();
     let mut buf = [Obstacle::default(); M];
+    let mut tubes = [None; M];
     engine
-        .accept(&scene_with(0.0, ego(22.0), &[van]), &[], &mut buf)
+        .accept(
+            &scene_with(0.0, ego(22.0), &[van]),
+            &[],
+            &mut buf,
+            &mut tubes,
+        )
         .unwrap();
     for k in 1..=HOLD_STEPS {
         let t = f64::from(k) * ts;
         let mut seen = van;
         seen.d.v = f64::INFINITY;
         let mut buf = [Obstacle::default(); M];
+        let mut tubes = [None; M];
         let (held, _) = engine
-            .accept(&scene_with(t, ego(22.0), &[seen]), &[], &mut buf)
+            .accept(
+                &scene_with(t, ego(22.0), &[seen]),
+                &[],
+                &mut buf,
+                &mut tubes,
+            )
             .unwrap();
         let expected = van.s.p + van.s.v * t;
         assert!(
