@@ -266,17 +266,19 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
 
         let inf = T::one() / T::zero();
         let du = lim.jerk * ts;
+        // Block by block, each a loop of its own that vectorises.
         let mut lo = [[-inf; N]; BLOCKS];
         let mut hi = [[inf; N]; BLOCKS];
+        (lo[INPUT], hi[INPUT]) = (st.a_lo, st.a_hi);
+        (lo[RATE], hi[RATE]) = ([-du; N], [du; N]);
+        let (v_lo, v_hi) = (st.v_lo.at_least(lim.v_min), st.v_hi.at_most(lim.v_max));
         for k in 0..N {
-            lo[INPUT][k] = st.a_lo[k];
-            hi[INPUT][k] = st.a_hi[k];
-            lo[RATE][k] = -du;
-            hi[RATE][k] = du;
             lo[POSITION][k] = st.p_lo[k] - fp[k];
             hi[POSITION][k] = st.p_hi[k] - fp[k];
-            lo[VELOCITY][k] = st.v_lo.at_least(lim.v_min) - fv[k];
-            hi[VELOCITY][k] = st.v_hi.at_most(lim.v_max) - fv[k];
+        }
+        for k in 0..N {
+            lo[VELOCITY][k] = v_lo - fv[k];
+            hi[VELOCITY][k] = v_hi - fv[k];
         }
         lo[RATE][0] = st.a_prev - st.first_rate;
         hi[RATE][0] = st.a_prev + st.first_rate;
