@@ -151,8 +151,10 @@ pub struct Ldp<T: Real, const N: usize> {
     /// iteration, building `u` from the active rows and the Gram column of an entering row,
     /// both walk along rows, so they read contiguous memory.
     m: [[[T; N]; N]; BLOCKS],
-    /// `|m[b][i]|`, for scale-free violation tests.
-    norm: [[T; N]; BLOCKS],
+    /// `min(1, |m[b][i]|)`: a row's miss threshold `tol * min(max(1, |bound|), |m|)` is never
+    /// below `tol` times this, so the scan of every solved point tests against it, and
+    /// computes a threshold (and `|m|`, from `norm2`) only for a row it does not clear.
+    floor: [[T; N]; BLOCKS],
     /// `|m[b][i]|^2`.
     norm2: [[T; N]; BLOCKS],
 }
@@ -171,7 +173,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             }
         }
         let mut m = [[[T::zero(); N]; N]; BLOCKS];
-        let mut norm = [[T::zero(); N]; BLOCKS];
+        let mut floor = [[T::zero(); N]; BLOCKS];
         let mut norm2 = [[T::zero(); N]; BLOCKS];
         for b in 0..BLOCKS {
             for i in 0..N {
@@ -190,7 +192,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 }
                 m[b][i] = mi;
                 norm2[b][i] = n2;
-                norm[b][i] = n2.sqrt();
+                floor[b][i] = smaller(T::one(), n2.sqrt());
             }
         }
         // Column c of R^-1 is R^-1 e_c: back substitution on R.
@@ -219,7 +221,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             r_inv,
             h_inv,
             m,
-            norm,
+            floor,
             norm2,
         })
     }
@@ -369,7 +371,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         // |m|`): by more than `tol * min(max(1, |bound|), |m|)`, never less than
         // `tol * min(1, |m|)`, the floor a first scan tests against.
         let tol = settings.primal_tol;
-        let miss = |bound: T, b: usize, i: usize| tol * smaller(abs_or_one(bound), self.norm[b][i]);
+        let miss = |bound: T, norm: T| tol * smaller(abs_or_one(bound), norm);
 
         let mut u = [T::zero(); N];
         let mut x = [T::zero(); N];
@@ -457,7 +459,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             suspect = false;
             for b in 0..BLOCKS {
                 for i in 0..N {
-                    let th = tol * smaller(T::one(), self.norm[b][i]);
+                    let th = tol * self.floor[b][i];
                     suspect |= (ax[b][i] - hi[b][i] > th) | (lo[b][i] - ax[b][i] > th);
                 }
             }
@@ -471,15 +473,22 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 for i in 0..N {
                     let over = ax[b][i] - hi[b][i];
                     let under = lo[b][i] - ax[b][i];
-                    let (excess, upper, miss) = if over > miss(hi[b][i], b, i) {
-                        (over, true, miss(hi[b][i], b, i))
-                    } else if under > miss(lo[b][i], b, i) {
-                        (under, false, miss(lo[b][i], b, i))
+                    // Cleared at the floor: no threshold (and no square root) to compute.
+                    let th = tol * self.floor[b][i];
+                    if !(over > th || under > th) {
+                        continue;
+                    }
+                    let norm = self.norm2[b][i].sqrt();
+                    let (miss_hi, miss_lo) = (miss(hi[b][i], norm), miss(lo[b][i], norm));
+                    let (excess, upper, miss) = if over > miss_hi {
+                        (over, true, miss_hi)
+                    } else if under > miss_lo {
+                        (under, false, miss_lo)
                     } else {
                         continue;
                     };
                     // Only a row that misses its bound gets here: the division is rare.
-                    let viol = excess / self.norm[b][i];
+                    let viol = excess / norm;
                     if viol > worst {
                         let id = RowId {
                             block: b as u8,

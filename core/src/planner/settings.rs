@@ -285,15 +285,15 @@ impl<T: Real> Settings<T> {
     pub fn lateral_bounds(&self, v: T, curvature: T) -> (T, T) {
         let phys = self.lateral_physical_limit;
         let c = v * v * curvature;
-        let clip = |x: T, lo: T, hi: T| x.max(lo).min(hi);
+        let clip = |x: T, lo: T, hi: T| x.at_least(lo).at_most(hi);
         // Physically possible: |a_d + c| <= phys and |a_d| <= phys.
-        let (mut p_lo, mut p_hi) = ((-phys - c).max(-phys), (phys - c).min(phys));
+        let (mut p_lo, mut p_hi) = ((-phys - c).at_least(-phys), (phys - c).at_most(phys));
         if p_lo > p_hi {
             let x = clip(-c, -phys, phys);
             (p_lo, p_hi) = (x, x);
         }
         let (ll, lh) = (self.lateral_limits.a_min, self.lateral_limits.a_max);
-        let (lo, hi) = (ll.max(p_lo), lh.min(p_hi));
+        let (lo, hi) = (ll.at_least(p_lo), lh.at_most(p_hi));
         if lo <= hi {
             (lo, hi)
         } else if p_hi < ll {
