@@ -260,8 +260,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     ///
     /// # Errors
     /// As [`Engine::hold`] and [`Engine::frame`].
-    // Inlined on a hosted target for the reason given at `frame_of_valid`.
-    #[cfg_attr(not(target_os = "none"), inline(always))]
+    // Inlined for the reason given at `frame_of_valid`.
+    #[inline(always)]
     pub fn accept<'b>(
         &mut self,
         scene: &Scene<'_, T>,
@@ -358,13 +358,14 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 
     /// The frame of a scene whose fields were validated. O(M^2 + M N).
-    // Inlined on a hosted target so that the frame is built where the planner uses it
-    // instead of moved out of two `Result`s: when it held its tubes (8.5 kB in f64 with 8
-    // obstacles) the moves were a quarter of the f64 planning call's instructions under
-    // callgrind (`rep movsb`, counted byte by byte); the tubes are now built in the
-    // caller's buffer. Not on bare metal: on the Cortex-M4 image inlining took the stack of a
-    // planning call from 7.8 kB to 17.9 kB and the median call 2 % up.
-    #[cfg_attr(not(target_os = "none"), inline(always))]
+    // Inlined so that the frame is built where the planner uses it instead of moved out of
+    // two `Result`s: when it held its tubes (8.5 kB in f64 with 8 obstacles) the moves were
+    // a quarter of the f64 planning call's instructions under callgrind (`rep movsb`,
+    // counted byte by byte). Then not on bare metal, where inlining took the stack of a
+    // planning call from 7.8 kB to 17.9 kB; with the tubes in the caller's buffer it takes
+    // the M4 image's median call from 40960 to 40480 instructions and its stack from 13036
+    // to 13620 bytes (`cargo test --release --test firmware_qemu -- --nocapture`).
+    #[inline(always)]
     fn frame_of_valid<'a>(
         &self,
         scene: &Scene<'a, T>,
