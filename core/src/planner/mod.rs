@@ -751,6 +751,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 
     /// The per-axis problems (state, references, box, limits) for box `bx`. O(N).
+    // Inlined: built where `solve` uses them, not moved out (1 kB each in f64).
+    #[inline(always)]
     pub fn axis_steps(
         &self,
         f: &Frame<'_, T, N, M>,
