@@ -296,6 +296,7 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
     /// where a cold start proves infeasibility in a few changes (`cargo bench --bench
     /// search` found one near `s2-straight-van-80` step 50 that reached the cap warm and was
     /// proved infeasible cold in a tenth of it; Clarabel agreed).
+    #[inline(always)]
     pub fn solve(
         &self,
         qp: &QpData<T, N>,

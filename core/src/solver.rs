@@ -453,14 +453,20 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             // (`Rows::apply`), not as a dense product with M.
             // Both tests in one threshold per bound (`miss`).
             ax = rows.apply(&x);
-            // First a scan against the floor of every threshold, branch-free so that it
-            // vectorises: at a solved point it clears every row, and only a row it does
-            // not clear is tested against its own threshold.
+            // First a scan against the floor of every threshold: at a solved point it clears
+            // every row, and only when a row is not cleared are the rows tested against their
+            // own thresholds. It stops at the first such row. Branch-free (`|=`, which
+            // vectorises on x86-64) it cost the Cortex-M4 image 4 % of its median call in
+            // flag arithmetic (38760 instructions against 40480) for 2 % saved on x86-64
+            // (the counts worker's mean call, 27.7k against 28.3k).
             suspect = false;
-            for b in 0..BLOCKS {
+            'scan: for b in 0..BLOCKS {
                 for i in 0..N {
                     let th = tol * self.floor[b][i];
-                    suspect |= (ax[b][i] - hi[b][i] > th) | (lo[b][i] - ax[b][i] > th);
+                    if ax[b][i] - hi[b][i] > th || lo[b][i] - ax[b][i] > th {
+                        suspect = true;
+                        break 'scan;
+                    }
                 }
             }
             let mut worst = T::zero();
