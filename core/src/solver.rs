@@ -2,23 +2,25 @@
 //! that DAQP uses), specialised to the planner's fixed shapes.
 //!
 //! The problem of one axis is `min 1/2 a'Ha + f'a  s.t.  lo <= A a <= hi` with `N` variables
-//! and `BLOCKS * N` two-sided rows. `H = R'R` and `M = A R^-1` are constant
-//! (QP-STRUCTURE.md), so both are computed once in [`Ldp::new`]. With `u = R a + R^-T f` the
-//! problem becomes the least-distance problem `min 1/2 |u|^2  s.t.  lo + Mv <= M u <= hi + Mv`,
-//! `v = R^-T f`. Its dual is solved by adding the most violated row and dropping rows whose
-//! multiplier would turn negative, keeping an `L D L'` factor of `M_W M_W'` for the working
-//! set `W`. Because `M` never changes, the factor left by one solve is exact for the next, which
-//! makes a warm start on the same rows free; one whose rows have moved a step along the horizon
-//! ([`Ldp::shift`]) rebuilds it, in `O(|W|^2 N)`, no more than a few iterations cost.
+//! and `BLOCKS * N` two-sided rows. With `H = R'R`, `M = A R^-1` and `u = R a + R^-T f` it is
+//! the least-distance problem `min 1/2 |u|^2  s.t.  lo + Mv <= M u <= hi + Mv`, `v = R^-T f`.
+//! Its dual is solved by adding the most violated row and dropping rows whose multiplier would
+//! turn negative, keeping an `L D L'` factor of the Gram matrix `M_W M_W'` of the working set
+//! `W`. `H` and `A` are constant (QP-STRUCTURE.md), so what the method needs of them is
+//! computed once in [`Ldp::new`]: the rows `m_i` of `M` for the Gram matrix, and
+//! `q_i = H^-1 a_i = R^-1 m_i` for the point, `a = R^-1 u - H^-1 f = sum_W w_k q_k - H^-1 f`,
+//! which then needs no product with `R^-1`. Because the rows never change, the factor left by
+//! one solve is exact for the next, which makes a warm start on the same rows free; one whose
+//! rows have moved a step along the horizon ([`Ldp::shift`]) rebuilds it, in
+//! `O(|W|^2 N)`, no more than a few iterations cost.
 //!
 //! # Cost bound
 //! Per call: one product with the stored `H^-1`, `O(N^2)` (no division), and one `A x`. Per
-//! iteration: building `u` from the working set, `O(|W| N)`; `a = R^-1 u - H^-1 f` with the
-//! stored inverse, `O(N^2)`; one
-//! `A a` ([`Rows::apply`], O(N) for the planner's rows); and `O(|W|^2)` for the factor, with
-//! `|W| <= N`; an entering row costs `O(|W| N)` more for its Gram column. Iterations are
-//! capped by [`SolverSettings::max_iterations`], so the worst case is
-//! `max_iterations * O(N^2)`: the real-time bound.
+//! iteration: the point from the working set, `O(|W| N)`; one `A a` ([`Rows::apply`], O(N)
+//! for the planner's rows); and `O(|W|^2)` for the factor, with `|W| <= N`; an entering row
+//! costs `O(|W| N)` more for its Gram column. Iterations are capped by
+//! [`SolverSettings::max_iterations`], so the worst case is `max_iterations * O(N^2)`: the
+//! real-time bound.
 
 use crate::model::{cast_real, Cast};
 use crate::real::{abs_or_one, dot, smaller, Real};
@@ -138,19 +140,24 @@ pub struct Solution<T, const N: usize> {
 /// The constant part of one axis QP in least-distance form.
 #[derive(Clone, Debug)]
 pub struct Ldp<T: Real, const N: usize> {
-    /// `R^-1` (upper triangular), `H = R'R`, column by column: every iteration's
-    /// `a = R^-1 u - H^-1 f` is then a sum of scaled columns, not a back substitution whose
-    /// every entry waits for the division before it (DAQP keeps `R^-1` for the same reason).
-    r_inv: [[T; N]; N],
-    /// `H^-1 = R^-1 R^-T`, symmetric, so its rows are its columns. The least-distance shift `v = R^-T f` enters a solve
-    /// only as `R^-1 v = H^-1 f` (the bounds' shift `M v = A H^-1 f`, the point's `- R^-1 v`)
-    /// and as `|v|^2 = f' H^-1 f` (the objective), so one product with `H^-1` replaces the
-    /// forward and back substitutions, with a division per entry, that a solve began with.
+    /// `H^-1`, symmetric, so its rows are its columns. The least-distance shift `v = R^-T f`
+    /// enters a solve only as `R^-1 v = H^-1 f` (the bounds' shift `M v = A H^-1 f`, the
+    /// point's `- R^-1 v`) and as `|v|^2 = f' H^-1 f` (the objective), so one product with
+    /// `H^-1` replaces the forward and back substitutions, with a division per entry, that a
+    /// solve began with.
     h_inv: [[T; N]; N],
-    /// `m[b][i] = M[(b, i), ..]`, `M = A R^-1`, row by row: the two inner loops of an
-    /// iteration, building `u` from the active rows and the Gram column of an entering row,
-    /// both walk along rows, so they read contiguous memory.
+    /// `m[b][i] = M[(b, i), ..]`, `M = A R^-1`, row by row: the Gram entries `m_p . m_q`
+    /// walk along rows, so they read contiguous memory. (`a_p . q_q` is the same entry
+    /// mathematically, and would give a whole Gram column as one structured `A q`, but in
+    /// f32 it carries `q`'s rounding, up to `cond(R)` times larger: on random lateral QPs
+    /// f32 then ran 10 of 742 infeasible problems to the iteration cap, against none.)
     m: [[[T; N]; N]; BLOCKS],
+    /// `q[b][i] = H^-1 a_(b, i) = R^-1 m[b][i]`, row by row. The point of a working set is
+    /// the sum of its rows' `q` scaled by their multipliers, `O(|W| N)`: with `R^-1` stored
+    /// instead (as DAQP does), every iteration paid an `N x N` product `R^-1 u` besides
+    /// (the Cortex-M4 image's median call 38760 instructions against 36760 now, x86-64's
+    /// mean 28.3k against 26.6k), for `BLOCKS - 1` matrices of `N x N` less memory.
+    q: [[[T; N]; N]; BLOCKS],
     /// `min(1, |m[b][i]|)`: a row's miss threshold `tol * min(max(1, |bound|), |m|)` is never
     /// below `tol` times this, so the scan of every solved point tests against it, and
     /// computes a threshold (and `|m|`, from `norm2`) only for a row it does not clear.
@@ -166,61 +173,55 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         let a = rows.dense();
         let chol = nalgebra::Cholesky::new(*h)?;
         let l = chol.l();
-        let mut r = [[T::zero(); N]; N];
-        for (j, row) in r.iter_mut().enumerate() {
-            for (c, rjc) in row.iter_mut().enumerate() {
-                *rjc = l[(c, j)];
+        // R^-T y, forward substitution with L = R'.
+        let forward = |y: &dyn Fn(usize) -> T| -> [T; N] {
+            let mut m = [T::zero(); N];
+            for j in 0..N {
+                let mut acc = y(j);
+                for c in 0..j {
+                    acc -= l[(j, c)] * m[c];
+                }
+                m[j] = acc / l[(j, j)];
             }
+            m
+        };
+        // R^-1 m, back substitution with R = L'.
+        let back = |m: &[T; N]| -> [T; N] {
+            let mut x = [T::zero(); N];
+            for j in (0..N).rev() {
+                let mut acc = m[j];
+                for k in j + 1..N {
+                    acc -= l[(k, j)] * x[k];
+                }
+                x[j] = acc / l[(j, j)];
+            }
+            x
+        };
+        let mut h_inv = [[T::zero(); N]; N];
+        for (c, col) in h_inv.iter_mut().enumerate() {
+            *col = back(&forward(&|j| T::from_int(u32::from(j == c))));
         }
         let mut m = [[[T::zero(); N]; N]; BLOCKS];
+        let mut q = [[[T::zero(); N]; N]; BLOCKS];
         let mut floor = [[T::zero(); N]; BLOCKS];
         let mut norm2 = [[T::zero(); N]; BLOCKS];
         for b in 0..BLOCKS {
             for i in 0..N {
-                // m_i = R^-T a_i: forward substitution with L = R'.
-                let mut mi = [T::zero(); N];
-                for j in 0..N {
-                    let mut acc = a[b][(i, j)];
-                    for c in 0..j {
-                        acc -= l[(j, c)] * mi[c];
-                    }
-                    mi[j] = acc / l[(j, j)];
-                }
+                let mi = forward(&|j| a[b][(i, j)]);
                 let n2 = dot(&mi, &mi);
                 if n2 <= T::zero() || !n2.is_finite() {
                     return None;
                 }
+                q[b][i] = back(&mi);
                 m[b][i] = mi;
                 norm2[b][i] = n2;
                 floor[b][i] = smaller(T::one(), n2.sqrt());
             }
         }
-        // Column c of R^-1 is R^-1 e_c: back substitution on R.
-        let mut r_inv = [[T::zero(); N]; N];
-        for c in 0..N {
-            let mut x = [T::zero(); N];
-            for j in (0..N).rev() {
-                let mut acc = T::from_int(u32::from(j == c));
-                for k in j + 1..N {
-                    acc -= r[j][k] * x[k];
-                }
-                x[j] = acc / r[j][j];
-            }
-            r_inv[c] = x;
-        }
-        // H^-1 (i, j) = sum_k R^-1 (i, k) R^-1 (j, k).
-        let mut h_inv = [[T::zero(); N]; N];
-        for (i, row) in h_inv.iter_mut().enumerate() {
-            for (j, hij) in row.iter_mut().enumerate() {
-                for col in &r_inv {
-                    *hij += col[i] * col[j];
-                }
-            }
-        }
         Some(Ldp {
-            r_inv,
             h_inv,
             m,
+            q,
             floor,
             norm2,
         })
@@ -251,7 +252,8 @@ impl<T: Real, const N: usize> Ldp<T, N> {
     ///
     /// Without it, the set a cycle ended with was dropped row by row, in working-set order,
     /// wherever the box had moved by a step (the end of a pass coming closer each cycle):
-    /// twenty changes and more for a plan that had barely changed. O(|W|^2 N): at most `2 N` border computations of O(|W| N), and no iteration.
+    /// twenty changes and more for a plan that had barely changed. O(|W|^2 N): at most `2 N`
+    /// border computations of O(|W| N), and no iteration.
     pub fn shift(&self, ws: &mut WorkingSet<T, N>, pivot_tol: T) {
         let (ids, uppers, lambdas, n) = (ws.id, ws.upper, ws.lambda, ws.n());
         let last = N.saturating_sub(1);
@@ -274,17 +276,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                     row: i as u8,
                 };
                 let n2 = self.norm2[b][i];
-                let (l_new, d_new) = ws.border(
-                    |k| {
-                        let c = self.row_dot(ws.id[k], id);
-                        if ws.upper[k] == upper {
-                            c
-                        } else {
-                            -c
-                        }
-                    },
-                    n2,
-                );
+                let (l_new, d_new) = ws.border(|k| self.gram(ws, k, id, upper), n2);
                 if d_new > pivot_tol * n2 {
                     ws.push(id, upper, l_new, d_new, lambda);
                 }
@@ -292,11 +284,20 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         }
     }
 
-    /// `m_p . m_q` for two rows.
+    /// Entry `k` of the Gram column of a row `id` at its `upper` or lower bound: `m_k . m_id`
+    /// with both rows' sides.
     #[inline]
-    fn row_dot(&self, p: RowId, q: RowId) -> T {
-        let ((bp, ip), (bq, iq)) = (p.at::<N>(), q.at::<N>());
-        dot(&self.m[bp][ip], &self.m[bq][iq])
+    fn gram(&self, ws: &WorkingSet<T, N>, k: usize, id: RowId, upper: bool) -> T {
+        // Clamped like `RowId::at`: `k < len <= N` always, and the clamp drops the bounds
+        // check (and its panic path) where this is not inlined.
+        let k = k.min(N.saturating_sub(1));
+        let ((bk, ik), (b, i)) = (ws.id[k].at::<N>(), id.at::<N>());
+        let c = dot(&self.m[bk][ik], &self.m[b][i]);
+        if ws.upper[k] == upper {
+            c
+        } else {
+            -c
+        }
     }
 
     /// Solve with the bounds `lo`, `hi` (block-wise, `-inf` / `+inf` allowed for absent bounds)
@@ -373,12 +374,22 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         let tol = settings.primal_tol;
         let miss = |bound: T, norm: T| tol * smaller(abs_or_one(bound), norm);
 
-        let mut u = [T::zero(); N];
         let mut x = [T::zero(); N];
         let mut iterations: u16 = 0;
         let mut status = SolveStatus::IterationLimit;
         // `A x` of the last point and whether a row of it passed the first scan's floor.
         let mut ax = [[T::zero(); N]; BLOCKS];
+        // Entry `k` of the equality-constrained problem's right-hand side on W.
+        let rhs = |ws: &WorkingSet<T, N>, k: usize| {
+            // Clamped as in `gram`.
+            let k = k.min(N.saturating_sub(1));
+            let (b, i) = ws.id[k].at::<N>();
+            if ws.upper[k] {
+                -dhi(b, i)
+            } else {
+                dlo(b, i)
+            }
+        };
         let mut suspect = true;
         // `L^-1 rhs` of the working set's leading `z_valid` rows (`WorkingSet::solve_gram`);
         // every `ws.remove(k)` below lowers `z_valid` to `k`.
@@ -390,18 +401,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         // `iterations` counts the changes up to the cap.
         while iterations < settings.max_iterations {
             // Multipliers of the equality-constrained problem on W.
-            let lam_star = ws.solve_gram(
-                |k| {
-                    let (b, i) = ws.id[k].at::<N>();
-                    if ws.upper[k] {
-                        -dhi(b, i)
-                    } else {
-                        dlo(b, i)
-                    }
-                },
-                &mut z,
-                &mut z_valid,
-            );
+            let lam_star = ws.solve_gram(|k| rhs(ws, k), &mut z, &mut z_valid);
 
             // Step from the current dual point towards it, dropping the first blocking row.
             let mut t = T::one();
@@ -427,8 +427,12 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             }
             ws.lambda = lam_star;
 
-            // Primal point u = -sum lambda_k s_k m_k, and a = R^-1 (u - v) = R^-1 u - g.
-            u = [T::zero(); N];
+            // Primal point u = sum w_k m_k, w_k = -lambda_k at an upper bound, lambda_k at a
+            // lower, and a = R^-1 (u - v) = sum w_k q_k - g.
+            x = g;
+            for xj in x.iter_mut() {
+                *xj = -*xj;
+            }
             for k in 0..ws.n() {
                 let id = ws.id[k];
                 let (b, i) = id.at::<N>();
@@ -437,13 +441,9 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 } else {
                     ws.lambda[k]
                 };
-                for (uj, mj) in u.iter_mut().zip(&self.m[b][i]) {
-                    *uj += w * *mj;
+                for (xj, qj) in x.iter_mut().zip(&self.q[b][i]) {
+                    *xj += w * *qj;
                 }
-            }
-            x = Self::times(&self.r_inv, &u);
-            for (xj, gj) in x.iter_mut().zip(&g) {
-                *xj -= *gj;
             }
 
             // A row is violated when it misses its bound by more than the tolerance, either in
@@ -534,19 +534,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             let mut lam_new = T::zero();
             // Bound: each pass removes one row from W, and W holds at most N rows.
             loop {
-                let (l_new, d_new) = ws.border(
-                    |k| {
-                        let idk = ws.id[k];
-                        let sk = ws.upper[k] == upper;
-                        let c = self.row_dot(idk, id);
-                        if sk {
-                            c
-                        } else {
-                            -c
-                        }
-                    },
-                    n2,
-                );
+                let (l_new, d_new) = ws.border(|k| self.gram(ws, k, id, upper), n2);
                 if d_new > settings.pivot_tol * n2 && ws.len < N {
                     ws.push(id, upper, l_new, d_new, lam_new);
                     break;
@@ -603,8 +591,14 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         out.active = ws.len as u8;
         if status == SolveStatus::Solved {
             out.x = x;
-            // 1/2 a'Ha + f'a = 1/2 |u|^2 - 1/2 |v|^2, |v|^2 = f'g.
-            out.objective = T::lit(0.5) * (dot(&u, &u) - dot(f, &g));
+            // 1/2 a'Ha + f'a = 1/2 |u|^2 - 1/2 |v|^2, with |v|^2 = f'g and, since the
+            // multipliers solve G_W lambda = rhs and u'u = lambda' G_W lambda, |u|^2 =
+            // lambda . rhs: O(|W|).
+            let mut uu = T::zero();
+            for k in 0..ws.n() {
+                uu += ws.lambda[k] * rhs(ws, k);
+            }
+            out.objective = T::lit(0.5) * (uu - dot(f, &g));
         } else {
             ws.clear();
         }
