@@ -20,9 +20,9 @@ use std::process::Command;
 
 /// Bounds the test holds the firmware to.
 const MAX_STACK_BYTES: usize = 20 * 1024;
-/// 38 KiB: each axis keeps `H^-1 a_i` for every row beside `M` (core/src/solver.rs, `Ldp::q`),
-/// 9.6 kB more than with `R^-1` (28472 B), for 5 % fewer instructions per call.
-const MAX_STATE_F32_N20_M4: usize = 38 * 1024;
+/// 36 KiB: each axis keeps `H^-1 a_i` for every row beside `M` (core/src/solver.rs, `Ldp::q`),
+/// 6.4 kB more than with `R^-1` and `H^-1` (28472 B), for 5 % fewer instructions per call.
+const MAX_STATE_F32_N20_M4: usize = 36 * 1024;
 
 fn missing() -> Option<String> {
     if Command::new("qemu-system-arm")
@@ -74,7 +74,7 @@ fn is_double_helper(name: &str) -> bool {
 /// when the median or the maximum grows by more than [`COUNT_TOLERANCE`]. QEMU's `-icount`
 /// makes them deterministic, so they hold on a loaded machine; a new compiler may move them
 /// (then update them with the commit that says so).
-const REFERENCE_MEDIAN: u64 = 36_760;
+const REFERENCE_MEDIAN: u64 = 36_800;
 const REFERENCE_MAX: u64 = 51_400;
 const COUNT_TOLERANCE: f64 = 0.05;
 /// The Cortex-M4F's clock on the parts this is for (STM32F4), Hz.

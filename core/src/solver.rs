@@ -38,6 +38,8 @@ const NEAR_MISS: f64 = 10.0;
 /// factor. The products `A x` are the inner loop of every iteration; a problem whose rows
 /// have structure (the planner's are identity, differences and running sums: O(N) instead
 /// of O(BLOCKS N^2)) says so here, the way Clarabel takes its problem data through traits.
+/// Block 0 is the identity (every axis QP bounds its inputs, eq. 6), so that the rows' own
+/// `H^-1 a_i` there are the columns of `H^-1` ([`Ldp::new`] refuses other rows).
 pub trait Rows<T: Real, const N: usize> {
     /// `A x`, block-wise.
     fn apply(&self, x: &[T; N]) -> [[T; N]; BLOCKS];
@@ -140,12 +142,6 @@ pub struct Solution<T, const N: usize> {
 /// The constant part of one axis QP in least-distance form.
 #[derive(Clone, Debug)]
 pub struct Ldp<T: Real, const N: usize> {
-    /// `H^-1`, symmetric, so its rows are its columns. The least-distance shift `v = R^-T f`
-    /// enters a solve only as `R^-1 v = H^-1 f` (the bounds' shift `M v = A H^-1 f`, the
-    /// point's `- R^-1 v`) and as `|v|^2 = f' H^-1 f` (the objective), so one product with
-    /// `H^-1` replaces the forward and back substitutions, with a division per entry, that a
-    /// solve began with.
-    h_inv: [[T; N]; N],
     /// `m[b][i] = M[(b, i), ..]`, `M = A R^-1`, row by row: the Gram entries `m_p . m_q`
     /// walk along rows, so they read contiguous memory. (`a_p . q_q` is the same entry
     /// mathematically, and would give a whole Gram column as one structured `A q`, but in
@@ -155,8 +151,14 @@ pub struct Ldp<T: Real, const N: usize> {
     /// `q[b][i] = H^-1 a_(b, i) = R^-1 m[b][i]`, row by row. The point of a working set is
     /// the sum of its rows' `q` scaled by their multipliers, `O(|W| N)`: with `R^-1` stored
     /// instead (as DAQP does), every iteration paid an `N x N` product `R^-1 u` besides
-    /// (the Cortex-M4 image's median call 38760 instructions against 36760 now, x86-64's
-    /// mean 28.3k against 26.6k), for `BLOCKS - 1` matrices of `N x N` less memory.
+    /// (the Cortex-M4 image's median call 38760 instructions against 36800 now, x86-64's
+    /// mean 28.3k against 26.6k), for `BLOCKS - 2` matrices of `N x N` more memory.
+    ///
+    /// Block 0 is the identity ([`Rows`]), so `q[0]` is `H^-1` column by column (symmetric:
+    /// its rows are its columns). The least-distance shift `v = R^-T f` enters a solve only
+    /// as `R^-1 v = H^-1 f` (the bounds' shift `M v = A H^-1 f`, the point's `- R^-1 v`) and
+    /// as `|v|^2 = f' H^-1 f` (the objective), so one product with `q[0]` replaces the
+    /// forward and back substitutions, with a division per entry, that a solve began with.
     q: [[[T; N]; N]; BLOCKS],
     /// `min(1, |m[b][i]|)`: a row's miss threshold `tol * min(max(1, |bound|), |m|)` is never
     /// below `tol` times this, so the scan of every solved point tests against it, and
@@ -168,9 +170,13 @@ pub struct Ldp<T: Real, const N: usize> {
 
 impl<T: Real, const N: usize> Ldp<T, N> {
     /// Factor `H` and transform the rows `A` (block `b` is `rows.dense()[b]`).
-    /// Returns `None` when `H` is not positive definite or a row of `A` is zero.
+    /// Returns `None` when `H` is not positive definite, a row of `A` is zero or block 0 of
+    /// `A` is not the identity.
     pub fn new(h: &SMatrix<T, N, N>, rows: &impl Rows<T, N>) -> Option<Self> {
         let a = rows.dense();
+        if a[0] != SMatrix::<T, N, N>::identity() {
+            return None;
+        }
         let chol = nalgebra::Cholesky::new(*h)?;
         let l = chol.l();
         // R^-T y, forward substitution with L = R'.
@@ -197,10 +203,6 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             }
             x
         };
-        let mut h_inv = [[T::zero(); N]; N];
-        for (c, col) in h_inv.iter_mut().enumerate() {
-            *col = back(&forward(&|j| T::from_int(u32::from(j == c))));
-        }
         let mut m = [[[T::zero(); N]; N]; BLOCKS];
         let mut q = [[[T::zero(); N]; N]; BLOCKS];
         let mut floor = [[T::zero(); N]; BLOCKS];
@@ -218,13 +220,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 floor[b][i] = smaller(T::one(), n2.sqrt());
             }
         }
-        Some(Ldp {
-            h_inv,
-            m,
-            q,
-            floor,
-            norm2,
-        })
+        Some(Ldp { m, q, floor, norm2 })
     }
 
     /// `X y` for a stored `N x N` matrix `X` given by its columns (`cols[j]` = column `j`):
@@ -350,7 +346,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
 
         // g = H^-1 f = R^-1 v with v = R^-T f; the least-distance bounds are the bounds
         // shifted by M v = A g, which only the working set's rows need.
-        let g = Self::times(&self.h_inv, f);
+        let g = Self::times(&self.q[0], f);
         let mv = rows.apply(&g);
         let dlo = |b: usize, i: usize| lo[b][i] + mv[b][i];
         let dhi = |b: usize, i: usize| hi[b][i] + mv[b][i];
