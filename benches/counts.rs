@@ -133,15 +133,19 @@ fn counted_plan<T: rocmpc_core::Real, P: Planner<T, N, CAPACITY>>(
     black_box(p.plan(black_box(scene))).expect("recorded scenes are valid")
 }
 
-/// One axis QP solved cold by the in-house solver: callgrind collects only inside it.
+/// One axis QP solved cold by the in-house solver: callgrind collects only inside it. Cold
+/// as the planner starts cold, by `clear` on a working set it keeps: a `WorkingSet::default()`
+/// here counted its zeroing too (f64: 3.2 kB, which glibc's memset clears with `rep stosb`,
+/// one instruction per byte under callgrind), half the fixed part of a solve.
 #[inline(never)]
 fn counted_solve<T: rocmpc_core::Real>(
     qp: &rocmpc_core::qp::AxisQp<T, N>,
     data: &rocmpc_core::qp::QpData<T, N>,
     settings: &SolverSettings<T>,
+    ws: &mut WorkingSet<T, N>,
 ) -> u16 {
-    let mut ws = WorkingSet::default();
-    black_box(qp.solve(black_box(data), &mut ws, settings)).iterations
+    ws.clear();
+    black_box(qp.solve(black_box(data), ws, settings)).iterations
 }
 
 /// Replay `steps` through `p`, one counted call per step, writing `name step iterations
@@ -170,11 +174,12 @@ fn solves<T: Real>(
     lines: &mut String,
 ) {
     let s = SolverSettings::default();
+    let mut ws = WorkingSet::default();
     each_scene(sc, steps, |k, scene| {
         let problems = p.problems(scene).unwrap();
         let (lon, lat) = p.axes();
         for (axis, data) in [(lon, &problems.lon), (lat, &problems.lat)] {
-            let it = counted_solve(axis, data, &s);
+            let it = counted_solve(axis, data, &s, &mut ws);
             writeln!(lines, "{name} {k} {it} 1").unwrap();
         }
         // Keep the planner's memory as in the closed loop.
