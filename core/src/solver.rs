@@ -152,7 +152,7 @@ pub struct Ldp<T: Real, const N: usize> {
     /// the sum of its rows' `q` scaled by their multipliers, `O(|W| N)`: with `R^-1` stored
     /// instead (as DAQP does), every iteration paid an `N x N` product `R^-1 u` besides
     /// (the Cortex-M4 image's median call 38760 instructions against 36800 now, x86-64's
-    /// mean 28.3k against 26.6k), for `BLOCKS - 2` matrices of `N x N` more memory.
+    /// mean 28.3k against 26.8k), for `BLOCKS - 2` matrices of `N x N` more memory.
     ///
     /// Block 0 is the identity ([`Rows`]), so `q[0]` is `H^-1` column by column (symmetric:
     /// its rows are its columns). The least-distance shift `v = R^-T f` enters a solve only
