@@ -27,6 +27,9 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::time::Instant;
 
+#[cfg(feature = "daqp")]
+mod daqp;
+
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
@@ -769,6 +772,14 @@ fn main() {
     #[cfg(feature = "osqp")]
     let (osqp_samples, osqp_worst) = osqp_pass(&rec, quick);
     let (tiny_samples, tiny) = tinympc_pass(&rec, quick);
+    #[cfg(feature = "daqp")]
+    let daqp_note = {
+        let d = daqp::pass(&rec, quick);
+        let (best_median, best_worst) = d.daqp_best();
+        format!("DAQP 0.11 (dense dual active-set, C, from the PyPI sdist; built with its own Python package's flags) on the same {} axis QPs, each QP's fastest of {} interleaved passes: set up once per axis and scenario with the constant Hessian and rows, then per QP the linear term and bounds updated in place (`daqp_update_ldp`) and solved from an empty working set. Median QP: in-house {:.3} us, DAQP {:.3} us, DAQP with its unconstrained-optimum test {:.3} us: DAQP's better over the in-house **{:.2}x**. Worst QP: in-house {:.2} us, DAQP {:.2} us, with the test {:.2} us: **{:.2}x**. The in-house figure is `AxisQp::solve` cold with the planner's settings: the active-set solve and its check of the point against every row, no KKT residuals. Verdicts differ on {} QPs; where both solved, the largest difference of an input is {:.1e}.", d.qps, d.passes, d.ours.0, d.daqp.0, d.daqp_unconstrained.0, best_median / d.ours.0, d.ours.1, d.daqp.1, d.daqp_unconstrained.1, best_worst / d.ours.1, d.verdicts_differ, d.worst_x_diff)
+    };
+    #[cfg(not(feature = "daqp"))]
+    let daqp_note = "DAQP was not in this run: `DAQP_SRC=<csrc of the PyPI sdist daqp==0.11.0> cargo bench --bench latency --features daqp` adds it (`.ci/run` shows how).".to_string();
 
     let mut all = vec![
         stats("rocmpc-f64 (in-house)", &roc64, Some(alloc64), Some(&roc64)),
@@ -1003,7 +1014,7 @@ fn main() {
         .unwrap();
     }
     let cr = all[3].ratios.get("overall").copied().unwrap_or(f64::NAN);
-    writeln!(md, "\nClarabel on the identical QPs against the in-house solver's cold solve of the same QPs (both axes), median ratio: **{:.1}x**, the faster of the two ways of running it: set up and solved per QP {cr:.1}x; set up once per axis with the linear term and bounds updated in place (`update_q`, `update_b`; presolve off, absent bounds as +-{NO_BOUND:.0e}) {cr_updated:.1}x, {rebuilt} set-ups (untimed), {updated_disagree} QPs where the updated solver's answer differs from the per-QP one.\n\n{osqp_note}\n\n{tiny_note}\n", cr.min(cr_updated)).unwrap();
+    writeln!(md, "\nClarabel on the identical QPs against the in-house solver's cold solve of the same QPs (both axes), median ratio: **{:.1}x**, the faster of the two ways of running it: set up and solved per QP {cr:.1}x; set up once per axis with the linear term and bounds updated in place (`update_q`, `update_b`; presolve off, absent bounds as +-{NO_BOUND:.0e}) {cr_updated:.1}x, {rebuilt} set-ups (untimed), {updated_disagree} QPs where the updated solver's answer differs from the per-QP one.\n\n{osqp_note}\n\n{daqp_note}\n\n{tiny_note}\n", cr.min(cr_updated)).unwrap();
     if let Some((raw, best, name, step)) = &zero_f32 {
         writeln!(md, "Slowest ROCMPC f32 call with no active-set iteration: {raw:.2} us ({name} step {step}); the fastest replay of the same step took {best:.2} us ({:.1}x less). The step's instructions do not change from replay to replay (`benches/counts.rs`), so the slow replay was the machine, not the code.\n", raw / best.max(1e-9)).unwrap();
     }
