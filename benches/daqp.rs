@@ -104,6 +104,10 @@ pub struct Outcome {
     pub daqp: (f64, f64),
     /// DAQP with its unconstrained-optimum test: median and worst QP, us.
     pub daqp_unconstrained: (f64, f64),
+    /// QPs on which DAQP, the faster of its two ways on that QP, beat the in-house solver.
+    pub daqp_faster: usize,
+    /// The in-house solver's smallest lead on one QP: DAQP's better time over ours.
+    pub smallest_lead: f64,
     /// QPs where the verdicts (solved or infeasible) differ.
     pub verdicts_differ: usize,
     /// Largest `|x_ours - x_daqp|` where both solved.
@@ -126,6 +130,7 @@ pub fn pass(rec: &[crate::Recorded], quick: bool) -> Outcome {
     let mut times: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
     let mut o = Outcome {
         passes,
+        smallest_lead: f64::INFINITY,
         ..Outcome::default()
     };
     // Two workspaces (plain, unconstrained test) per axis, set up anew per scenario.
@@ -166,6 +171,9 @@ pub fn pass(rec: &[crate::Recorded], quick: bool) -> Outcome {
             for (v, b) in times.iter_mut().zip(best) {
                 v.push(b);
             }
+            let theirs_best = best[1].min(best[2]);
+            o.daqp_faster += usize::from(theirs_best < best[0]);
+            o.smallest_lead = o.smallest_lead.min(theirs_best / best[0]);
             o.qps += 1;
             if let (Some(ours), Some((flag, x))) = (ours, theirs) {
                 let ours_solved = ours.status == SolveStatus::Solved;
