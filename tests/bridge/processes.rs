@@ -680,28 +680,37 @@ fn a_restarted_planner_node_picks_up_while_perception_keeps_publishing() {
         &format!("{noticed:.0} ms after the kill (this test polls perception's stderr every 5 ms)"),
     );
     let answered = obs.answers().count();
+    let published = obs.plans.len();
     let mut node = Proc::node(&prefix, &[]);
     assert!(
         obs.watch_until(Duration::from_secs(10), |o| o.answers().count()
             >= answered + 40),
         "the restarted node answers nothing"
     );
+    // What the new node published first: the plan of a fresh frame, not a stop (stale
+    // answers to what perception sent while it started, or a missed deadline before its
+    // first frame). Judged on the stream, not on the health counters: on a loaded machine
+    // a deadline can also be missed later while perception still streams (a descheduled
+    // perception: seen once, `deadline_missed` 1, with callgrind on both cores).
+    let opening = &obs.plans[published].0;
+    assert_eq!(
+        (opening.answer, opening.flags & FLAG_FRESH),
+        (Answer::Solved as u32, FLAG_FRESH),
+        "the restarted node opened with a stop: {opening:?}"
+    );
     let resumed: Vec<&PlanFrame> = obs.answers().skip(answered).collect();
-    assert_ne!(resumed[0].flags & FLAG_FRESH, 0);
-    assert!(resumed.iter().all(|p| p.answer == Answer::Solved as u32));
+    assert!(
+        resumed.iter().all(|p| p.answer == Answer::Solved as u32),
+        "a frame of the resumed stream was not planned"
+    );
     let first = resumed[0].sequence;
     perception.wait_line("plans resumed after", Duration::from_secs(5));
     obs.watch(Duration::from_millis(300));
     let h = obs.health.unwrap_or_default();
-    assert_eq!(
-        (h.stale, h.deadline_missed),
-        (0, 0),
-        "the restarted node opened with stops"
-    );
     matrix_row(
         "planner node restarted",
         "a new process while perception publishes",
-        &format!("frames sent before it was ready counted unanswered (`skipped_at_start` {}); first plan solved, `FLAG_FRESH`; no stale answer, no missed deadline", h.skipped_at_start),
+        &format!("frames sent before it was ready counted unanswered (`skipped_at_start` {}); first plan solved, `FLAG_FRESH`; every frame of the resumed stream planned (`stale` {}, `deadline_missed` {} over the run)", h.skipped_at_start, h.stale, h.deadline_missed),
         "reports \"plans resumed after\"",
         &answer_ms(&obs, first, Answer::Solved),
     );
