@@ -478,47 +478,31 @@ pub fn settles<T: Real, const N: usize>(
     a: (T, T),
     ts: T,
 ) -> bool {
-    // Step counts and times once, not converted from integers in the O(N^2) loop.
-    let mut steps = [T::zero(); N];
-    let mut t = [T::zero(); N];
-    for k in 0..N {
-        steps[k] = T::from_int(k as u32 + 1);
-        t[k] = ts * steps[k];
-    }
-    let times = Times { ts, steps, t };
-    // The falling half is the rising half mirrored (positions and inputs negated, the bounds
-    // swapped), by a sign rather than negated copies of the bounds.
-    rises_and_settles(z0, lo, hi, a, &times, T::one())
-        && rises_and_settles(z0, hi, lo, (-a.1, -a.0), &times, -T::one())
+    rises_and_settles(z0, lo, hi, a, ts)
+        && rises_and_settles(
+            AxisState { p: -z0.p, v: -z0.v },
+            &hi.map(|x| -x),
+            &lo.map(|x| -x),
+            (-a.1, -a.0),
+            ts,
+        )
 }
 
-/// The step counts `k + 1` and times `(k + 1) ts` of a horizon.
-struct Times<T, const N: usize> {
-    ts: T,
-    steps: [T; N],
-    t: [T; N],
-}
-
-/// The rising half of [`settles`], for positions and bounds multiplied by `sign` (1, or -1
-/// for the falling half, with `lo` and `hi` swapped and `a` mirrored by the caller).
+/// The rising half of [`settles`].
 fn rises_and_settles<T: Real, const N: usize>(
     z0: AxisState<T>,
     lo: &[T; N],
     hi: &[T; N],
     a: (T, T),
-    times: &Times<T, N>,
-    sign: T,
+    ts: T,
 ) -> bool {
     let tol = T::lit(1e-3);
     let (a_lo, a_hi) = a;
     let half = T::lit(0.5);
-    let ts = times.ts;
-    let (p0, v0) = (sign * z0.p, sign * z0.v);
     for k in 0..N {
-        let t_k = times.t[k];
-        let lo_k = sign * lo[k];
+        let t_k = ts * T::from_int(k as u32 + 1);
         // Coasting already gets there: the host need not arrive fast.
-        if lo_k <= p0 + v0 * t_k + tol || !lo_k.is_finite() {
+        if lo[k] <= z0.p + z0.v * t_k + tol || !lo[k].is_finite() {
             continue;
         }
         let mut cap = None;
@@ -526,33 +510,35 @@ fn rises_and_settles<T: Real, const N: usize>(
             if !h.is_finite() {
                 continue;
             }
-            let tau = times.t[j - k - 1];
-            let v = (sign * *h + tol - lo_k - half * a_lo * tau * tau) / tau;
+            let tau = ts * T::from_int((j - k) as u32);
+            let v = (*h + tol - lo[k] - half * a_lo * tau * tau) / tau;
             cap = Some(cap.map_or(v, |c: T| c.at_most(v)));
         }
         let Some(v_cap) = cap else { continue };
         // Inputs 0..=k; input i acts on position k through weight (k - i + 1/2) ts^2 and on
         // the speed through ts. Budget: the sum of inputs that keeps v_k under the cap.
-        let steps = times.steps[k];
-        let budget = (v_cap - v0) / ts - a_lo * steps;
+        let steps = k + 1;
+        let budget = (v_cap - z0.v) / ts - a_lo * T::from_int(steps as u32);
         if budget < T::zero() {
             // Even braking all the way arrives too fast.
             return false;
         }
         let span = a_hi - a_lo;
         // Weights of inputs 0..n sum to n (k + 1) - n^2 / 2, ts^2 apart.
-        let weight_sum = |n: T| n * steps - half * n * n;
+        let weight_sum = |n: T| n * T::from_int(steps as u32) - half * n * n;
         let full = if span > T::zero() {
-            (budget / span).at_most(steps)
+            (budget / span).at_most(T::from_int(steps as u32))
         } else {
             T::zero()
         };
         let n_full = T::from_int(full.whole());
         let frac = full - n_full;
-        let w_next = steps - n_full - half;
+        let w_next = T::from_int(steps as u32) - n_full - half;
         let raise = span * (weight_sum(n_full) + frac * w_next.at_least(T::zero()));
-        let best = p0 + v0 * t_k + ts * ts * (a_lo * half * (steps * steps) + raise);
-        if best + tol < lo_k {
+        let best = z0.p
+            + z0.v * t_k
+            + ts * ts * (a_lo * half * T::from_int((steps * steps) as u32) + raise);
+        if best + tol < lo[k] {
             return false;
         }
     }
