@@ -345,17 +345,28 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         }
 
         // g = H^-1 f = R^-1 v with v = R^-T f; the least-distance bounds are the bounds
-        // shifted by M v = A g, which only the working set's rows need.
+        // shifted by M v = A g, which only the working set's rows need. From an empty set it
+        // waits until a row enters: the first point is then -g, whose rows are -M v (see
+        // where a row is added), so a solve whose unconstrained optimum is feasible, the
+        // commonest cold QP, evaluates the rows once, not twice.
         let g = Self::times(&self.q[0], f);
-        let mv = rows.apply(&g);
-        let dlo = |b: usize, i: usize| lo[b][i] + mv[b][i];
-        let dhi = |b: usize, i: usize| hi[b][i] + mv[b][i];
+        let mut mv = [[T::zero(); N]; BLOCKS];
+        let mut mv_known = !ws.is_empty();
+        if mv_known {
+            mv = rows.apply(&g);
+        }
+        let dlo = |mv: &[[T; N]; BLOCKS], b: usize, i: usize| lo[b][i] + mv[b][i];
+        let dhi = |mv: &[[T; N]; BLOCKS], b: usize, i: usize| hi[b][i] + mv[b][i];
         // A warm-start row whose active bound has become infinite cannot stay active.
         let mut k = 0;
         while k < ws.n() {
             let id = ws.id[k];
             let (b, i) = id.at::<N>();
-            let bound = if ws.upper[k] { dhi(b, i) } else { dlo(b, i) };
+            let bound = if ws.upper[k] {
+                dhi(&mv, b, i)
+            } else {
+                dlo(&mv, b, i)
+            };
             if bound.is_finite() {
                 k += 1;
             } else {
@@ -376,14 +387,14 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         // `A x` of the last point and whether a row of it passed the first scan's floor.
         let mut ax = [[T::zero(); N]; BLOCKS];
         // Entry `k` of the equality-constrained problem's right-hand side on W.
-        let rhs = |ws: &WorkingSet<T, N>, k: usize| {
+        let rhs = |ws: &WorkingSet<T, N>, mv: &[[T; N]; BLOCKS], k: usize| {
             // Clamped as in `gram`.
             let k = k.min(N.saturating_sub(1));
             let (b, i) = ws.id[k].at::<N>();
             if ws.upper[k] {
-                -dhi(b, i)
+                -dhi(mv, b, i)
             } else {
-                dlo(b, i)
+                dlo(mv, b, i)
             }
         };
         let mut suspect = true;
@@ -397,7 +408,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         // `iterations` counts the changes up to the cap.
         while iterations < settings.max_iterations {
             // Multipliers of the equality-constrained problem on W.
-            let lam_star = ws.solve_gram(|k| rhs(ws, k), &mut z, &mut z_valid);
+            let lam_star = ws.solve_gram(|k| rhs(ws, &mv, k), &mut z, &mut z_valid);
 
             // Step from the current dual point towards it, dropping the first blocking row.
             let mut t = T::one();
@@ -508,6 +519,16 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 status = SolveStatus::Solved;
                 break;
             };
+            // The first row to enter an empty set: the point was -g, and negation is exact,
+            // so `M v = A g` is `-A x` bit for bit.
+            if !mv_known {
+                for (mvb, axb) in mv.iter_mut().zip(&ax) {
+                    for (m, a) in mvb.iter_mut().zip(axb) {
+                        *m = -*a;
+                    }
+                }
+                mv_known = true;
+            }
             // Two nearly dependent rows at one bound (a plan resting on a box edge for
             // several steps) can each miss by a hair once the other is in, and a dependent
             // entry swaps them for ever: in f32, `staggered-parked-vans` cycled position rows
@@ -592,7 +613,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             // lambda . rhs: O(|W|).
             let mut uu = T::zero();
             for k in 0..ws.n() {
-                uu += ws.lambda[k] * rhs(ws, k);
+                uu += ws.lambda[k] * rhs(ws, &mv, k);
             }
             out.objective = T::lit(0.5) * (uu - dot(f, &g));
         } else {
