@@ -462,27 +462,31 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             ax = rows.apply(&x);
             // First a scan against the floor of every threshold: at a solved point it clears
             // every row, and only when a row is not cleared are the rows tested against their
-            // own thresholds. It stops at the first such row. Branch-free (`|=`, which
-            // vectorises on x86-64) it cost the Cortex-M4 image 4 % of its median call in
-            // flag arithmetic (38760 instructions against 40480) for 2 % saved on x86-64
-            // (the counts worker's mean call, 27.7k against 28.3k).
+            // own thresholds. Branch-free within a block (`|=`, which vectorises on x86-64),
+            // stopping after the first block with a row not cleared. Branch-free over all rows
+            // it cost the Cortex-M4 image 4 % of its median call in flag arithmetic; a branch
+            // per row cost x86-64 the vectorised loop; per block, against a branch per row:
+            // x86-64 cold axis solves -6.5 %, planning calls f64 -1.6 %, f32 -5.3 % (counts
+            // worker), the Cortex-M4 median unchanged and its maximum -0.7 % (firmware_qemu).
             suspect = false;
-            'scan: for b in 0..BLOCKS {
+            // The blocks before `first` cleared the floor: the full scan starts at `first`.
+            let mut first = BLOCKS;
+            for b in 0..BLOCKS {
+                let mut out = false;
                 for i in 0..N {
                     let th = tol * self.floor[b][i];
-                    if ax[b][i] - hi[b][i] > th || lo[b][i] - ax[b][i] > th {
-                        suspect = true;
-                        break 'scan;
-                    }
+                    out |= (ax[b][i] - hi[b][i] > th) | (lo[b][i] - ax[b][i] > th);
+                }
+                if out {
+                    suspect = true;
+                    first = b;
+                    break;
                 }
             }
             let mut worst = T::zero();
             let mut add: Option<(RowId, bool)> = None;
             let mut near = false;
-            for b in 0..BLOCKS {
-                if !suspect {
-                    break;
-                }
+            for b in first..BLOCKS {
                 for i in 0..N {
                     let over = ax[b][i] - hi[b][i];
                     let under = lo[b][i] - ax[b][i];
