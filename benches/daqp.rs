@@ -39,7 +39,6 @@ unsafe extern "C" {
         bu: *mut f64,
         bl: *mut f64,
         x: *mut f64,
-        iter: *mut c_int,
     ) -> c_int;
 }
 
@@ -72,7 +71,6 @@ impl Workspace {
     /// Solve with the QP's linear term and bounds (`bu`, `bl`: all rows, input block first).
     fn solve(&self, f: &mut [f64; N], bu: &mut [f64], bl: &mut [f64]) -> (c_int, [f64; N]) {
         let mut x = [0.0; N];
-        let mut iter: c_int = 0;
         // SAFETY: `self.0` came from `rocmpc_daqp_new` with n = N, m = BLOCKS * N; `f` has N
         // values, `bu` and `bl` BLOCKS * N (checked), `x` N. DAQP may use the arrays only
         // during the call (the shim points its problem back at its own after).
@@ -84,7 +82,6 @@ impl Workspace {
                 bu.as_mut_ptr(),
                 bl.as_mut_ptr(),
                 x.as_mut_ptr(),
-                &mut iter,
             )
         };
         (flag, x)
@@ -108,7 +105,8 @@ pub struct Outcome {
     pub daqp_faster: usize,
     /// The in-house solver's smallest lead on one QP: DAQP's better time over ours.
     pub smallest_lead: f64,
-    /// QPs where the verdicts (solved or infeasible) differ.
+    /// Answers (of DAQP's two ways, on each QP) whose verdict, solved or infeasible, differs
+    /// from ours.
     pub verdicts_differ: usize,
     /// Largest `|x_ours - x_daqp|` where both solved.
     pub worst_x_diff: f64,
@@ -154,7 +152,7 @@ pub fn pass(rec: &[crate::Recorded], quick: bool) -> Outcome {
             let mut f = data.f;
             let mut best = [f64::INFINITY; 3];
             let mut ours = None;
-            let mut theirs = None;
+            let mut theirs = [None; 2];
             for _ in 0..passes {
                 let t = Instant::now();
                 ws.clear();
@@ -165,7 +163,7 @@ pub fn pass(rec: &[crate::Recorded], quick: bool) -> Outcome {
                     let t = Instant::now();
                     let r = black_box(w.solve(black_box(&mut f), &mut bu, &mut bl));
                     best[1 + j] = best[1 + j].min(t.elapsed().as_secs_f64() * 1e6);
-                    theirs = Some(r);
+                    theirs[j] = Some(r);
                 }
             }
             for (v, b) in times.iter_mut().zip(best) {
@@ -175,7 +173,11 @@ pub fn pass(rec: &[crate::Recorded], quick: bool) -> Outcome {
             o.daqp_faster += usize::from(theirs_best < best[0]);
             o.smallest_lead = o.smallest_lead.min(theirs_best / best[0]);
             o.qps += 1;
-            if let (Some(ours), Some((flag, x))) = (ours, theirs) {
+            let Some(ours) = ours else {
+                continue;
+            };
+            // Both of DAQP's ways against ours.
+            for (flag, x) in theirs.into_iter().flatten() {
                 let ours_solved = ours.status == SolveStatus::Solved;
                 let theirs_solved = flag > 0;
                 let theirs_infeasible = flag == DAQP_EXIT_INFEASIBLE;

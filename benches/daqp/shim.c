@@ -45,23 +45,23 @@ void *rocmpc_daqp_new(int n, int m, int ms, const double *h, const double *a,
     return d;
 }
 
-/* One QP: DAQP's exit flag; the solution in x (n values), the iteration count in iter. The
- * problem points at the caller's arrays for the call (DAQP reads them in the update and in
- * its check of the solution), so no copy is timed against DAQP. */
-int rocmpc_daqp_solve(void *handle, double *f, double *bu, double *bl, double *x, int *iter) {
+/* One QP: DAQP's exit flag, and the solution in x (n values). The problem points at the
+ * caller's arrays for the call only (DAQP reads them in the update and in its check of the
+ * solution), so no copy is timed against DAQP; on every path out it points back at its own. */
+int rocmpc_daqp_solve(void *handle, double *f, double *bu, double *bl, double *x) {
     RocmpcDaqp *d = handle;
-    int n = d->qp.n;
     d->qp.f = f;
     d->qp.bupper = bu;
     d->qp.blower = bl;
     daqp_deactivate_constraints(&d->work);
     int flag = daqp_update_ldp(d->mask, &d->work, &d->qp);
-    if (flag < 0) return flag;
-    daqp_solve(&d->res, &d->work);
-    memcpy(x, d->res.x, sizeof(double) * n);
-    *iter = d->res.iter;
+    if (flag >= 0) {
+        daqp_solve(&d->res, &d->work);
+        memcpy(x, d->res.x, sizeof(double) * d->qp.n);
+        flag = d->res.exitflag;
+    }
     d->qp.f = d->f_own;
     d->qp.bupper = d->bu_own;
     d->qp.blower = d->bl_own;
-    return d->res.exitflag;
+    return flag;
 }
