@@ -46,7 +46,7 @@ use crate::model::{
     VehicleClass,
 };
 use crate::output_box::{
-    lateral_cuts, longitudinal_box, queue_limit, reach, settles, BoxInputs, Sides, Tube,
+    lateral_cuts, longitudinal_box, queue_limit, reach, settles, BoxInputs, Cuts, Sides, Tube,
 };
 use crate::qp::{AxisQp, AxisStep};
 use crate::real::{seconds_between, Real};
@@ -631,11 +631,21 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             d_lo,
             d_hi,
         };
-        let refs = References {
+        (bx, self.references(f, sides, &cuts))
+    }
+
+    /// The references that go with a box: the lateral one from its cuts
+    /// ([`Cuts::reference`]), the speed from the obstacles followed. O(M N).
+    pub fn references(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        sides: &Sides<M>,
+        cuts: &Cuts<T, N>,
+    ) -> References<T, N> {
+        References {
             d: cuts.reference(f.lane_d),
             v: self.speed_reference(f, sides),
-        };
-        (bx, refs)
+        }
     }
 
     /// The speed reference over the horizon: the cruise speed ([`curve_ahead`]) where nothing

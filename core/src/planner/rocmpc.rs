@@ -1,13 +1,15 @@
 //! ROCMPC (eq. 5, 8): one side per obstacle, chosen by rule, so one convex QP per axis.
 
 use super::{
-    firm_braking, in_path, Engine, Frame, Plan, PlanStats, Planner, Settings, SettingsError, Side,
-    WarmStart,
+    firm_braking, in_path, Engine, Frame, OutputBox, Plan, PlanStats, Planner, Settings,
+    SettingsError, Side, WarmStart,
 };
 use crate::input::InputError;
 use crate::model::Scene;
 use crate::model::{Control, Forecast, Obstacle};
-use crate::output_box::{longitudinal_box, reachable_steps, traversable, Cuts, Sides};
+use crate::output_box::{
+    lateral_cuts, longitudinal_box, reachable_steps, traversable, Cuts, Sides,
+};
 use crate::qp::{AxisQp, AxisStep, QpData};
 use crate::real::{seconds_between, Real};
 
@@ -35,6 +37,16 @@ struct Blocked {
     side: Side,
     by: u32,
     since_ns: u64,
+}
+
+/// A side choice and the box it leaves ([`Rocmpc::choose_sides_from`]): the choice builds
+/// the box as it goes (each pass is tried on the lateral box it would leave), so the box is
+/// not assembled a second time. The cuts stay for the lateral reference.
+#[derive(Clone, Copy, Debug)]
+struct Choice<T, const N: usize, const M: usize> {
+    sides: Sides<M>,
+    output_box: OutputBox<T, N>,
+    cuts: Cuts<T, N>,
 }
 
 /// One cycle's QPs, as [`Rocmpc::problems`] returns them.
@@ -125,9 +137,9 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         let mut tubes = [None; M];
         let f = self.engine.frame(scene, &mut tubes)?;
         let barred = self.barred(&f, scene.time_ns);
-        let sides = self.choose_sides_from(&f, [None; M], &barred, false);
-        let (output_box, refs) = self.engine.output_box(&f, &sides, true);
-        let sides = sides.side;
+        let choice = self.choose_sides_from(&f, [None; M], &barred, false);
+        let refs = self.engine.references(&f, &choice.sides, &choice.cuts);
+        let (output_box, sides) = (choice.output_box, choice.sides.side);
         let (lon_step, lat_step) = self.engine.axis_steps(&f, &output_box, &refs);
         Ok(Problems {
             lon: self.engine.lon.data(&lon_step),
@@ -230,13 +242,18 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
     /// whole and a tenth of a lane to spare (the rule of a pass that begins by following),
     /// not on the edge of the reachable set that rule 5 leaves: the retry after a QP that
     /// failed on such an edge.
+    ///
+    /// Returns the box the sides leave with them: the longitudinal box and cuts of the last
+    /// pass over the obstacles where every pass starts now (a pass that begins later moves
+    /// the longitudinal box, which is then assembled anew, as
+    /// [`Engine::output_box`](super::Engine::output_box) would).
     fn choose_sides_from(
         &self,
         f: &Frame<'_, T, N, M>,
         fixed: [Option<Side>; M],
         barred: &[Option<Side>; M],
         whole_margins: bool,
-    ) -> Sides<M> {
+    ) -> Choice<T, N, M> {
         let mut sides = [Side::Clear; M];
         let mut from = [0usize; M];
         let mut blocked_by = [None; M];
@@ -264,7 +281,8 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
             *slot = j;
         }
         // One key per obstacle, computed once; none for a single obstacle, which has no
-        // order to find.
+        // order to find. Its box is the first pass's when no side is a pass yet.
+        let mut first_box = None;
         if n_obs > 1 {
             let (b_lo, b_hi) = longitudinal_box(&f.boxing, &Sides::of(sides));
             let mut keys = [(N, T::zero()); M];
@@ -291,6 +309,9 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     k -= 1;
                 }
             }
+            if !sides.iter().any(|s| matches!(s, Side::Left | Side::Right)) {
+                first_box = Some((b_lo, b_hi));
+            }
         }
         let lane_tenth = T::lit(0.1) * (f.boxing.d_max - f.boxing.d_min).abs().at_most(T::lit(3.5));
         // Bound: every restart turns one more obstacle into Behind/Followed, at most M.
@@ -304,15 +325,19 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     *k0 = 0;
                 }
             }
-            let (s_lo, s_hi) = longitudinal_box(
-                &f.boxing,
-                &Sides {
-                    side: sides,
-                    from,
-                    blocked_by,
-                },
-            );
+            let (s_lo, s_hi) = first_box.take().unwrap_or_else(|| {
+                longitudinal_box(
+                    &f.boxing,
+                    &Sides {
+                        side: sides,
+                        from,
+                        blocked_by,
+                    },
+                )
+            });
             let mut cuts = Cuts::road(&f.boxing);
+            // The lateral box of `cuts`, once it has been needed.
+            let mut lateral: Option<([T; N], [T; N])> = None;
             for &j in order.iter().take(n_obs) {
                 let j = j.min(last);
                 let Some(obstacle) = f.obstacles.get(j) else {
@@ -362,10 +387,20 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                         continue;
                     }
                     let prior = previous == Some(side);
-                    if let Some((k0, trial)) =
-                        self.pass(f, &cuts, tube, &meets, side, ahead, whole_margins, prior)
-                    {
+                    let now = *lateral.get_or_insert_with(|| cuts.lateral_box(&f.boxing, true));
+                    let trial = self.pass(
+                        f,
+                        (&cuts, &now),
+                        tube,
+                        &meets,
+                        side,
+                        ahead,
+                        whole_margins,
+                        prior,
+                    );
+                    if let Some((k0, trial, trial_box)) = trial {
                         cuts = trial;
+                        lateral = Some(trial_box);
                         chosen = Some((side, k0));
                         break;
                     }
@@ -422,12 +457,53 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     }
                 }
             }
-            break;
+            let sides = Sides {
+                side: sides,
+                from,
+                blocked_by,
+            };
+            if from.iter().all(|k| *k == 0) {
+                let (d_lo, d_hi) = lateral.unwrap_or_else(|| cuts.lateral_box(&f.boxing, true));
+                let output_box = OutputBox {
+                    s_lo,
+                    s_hi,
+                    d_lo,
+                    d_hi,
+                };
+                return Choice {
+                    sides,
+                    output_box,
+                    cuts,
+                };
+            }
+            return self.assemble(f, sides);
         }
-        Sides {
-            side: sides,
-            from,
-            blocked_by,
+        // Not reached: every restart turns one more obstacle into Behind/Followed, so the
+        // M + 1st pass chooses no side that can fail.
+        self.assemble(
+            f,
+            Sides {
+                side: sides,
+                from,
+                blocked_by,
+            },
+        )
+    }
+
+    /// The box `sides` leave, assembled from scratch (rules 1-5). O(M N).
+    fn assemble(&self, f: &Frame<'_, T, N, M>, sides: Sides<M>) -> Choice<T, N, M> {
+        let (s_lo, s_hi) = longitudinal_box(&f.boxing, &sides);
+        let cuts = lateral_cuts(&f.boxing, &sides, &s_lo, &s_hi);
+        let (d_lo, d_hi) = cuts.lateral_box(&f.boxing, true);
+        Choice {
+            sides,
+            output_box: OutputBox {
+                s_lo,
+                s_hi,
+                d_lo,
+                d_hi,
+            },
+            cuts,
         }
     }
 
@@ -480,21 +556,22 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
     /// pass that begins by following), provided some meeting step is left to pass at. With
     /// `whole_margins` an obstacle ahead gets only the latter kind (`k0` may be 0). Either
     /// kind must also be [`traversable`] at the lateral speed bound. O(N): the lateral box
-    /// and its reach are per-step conditions.
+    /// and its reach are per-step conditions. `(cuts, now)`: the cuts so far and their
+    /// lateral box. The pass's cuts come back with the lateral box they leave.
+    #[allow(clippy::type_complexity)]
     fn pass(
         &self,
         f: &Frame<'_, T, N, M>,
-        cuts: &Cuts<T, N>,
+        (cuts, now): (&Cuts<T, N>, &([T; N], [T; N])),
         tube: &crate::output_box::Tube<T, N>,
         meets: &[bool; N],
         side: Side,
         ahead: bool,
         whole_margins: bool,
         prior: bool,
-    ) -> Option<(usize, Cuts<T, N>)> {
+    ) -> Option<(usize, Cuts<T, N>, ([T; N], [T; N]))> {
         let (r_lo, r_hi) = (&f.boxing.reach_d.0, &f.boxing.reach_d.1);
-        let (bl, bh) = cuts.lateral_box(&f.boxing, true);
-        let without = reachable_steps(&bl, &bh, r_lo, r_hi);
+        let without = reachable_steps(&now.0, &now.1, r_lo, r_hi);
         if without.iter().any(|ok| !*ok) {
             return None;
         }
@@ -506,7 +583,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
             traversable(f.ego.d.p, bl, bh, f.v_lat, self.engine.settings.ts)
         };
         if with.iter().all(|ok| *ok) && !(whole_margins && ahead) {
-            return crossable(&bl, &bh).then_some((0, all));
+            return crossable(&bl, &bh).then_some((0, all, (bl, bh)));
         }
         if !ahead {
             return None;
@@ -558,7 +635,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         let mut trial = *cuts;
         trial.cut(tube, &masked, side);
         let (bl, bh) = trial.lateral_box(&f.boxing, true);
-        crossable(&bl, &bh).then_some((k0, trial))
+        crossable(&bl, &bh).then_some((k0, trial, (bl, bh)))
     }
 }
 
@@ -574,50 +651,52 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
         let scene = &held_scene;
         self.warm.advance(&self.engine, &f);
         let barred = self.barred(&f, scene.time_ns);
-        let mut sides = self.choose_sides_from(&f, [None; M], &barred, false);
+        let mut choice = self.choose_sides_from(&f, [None; M], &barred, false);
         let mut stats = PlanStats::default();
-        self.forget_moved_sides(&f, &sides);
-        let (mut bx, mut refs) = self.engine.output_box(&f, &sides, true);
-        let mut outcome = self
-            .engine
-            .solve(&f, &bx, &refs, &mut self.warm, &mut stats);
+        self.forget_moved_sides(&f, &choice.sides);
+        let refs = self.engine.references(&f, &choice.sides, &choice.cuts);
+        let mut outcome =
+            self.engine
+                .solve(&f, &choice.output_box, &refs, &mut self.warm, &mut stats);
         if outcome.is_err() {
             // Before braking: the same passes planned with their margins whole (a pass rule 5
             // put on the very edge of the reachable set can be out of reach of the QP, whose
             // limits act jointly over the steps), which may mean beginning a pass by
             // following.
             let whole = self.choose_sides_from(&f, [None; M], &barred, true);
-            if whole != sides {
-                let (bx_whole, refs_whole) = self.engine.output_box(&f, &whole, true);
+            if whole.sides != choice.sides {
+                let refs = self.engine.references(&f, &whole.sides, &whole.cuts);
                 let retry =
                     self.engine
-                        .solve(&f, &bx_whole, &refs_whole, &mut self.warm, &mut stats);
+                        .solve(&f, &whole.output_box, &refs, &mut self.warm, &mut stats);
                 if retry.is_ok() {
-                    (sides, bx, outcome) = (whole, bx_whole, retry);
+                    (choice, outcome) = (whole, retry);
                 }
             }
         }
         if outcome.is_err() {
-            let braking = self.engine.braking_sides(&f, &sides);
-            if braking != sides.side {
+            let braking = self.engine.braking_sides(&f, &choice.sides);
+            if braking != choice.sides.side {
                 let mut fixed = [None; M];
                 for (slot, side) in fixed.iter_mut().zip(braking) {
                     if side == Side::Behind {
                         *slot = Some(side);
                     }
                 }
-                sides = self.choose_sides_from(&f, fixed, &barred, false);
-                (bx, refs) = self.engine.output_box(&f, &sides, true);
-                outcome = self
-                    .engine
-                    .solve(&f, &bx, &refs, &mut self.warm, &mut stats);
+                choice = self.choose_sides_from(&f, fixed, &barred, false);
+                let refs = self.engine.references(&f, &choice.sides, &choice.cuts);
+                outcome =
+                    self.engine
+                        .solve(&f, &choice.output_box, &refs, &mut self.warm, &mut stats);
             }
         }
         if outcome.is_err() {
             self.warm.clear();
         }
-        self.remember_blocked(&f, &sides, &barred, scene.time_ns);
-        Ok(self.engine.finish(scene, &f, &bx, &sides, outcome, stats))
+        self.remember_blocked(&f, &choice.sides, &barred, scene.time_ns);
+        Ok(self
+            .engine
+            .finish(scene, &f, &choice.output_box, &choice.sides, outcome, stats))
     }
 
     fn reset(&mut self) {
