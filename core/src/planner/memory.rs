@@ -40,6 +40,27 @@ pub(super) struct Memory<T, const N: usize, const M: usize> {
 pub const HOLD_STEPS: u32 = 2;
 
 impl<T: Real, const N: usize, const M: usize> Memory<T, N, M> {
+    /// [`Memory::plan_at`] at a whole number of steps, as it reads them (the plan's point,
+    /// or past the horizon the last velocity continued), without the tests that find the
+    /// step: the planner called every `ts` reads the whole horizon so. O(1).
+    #[inline(always)]
+    pub(super) fn plan_at_step(&self, tau: u32, ts: T) -> (T, T) {
+        let (ps, pd) = (&self.plan_s, &self.plan_d);
+        if tau == 0 {
+            return self.plan_at(T::zero(), ts);
+        }
+        let i = tau as usize - 1;
+        if i < N {
+            return (ps[i].p, pd[i].p);
+        }
+        let last = N - 1;
+        let extra = T::from_int(tau - N as u32) * ts;
+        (
+            ps[last].p + ps[last].v * extra,
+            pd[last].p + pd[last].v * extra,
+        )
+    }
+
     /// The previous plan's centre (s, d) `tau` steps after it was made (`tau >= 0`). At a
     /// whole step it is the plan's point itself; between points it is the arc of eq. 1
     /// under that step's input, found backwards from the step's end; past the horizon the

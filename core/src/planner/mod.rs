@@ -400,12 +400,25 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         let since_plan = self.memory.time.filter(|_| self.memory.has_plan);
         if let Some(elapsed) = since_plan.and_then(|t| seconds_between::<T>(scene.time_ns, t)) {
             let elapsed = elapsed / ts;
+            // Called every `ts` on a clock of whole nanoseconds, `elapsed` is a whole number
+            // exactly, and so is every step read from it.
+            let steps = elapsed.whole();
+            let whole = steps >= 1 && T::from_int(steps) == elapsed;
+            let m = &self.memory;
             if elapsed <= T::from_int(N as u32) {
-                let (ps, pd) = self.memory.plan_at(elapsed, ts);
+                let (ps, pd) = if whole {
+                    m.plan_at_step(steps, ts)
+                } else {
+                    m.plan_at(elapsed, ts)
+                };
                 // Usable only if it predicted the host's present position to within the box.
                 if (ps - s0).abs() < half_s && (pd - scene.ego.d.p).abs() < half_d {
                     for k in 0..N {
-                        let (s, d) = self.memory.plan_at(elapsed + T::from_int(k as u32 + 1), ts);
+                        let (s, d) = if whole {
+                            m.plan_at_step(steps + k as u32 + 1, ts)
+                        } else {
+                            m.plan_at(elapsed + T::from_int(k as u32 + 1), ts)
+                        };
                         centre_s[k] = s - s0;
                         centre_d[k] = d;
                     }
@@ -725,7 +738,18 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             return Err(FallbackReason::Infeasible);
         }
         let (mut lon_step, lat_step) = self.axis_steps(f, bx, refs);
-        let (mut lon_qp, lat_qp) = (self.lon.data(&lon_step), self.lat.data(&lat_step));
+        // The lateral QP first: it is the one that fails when a pass is out of reach, and
+        // the braking second chance or the retry with whole margins then solves both axes
+        // again, so a longitudinal solve before it is wasted (multi-s2 step 147, the
+        // costliest call of the counts harness: a longitudinal QP of 12 active-set changes
+        // solved, then a lateral one proved infeasible in 7, then both solved again).
+        let lat_qp = self.lat.data(&lat_step);
+        let lat_sol = self
+            .lat
+            .solve(&lat_qp, &mut warm.lat, &self.settings.solver);
+        count(stats, &lat_sol);
+        check(lat_sol.status)?;
+        let mut lon_qp = self.lon.data(&lon_step);
         let mut lon_sol = self
             .lon
             .solve(&lon_qp, &mut warm.lon, &self.settings.solver);
@@ -743,11 +767,6 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             count(stats, &lon_sol);
         }
         check(lon_sol.status)?;
-        let lat_sol = self
-            .lat
-            .solve(&lat_qp, &mut warm.lat, &self.settings.solver);
-        count(stats, &lat_sol);
-        check(lat_sol.status)?;
         // Summed stage by stage: the solver's objective plus the constant is the same value,
         // but its terms cancel to the size of the cost and leave f32 few digits of it (the
         // plan's cost, and what enumerated MPC ranks its combinations by). O(N).
