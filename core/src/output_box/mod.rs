@@ -455,6 +455,9 @@ pub fn traversable<T: Real, const N: usize>(
     true
 }
 
+/// The slack of [`settles`], m: rule 5 puts bounds on the very edge of reach.
+const SETTLE_TOL: f64 = 1e-3;
+
 /// True unless a box bound that the host must rise to at some step comes so close under the
 /// bounds that follow that it could only arrive too fast to stay under them (or the mirror
 /// case, falling): the per-step reach ([`reach`]) grants each step its extreme position
@@ -478,14 +481,26 @@ pub fn settles<T: Real, const N: usize>(
     a: (T, T),
     ts: T,
 ) -> bool {
-    rises_and_settles(z0, lo, hi, a, ts)
-        && rises_and_settles(
-            AxisState { p: -z0.p, v: -z0.v },
-            &hi.map(|x| -x),
-            &lo.map(|x| -x),
-            (-a.1, -a.0),
-            ts,
-        )
+    // Most boxes ask no step to rise above, or fall below, where the present speed carries
+    // the host: a half with no such step has nothing to test (these are its own first
+    // comparisons; negation is exact, so the mirrored one is `hi >= coast - tol`), and the
+    // mirrored bounds are built only for a fall. Branch-free, so it vectorises. O(N).
+    let tol = T::lit(SETTLE_TOL);
+    let (mut rises, mut falls) = (false, false);
+    for k in 0..N {
+        let coast = z0.p + z0.v * (ts * T::from_int(k as u32 + 1));
+        rises |= lo[k] > coast + tol && lo[k].is_finite();
+        falls |= hi[k] < coast - tol && hi[k].is_finite();
+    }
+    (!rises || rises_and_settles(z0, lo, hi, a, ts))
+        && (!falls
+            || rises_and_settles(
+                AxisState { p: -z0.p, v: -z0.v },
+                &hi.map(|x| -x),
+                &lo.map(|x| -x),
+                (-a.1, -a.0),
+                ts,
+            ))
 }
 
 /// The rising half of [`settles`].
@@ -496,7 +511,7 @@ fn rises_and_settles<T: Real, const N: usize>(
     a: (T, T),
     ts: T,
 ) -> bool {
-    let tol = T::lit(1e-3);
+    let tol = T::lit(SETTLE_TOL);
     let (a_lo, a_hi) = a;
     let half = T::lit(0.5);
     for k in 0..N {

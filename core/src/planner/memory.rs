@@ -2,6 +2,9 @@
 
 use super::*;
 
+/// Per obstacle id: its last valid track and when it was measured, ns.
+pub(super) type Tracks<T, const M: usize> = heapless::Vec<(u32, Obstacle<T>, u64), M>;
+
 /// What a planner remembers between cycles.
 #[derive(Clone, Debug)]
 pub(super) struct Memory<T, const N: usize, const M: usize> {
@@ -27,7 +30,7 @@ pub(super) struct Memory<T, const N: usize, const M: usize> {
     pub(super) speeds: heapless::Vec<(u32, T, T), M>,
     /// Per obstacle id of the last scene: its last valid track and when it was measured,
     /// for an obstacle whose fields are bad in a later frame ([`HOLD_STEPS`]).
-    pub(super) tracks: heapless::Vec<(u32, Obstacle<T>, u64), M>,
+    pub(super) tracks: Tracks<T, M>,
     /// Which obstacles of the last scene were replaced by their held track.
     pub(super) held: [bool; M],
 }

@@ -24,8 +24,8 @@ use curve::hull;
 pub(crate) use curve::{curve_ahead, CurveAhead};
 pub use enumerated::EnumeratedMpc;
 pub use fallback::safe_stop;
-use memory::Memory;
 pub use memory::HOLD_STEPS;
+use memory::{Memory, Tracks};
 pub use plan::{FallbackReason, Plan, PlanStats, PlanStatus, Planner, Threat, CONTINUE_CYCLES};
 pub use rocmpc::{Problems, Rocmpc, BLOCKED_HOLD, FASTER_LANE, STEADY_GAP};
 pub use settings::{LimitTerm, SettingField, Settings, SettingsError, WeightTerm};
@@ -193,18 +193,19 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
 
     /// `scene` with each obstacle whose fields are bad replaced, in `buf`, by its last valid
     /// track predicted at constant velocity to the scene's time, when that track is at most
-    /// [`HOLD_STEPS`] steps old; the tracks to keep and which obstacles were held. Memory is
-    /// left alone ([`Engine::accept`] keeps them once the scene is accepted). O(M^2).
+    /// [`HOLD_STEPS`] steps old; the number of obstacles and which were held, with the tracks
+    /// to keep written to `tracks` (in the caller's frame, not moved out of a `Result`).
+    /// Memory is left alone ([`Engine::accept`] keeps them once the scene is accepted). O(M^2).
     ///
     /// # Errors
     /// [`InputError::TooManyObstacles`]; the obstacle's own error when it has no usable
     /// track.
-    #[allow(clippy::type_complexity)]
     pub fn hold(
         &self,
         scene: &Scene<'_, T>,
         buf: &mut [Obstacle<T>; M],
-    ) -> Result<(usize, [bool; M], heapless::Vec<(u32, Obstacle<T>, u64), M>), InputError> {
+        tracks: &mut Tracks<T, M>,
+    ) -> Result<(usize, [bool; M]), InputError> {
         let n = scene.obstacles.len();
         if n > M {
             return Err(InputError::TooManyObstacles {
@@ -214,7 +215,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         }
         let max_age = self.settings.ts * T::from_int(HOLD_STEPS) * T::lit(1.0 + 1e-6);
         let mut held = [false; M];
-        let mut tracks = heapless::Vec::new();
+        tracks.clear();
         for (i, (o, slot)) in scene.obstacles.iter().zip(buf.iter_mut()).enumerate() {
             let index = i.min(usize::from(u8::MAX)) as u8;
             let kept = match validate_obstacle(o, index) {
@@ -248,7 +249,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             // At most M obstacles, checked above: the push cannot fail.
             let _ = tracks.push(kept);
         }
-        Ok((n, held, tracks))
+        Ok((n, held))
     }
 
     /// The scene as planned (bad tracks held in `buf`, [`Engine::hold`]) and its frame; the
@@ -271,7 +272,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     ) -> Result<(Scene<'b, T>, Frame<'b, T, N, M>), InputError> {
         let host = self.settings.host;
         validate_scene(scene, &host, M)?;
-        let (n, held, tracks) = self.hold(scene, buf)?;
+        let mut tracks = Tracks::new();
+        let (n, held) = self.hold(scene, buf, &mut tracks)?;
         let buf: &'b [Obstacle<T>; M] = buf;
         let held_scene = Scene {
             time_ns: scene.time_ns,
