@@ -478,8 +478,8 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
             }
             return self.assemble(f, sides);
         }
-        // Not reached: every restart turns one more obstacle into Behind/Followed, so the
-        // M + 1st pass chooses no side that can fail.
+        // The bound ran out (every restart turns one more obstacle into Behind or Followed,
+        // so M + 1 passes suffice): the sides as they stand, their box assembled anew.
         self.assemble(
             f,
             Sides {
@@ -713,5 +713,98 @@ impl<T: Real, const N: usize, const M: usize> Planner<T, N, M> for Rocmpc<T, N, 
 
     fn settings(&self) -> &Settings<T> {
         &self.engine.settings
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{nanoseconds, AxisState, EgoState, Road, Target, VehicleClass};
+
+    fn vehicle(id: u32, s: f64, d: f64, speed: f64, class: VehicleClass) -> Obstacle<f64> {
+        Obstacle {
+            id,
+            size: class.dimensions(),
+            s: AxisState { p: s, v: speed },
+            d: AxisState { p: d, v: 0.0 },
+        }
+    }
+
+    /// The box a side choice returns is the one its sides assemble from scratch, bit for
+    /// bit: [`Rocmpc::choose_sides_from`] hands the box it built to the QPs in place of
+    /// [`Engine::output_box`]'s. Checked at every step of closed loops that pass, follow and
+    /// begin passes late, for the first choice, the retry with whole margins and the braking
+    /// second chance's fixed sides.
+    #[test]
+    fn the_box_a_side_choice_returns_is_the_box_its_sides_assemble() {
+        let scenes: [&[Obstacle<f64>]; 3] = [
+            &[vehicle(1, 60.0, 1.5, 0.0, VehicleClass::Van)],
+            &[
+                vehicle(1, 14.0, 1.5, 12.0, VehicleClass::Sedan),
+                vehicle(2, -30.0, 4.5, 25.0, VehicleClass::Sedan),
+            ],
+            &[
+                vehicle(1, 40.0, 1.5, 0.0, VehicleClass::Van),
+                vehicle(2, 90.0, 4.5, 0.0, VehicleClass::Van),
+                vehicle(3, 20.0, 4.5, 18.0, VehicleClass::PassengerCar),
+            ],
+        ];
+        let road = Road {
+            lanes: 2,
+            lane_width: 3.0,
+            curvature: 0.0,
+            curvature_ahead: Default::default(),
+        };
+        let (mut reused, mut late) = (0, 0);
+        for obstacles in scenes {
+            let mut p = Rocmpc::<f64, 20, 4>::new(Settings::paper()).unwrap();
+            let ts = p.engine.settings.ts;
+            let target = Target {
+                lane: 0,
+                speed: 22.0,
+            };
+            let mut ego = EgoState {
+                s: AxisState { p: 0.0, v: 22.0 },
+                d: AxisState { p: 1.5, v: 0.0 },
+            };
+            let mut obs: heapless::Vec<Obstacle<f64>, 4> = obstacles.iter().copied().collect();
+            for step in 0..120 {
+                let scene = Scene {
+                    time_ns: nanoseconds(step as f64 * ts),
+                    ego,
+                    road,
+                    target,
+                    obstacles: &obs,
+                };
+                let mut tubes = [None; 4];
+                let f = p.engine.frame(&scene, &mut tubes).unwrap();
+                let barred = p.barred(&f, scene.time_ns);
+                let behind = [Some(Side::Behind); 4];
+                for (fixed, whole) in [([None; 4], false), ([None; 4], true), (behind, false)] {
+                    let c = p.choose_sides_from(&f, fixed, &barred, whole);
+                    let a = p.assemble(&f, c.sides);
+                    assert_eq!(c.output_box, a.output_box, "step {step}");
+                    let cuts = |x: &Cuts<f64, 20>| (x.lo, x.hi, x.hard_lo, x.hard_hi);
+                    assert_eq!(cuts(&c.cuts), cuts(&a.cuts), "step {step}");
+                    let passes = c
+                        .sides
+                        .side
+                        .iter()
+                        .any(|s| matches!(s, Side::Left | Side::Right));
+                    if c.sides.from.iter().any(|k| *k > 0) {
+                        late += 1;
+                    } else if passes {
+                        reused += 1;
+                    }
+                }
+                let plan = p.plan(&scene).unwrap();
+                ego = ego.step(plan.control, ts);
+                for o in obs.iter_mut() {
+                    o.s.p += o.s.v * ts;
+                }
+            }
+        }
+        std::println!("choices with passes from now: {reused}, with a pass begun later: {late}");
+        assert!(reused > 0 && late > 0, "{reused} {late}");
     }
 }
