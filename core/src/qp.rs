@@ -386,6 +386,11 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         let w = &self.weights;
         let ts = self.ts;
         let half = T::lit(0.5);
+        // Halved weights: scaling by a power of two commutes with rounding, so the sum is
+        // the same bit for bit. A zero weight's term is +0 and is left out (the longitudinal
+        // axis weighs no position): the same sum again.
+        let (q, q_v, r, s) = (half * w.q, half * w.q_v, half * w.r, half * w.s);
+        let position = w.q != T::zero();
         let mut z = st.z0;
         let mut prev = st.a_prev;
         let mut j = T::zero();
@@ -393,8 +398,14 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
             let u = a[k];
             z.p += ts * z.v + half * ts * ts * u;
             z.v += ts * u;
-            let (ep, ev, du) = (z.p - st.p_ref[k], z.v - st.v_ref[k], u - prev);
-            j += half * (w.q * ep * ep + w.q_v * ev * ev + w.r * u * u + w.s * du * du);
+            let (ev, du) = (z.v - st.v_ref[k], u - prev);
+            let head = if position {
+                let ep = z.p - st.p_ref[k];
+                q * ep * ep + q_v * ev * ev
+            } else {
+                q_v * ev * ev
+            };
+            j += head + r * u * u + s * du * du;
             prev = u;
         }
         j
@@ -496,6 +507,52 @@ mod tests {
             },
         )
         .expect("positive definite")
+    }
+
+    /// Eq. 5's stage cost written plainly, as the reference for [`AxisQp::stage_cost`].
+    fn plain_stage_cost<T: Real>(w: &AxisWeights<T>, ts: T, st: &AxisStep<T, N>, a: &[T; N]) -> T {
+        let half = T::lit(0.5);
+        let (mut z, mut prev, mut j) = (st.z0, st.a_prev, T::zero());
+        for k in 0..N {
+            let u = a[k];
+            z.p += ts * z.v + half * ts * ts * u;
+            z.v += ts * u;
+            let (ep, ev, du) = (z.p - st.p_ref[k], z.v - st.v_ref[k], u - prev);
+            j += half * (w.q * ep * ep + w.q_v * ev * ev + w.r * u * u + w.s * du * du);
+            prev = u;
+        }
+        j
+    }
+
+    /// The halved weights and the left-out zero-weight term of `stage_cost` give the plain
+    /// sum bit for bit, in f64 and f32, with and without a position weight.
+    #[test]
+    fn stage_cost_is_the_plain_sum_bit_for_bit() {
+        let mut rng = Rng(0x9E3779B97F4A7C15);
+        for case in 0..1000 {
+            let mut st = random_step(&mut rng);
+            st.v_ref = core::array::from_fn(|_| rng.range(-3.0, 3.0));
+            let a: [f64; N] = core::array::from_fn(|_| rng.range(-2.0, 2.0));
+            let mut qp = lateral_qp::<f64>();
+            if case % 2 == 1 {
+                qp.weights.q = 0.0;
+            }
+            let plain = plain_stage_cost(&qp.weights, qp.ts, &st, &a);
+            assert_eq!(
+                qp.stage_cost(&st, &a).to_bits(),
+                plain.to_bits(),
+                "case {case}"
+            );
+            let (st32, a32) = (convert(&st), a.map(|x| x as f32));
+            let mut qp32 = lateral_qp::<f32>();
+            qp32.weights.q = qp.weights.q as f32;
+            let plain = plain_stage_cost(&qp32.weights, qp32.ts, &st32, &a32);
+            assert_eq!(
+                qp32.stage_cost(&st32, &a32).to_bits(),
+                plain.to_bits(),
+                "case {case}"
+            );
+        }
     }
 
     /// A lateral step on a two-lane road tracking the right lane's centre, from `z0` with
