@@ -3,7 +3,7 @@
 //! across it where the longitudinal box meets their tubes; the cut box is pushed and relaxed
 //! to what the host can reach. The planners call these with the sides they chose.
 
-use super::{push, relax, Side, Tube};
+use super::{push, relax, OutputBox, Side, Tube};
 use crate::real::Real;
 
 /// How far inside the corridor the obstacles leave the lateral reference is put where the
@@ -145,6 +145,26 @@ pub(crate) fn longitudinal_box<T: Real, const N: usize, const M: usize>(
         }
     }
     (lo, hi)
+}
+
+/// The whole box `sides` leave, with the lateral cuts it was built from (rules 1-5): with
+/// `feedback` (ROCMPC) the lateral box is the nominal box about the previous plan, cut and
+/// pushed; without it (enumerated MPC) the road between the cuts. O(M N).
+pub(crate) fn assemble<T: Real, const N: usize, const M: usize>(
+    b: &BoxInputs<'_, T, N, M>,
+    sides: &Sides<M>,
+    feedback: bool,
+) -> (OutputBox<T, N>, Cuts<T, N>) {
+    let (s_lo, s_hi) = longitudinal_box(b, sides);
+    let cuts = lateral_cuts(b, sides, &s_lo, &s_hi);
+    let (d_lo, d_hi) = cuts.lateral_box(b, feedback);
+    let bx = OutputBox {
+        s_lo,
+        s_hi,
+        d_lo,
+        d_hi,
+    };
+    (bx, cuts)
 }
 
 /// The lateral cuts of the road edges and of the `Left` / `Right` obstacles, at the steps

@@ -41,7 +41,7 @@
 //! plan's `s` stays in.)
 //!
 //! The box of one cycle is assembled from these parts in `output_box/assembly.rs`
-//! (`longitudinal_box`, `lateral_cuts`, `Cuts`), for the sides a planner chose.
+//! (`assemble`, from `longitudinal_box`, `lateral_cuts` and `Cuts`), for the sides a planner chose.
 //!
 //! Choosing one side per obstacle leaves one convex region, hence one QP per axis (eq. 5),
 //! where enumerated MPC solves one per combination of sides (eq. 4). How ROCMPC chooses
@@ -49,7 +49,7 @@
 //! every combination and no feedback box.
 
 mod assembly;
-pub(crate) use assembly::{lateral_cuts, longitudinal_box, BoxInputs, Cuts, Sides};
+pub(crate) use assembly::{assemble, longitudinal_box, BoxInputs, Cuts, Sides};
 
 use crate::model::{cast_real, AxisState, Cast, Dimensions, Forecast, Obstacle, Road};
 use crate::real::Real;

@@ -46,7 +46,7 @@ use crate::model::{
     VehicleClass,
 };
 use crate::output_box::{
-    lateral_cuts, longitudinal_box, queue_limit, reach, settles, BoxInputs, Cuts, Sides, Tube,
+    assemble, longitudinal_box, queue_limit, reach, settles, BoxInputs, Cuts, Sides, Tube,
 };
 use crate::qp::{AxisQp, AxisStep};
 use crate::real::{seconds_between, Real};
@@ -637,15 +637,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         sides: &Sides<M>,
         feedback: bool,
     ) -> (OutputBox<T, N>, References<T, N>) {
-        let (s_lo, s_hi) = longitudinal_box(&f.boxing, sides);
-        let cuts = lateral_cuts(&f.boxing, sides, &s_lo, &s_hi);
-        let (d_lo, d_hi) = cuts.lateral_box(&f.boxing, feedback);
-        let bx = OutputBox {
-            s_lo,
-            s_hi,
-            d_lo,
-            d_hi,
-        };
+        let (bx, cuts) = assemble(&f.boxing, sides, feedback);
         (bx, self.references(f, sides, &cuts))
     }
 

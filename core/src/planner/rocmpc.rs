@@ -7,9 +7,7 @@ use super::{
 use crate::input::InputError;
 use crate::model::Scene;
 use crate::model::{Control, Forecast, Obstacle};
-use crate::output_box::{
-    lateral_cuts, longitudinal_box, reachable_steps, traversable, Cuts, Sides,
-};
+use crate::output_box::{assemble, longitudinal_box, reachable_steps, traversable, Cuts, Sides};
 use crate::qp::{AxisQp, AxisStep, QpData};
 use crate::real::{seconds_between, Real};
 
@@ -462,6 +460,7 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                 from,
                 blocked_by,
             };
+            // Every pass starts now: the box this pass built is the box the sides leave.
             if from.iter().all(|k| *k == 0) {
                 let (d_lo, d_hi) = lateral.unwrap_or_else(|| cuts.lateral_box(&f.boxing, true));
                 let output_box = OutputBox {
@@ -476,33 +475,25 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
                     cuts,
                 };
             }
-            return self.assemble(f, sides);
+            // A pass that begins later moves the longitudinal box: assembled anew.
+            let (output_box, cuts) = assemble(&f.boxing, &sides, true);
+            return Choice {
+                sides,
+                output_box,
+                cuts,
+            };
         }
         // The bound ran out (every restart turns one more obstacle into Behind or Followed,
         // so M + 1 passes suffice): the sides as they stand, their box assembled anew.
-        self.assemble(
-            f,
-            Sides {
-                side: sides,
-                from,
-                blocked_by,
-            },
-        )
-    }
-
-    /// The box `sides` leave, assembled from scratch (rules 1-5). O(M N).
-    fn assemble(&self, f: &Frame<'_, T, N, M>, sides: Sides<M>) -> Choice<T, N, M> {
-        let (s_lo, s_hi) = longitudinal_box(&f.boxing, &sides);
-        let cuts = lateral_cuts(&f.boxing, &sides, &s_lo, &s_hi);
-        let (d_lo, d_hi) = cuts.lateral_box(&f.boxing, true);
+        let sides = Sides {
+            side: sides,
+            from,
+            blocked_by,
+        };
+        let (output_box, cuts) = assemble(&f.boxing, &sides, true);
         Choice {
             sides,
-            output_box: OutputBox {
-                s_lo,
-                s_hi,
-                d_lo,
-                d_hi,
-            },
+            output_box,
             cuts,
         }
     }
@@ -732,7 +723,7 @@ mod tests {
 
     /// The box a side choice returns is the one its sides assemble from scratch, bit for
     /// bit: [`Rocmpc::choose_sides_from`] hands the box it built to the QPs in place of
-    /// [`Engine::output_box`]'s. Checked at every step of closed loops that pass, follow and
+    /// [`assemble`]'s. Checked at every step of closed loops that pass, follow and
     /// begin passes late, for the first choice, the retry with whole margins and the braking
     /// second chance's fixed sides.
     #[test]
@@ -782,10 +773,10 @@ mod tests {
                 let behind = [Some(Side::Behind); 4];
                 for (fixed, whole) in [([None; 4], false), ([None; 4], true), (behind, false)] {
                     let c = p.choose_sides_from(&f, fixed, &barred, whole);
-                    let a = p.assemble(&f, c.sides);
-                    assert_eq!(c.output_box, a.output_box, "step {step}");
+                    let (output_box, a) = assemble(&f.boxing, &c.sides, true);
+                    assert_eq!(c.output_box, output_box, "step {step}");
                     let cuts = |x: &Cuts<f64, 20>| (x.lo, x.hi, x.hard_lo, x.hard_hi);
-                    assert_eq!(cuts(&c.cuts), cuts(&a.cuts), "step {step}");
+                    assert_eq!(cuts(&c.cuts), cuts(&a), "step {step}");
                     let passes = c
                         .sides
                         .side
