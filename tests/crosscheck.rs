@@ -182,6 +182,36 @@ fn an_infeasible_qp_whose_rows_cancel_in_rounding_is_proved_so_not_run_to_the_ca
     );
 }
 
+/// A scene `cargo bench --bench search` found 0.2 m and a few tenths of a m/s off
+/// `s3-cutin-car-50` step 11 (the car cutting in ahead, a pass to the left begun 1 s out):
+/// its first lateral QP is infeasible (Clarabel; kept in `data/infeasible_lat_qp.rs`), and the
+/// in-house solver's multipliers grew through independent entries to 1e15, where rounding
+/// undid every dual step, and two rows of step 15 swapped to the cap, warm and cold. A
+/// multiplier past the dual bound is the proof of infeasibility, as a dependent step past it
+/// is.
+#[test]
+fn a_qp_whose_multipliers_outgrow_the_dual_bound_is_proved_infeasible() {
+    use rocmpc_core::qp::QpData;
+    use rocmpc_core::solver::{SolveStatus, SolverSettings, WorkingSet};
+    use rocmpc_core::Rocmpc;
+    use rocmpc_host::{scenario, sim};
+    let sc = scenario::resolve("s3-cutin-car-50").expect("shipped");
+    let p: Rocmpc<f64, 20, 8> = Rocmpc::new(sim::settings(&sc)).expect("settings");
+    let (_, lat) = p.axes();
+    let infeasible: QpData<f64, 20> = include!("data/infeasible_lat_qp.rs");
+    let theirs =
+        reference_solver::clarabel(&reference_solver::DenseQp::from_axis(lat, &infeasible));
+    assert_eq!(theirs.status, Verdict::Infeasible);
+    let settings = SolverSettings::default();
+    let ours = lat.solve(&infeasible, &mut WorkingSet::default(), &settings);
+    assert_eq!(ours.status, SolveStatus::Infeasible);
+    assert!(
+        ours.iterations < settings.max_iterations / 4,
+        "{} changes to prove it",
+        ours.iterations
+    );
+}
+
 /// Clarabel set up once and updated in place (how the latency harness times it as its users
 /// run it) gives the answer of Clarabel set up per QP on every QP of a shipped closed loop,
 /// both axes, and refuses a QP of another shape rather than solve the wrong problem.

@@ -16,10 +16,11 @@ pub trait Real: RealField + Copy + Default {
     /// entered again, to the iteration cap, in a cold solve of a random lateral QP (qp.rs's
     /// random KKT test, case 2692, once `H^-1 f` was summed column by column).
     const PIVOT_TOL: Self;
-    /// Largest step along a dependent entry's dual direction that the solver takes: one
-    /// longer means the dual is unbounded to working precision, so the problem is infeasible
-    /// (a row cancelled by rounding alone still blocks it, at a step near `1 / PIVOT_TOL`
-    /// and more, and the two rows then swap for ever).
+    /// Largest multiplier the solver keeps, and largest step along a dependent entry's dual
+    /// direction that it takes: past it the dual is unbounded to working precision, so the
+    /// problem is infeasible (a row cancelled by rounding alone still blocks a dependent step,
+    /// at a step near `1 / PIVOT_TOL` and more, and multipliers near `1e15` are moved by
+    /// rounding alone; either way two rows then swap for ever).
     const DUAL_BOUND: Self;
     /// Relative violation of an original row that a solved point may show.
     const VERIFY_TOL: Self;

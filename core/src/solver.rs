@@ -433,6 +433,19 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 continue;
             }
             ws.lambda = lam_star;
+            // Multipliers past the bound say the dual is unbounded to working precision, as a
+            // dependent step past it does (below): the problem is infeasible. Without the test
+            // an infeasible lateral QP the search found (s3-cutin-car-50 step 11) grew them
+            // through independent entries to 1e15, where rounding undoes every dual step, and
+            // two rows of step 15 then swapped to the cap, warm and cold (100 changes). O(|W|).
+            let mut largest = T::zero();
+            for lam in ws.lambda.iter().take(ws.n()) {
+                largest = largest.at_least(*lam);
+            }
+            if largest > T::DUAL_BOUND {
+                status = SolveStatus::Infeasible;
+                break;
+            }
 
             // Primal point u = sum w_k m_k, w_k = -lambda_k at an upper bound, lambda_k at a
             // lower, and a = R^-1 (u - v) = sum w_k q_k - g.
