@@ -743,6 +743,10 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             .solve(&lat_qp, &mut warm.lat, &self.settings.solver);
         count(stats, &lat_sol);
         check(lat_sol.status)?;
+        if !self.stops_within(f, &bx.s_hi) {
+            warm.lon.clear();
+            return Err(FallbackReason::Infeasible);
+        }
         let mut lon_qp = self.lon.data(&lon_step);
         let mut lon_sol = self
             .lon
@@ -771,6 +775,49 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             lat: lat_sol,
             cost,
         })
+    }
+
+    /// False when even the hardest braking the longitudinal QP allows (its physical floor,
+    /// [`reach`] from the host's state, the QP's rate and speed limits) leaves the host past
+    /// the box's upper bound `s_hi` at some step by more than the QP's verification
+    /// tolerance there: the QP is infeasible at either floor, said in O(N) where the solver
+    /// takes an active-set change per row it tries before it proves it (17 to 28 changes per
+    /// QP, up to three QPs, in the costliest scenes `cargo bench --bench search` finds). The
+    /// hardest braking's positions lie below every sequence's, so the test is sound; a box
+    /// that does not cut into the comfortable reach, which lies above them, passes without
+    /// the rollout.
+    fn stops_within(&self, f: &Frame<'_, T, N, M>, s_hi: &[T; N]) -> bool {
+        let comfortable = &f.boxing.reach_s.0;
+        let mut cuts_in = false;
+        for (hi, r) in s_hi.iter().zip(comfortable) {
+            cuts_in |= hi < r;
+        }
+        if !cuts_in {
+            return true;
+        }
+        let lim = &self.settings.longitudinal_limits;
+        let ts = self.settings.ts;
+        let du = lim.jerk * ts;
+        let (hardest, _) = reach(
+            f.ego.s,
+            f.a_prev.a_s,
+            (&[lim.a_min; N], &[lim.a_max; N]),
+            du * f.rate_fraction,
+            du,
+            (lim.v_min, lim.v_max),
+            ts,
+        );
+        // The QP's row is the position less the free response, checked to `verify_tol`
+        // relative to max(1, |bound|); four times that, relative to a sum that bounds it,
+        // leaves rounding of the two rollouts no say.
+        let tol = T::lit(4.0) * self.settings.solver.verify_tol;
+        let mut free = f.ego.s.p;
+        let mut within = true;
+        for (hi, lo) in s_hi.iter().zip(&hardest) {
+            free += ts * f.ego.s.v;
+            within &= *lo - *hi <= tol * (T::one() + hi.abs() + free.abs());
+        }
+        within
     }
 
     /// The per-axis problems (state, references, box, limits) for box `bx`. O(N).

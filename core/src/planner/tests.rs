@@ -1651,3 +1651,75 @@ fn a_curve_ahead_is_entered_at_its_speed() {
         "blind: {at_full_blind} m/s, felt {felt_blind}"
     );
 }
+
+/// The longitudinal QP is said infeasible without being solved (`Engine::stops_within`) only
+/// where it is: a box whose upper bound is cut below the hardest braking's positions at one
+/// step (by 0.1 mm to 1 m) is refused with the lateral QP alone solved, and the longitudinal
+/// QP, solved cold with ten times the cap, proves it infeasible too; a box that keeps above
+/// the hardest braking everywhere (though below the comfortable braking's positions) passes.
+#[test]
+fn a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp() {
+    let set = Settings::<f64>::paper();
+    let engine = Engine::<f64, N, M>::new(set).unwrap();
+    let lim = set.longitudinal_limits;
+    let du = lim.jerk * set.ts;
+    let mut seed = 0x2545_F491_4F6C_DD1Du64;
+    let mut unit = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut refused, mut passed) = (0, 0);
+    for case in 0..200 {
+        let e = ego(5.0 + 30.0 * unit());
+        let mut tubes = [None; M];
+        let f = engine.frame(&scene_with(0.0, e, &[]), &mut tubes).unwrap();
+        let (hardest, _) = reach(
+            f.ego.s,
+            f.a_prev.a_s,
+            (&[lim.a_min; N], &[lim.a_max; N]),
+            du * f.rate_fraction,
+            du,
+            (lim.v_min, lim.v_max),
+            set.ts,
+        );
+        let mut bx = OutputBox {
+            s_lo: [-1e3; N],
+            s_hi: hardest,
+            d_lo: [1.2; N],
+            d_hi: [4.8; N],
+        };
+        let refs = References {
+            d: [1.5; N],
+            v: [e.s.v; N],
+        };
+        if case % 2 == 0 {
+            let k = ((unit() * N as f64) as usize).min(N - 1);
+            bx.s_hi[k] -= 1e-4 * 10f64.powf(4.0 * unit());
+            assert!(!engine.stops_within(&f, &bx.s_hi), "case {case}");
+            let mut stats = PlanStats::default();
+            let out = engine.solve(&f, &bx, &refs, &mut WarmStart::default(), &mut stats);
+            assert!(
+                matches!(out, Err(FallbackReason::Infeasible)),
+                "case {case}"
+            );
+            assert_eq!(stats.qps, 1, "case {case}: only the lateral QP");
+            let (lon, _) = engine.axis_steps(&f, &bx, &refs);
+            let mut cold = set.solver;
+            cold.max_iterations *= 10;
+            let sol = engine
+                .lon
+                .solve(&engine.lon.data(&lon), &mut WorkingSet::default(), &cold);
+            assert_eq!(sol.status, SolveStatus::Infeasible, "case {case}");
+            refused += 1;
+        } else {
+            for (hi, r) in bx.s_hi.iter_mut().zip(&f.boxing.reach_s.0) {
+                *hi += 0.5 * (*r - *hi);
+            }
+            assert!(engine.stops_within(&f, &bx.s_hi), "case {case}");
+            passed += 1;
+        }
+    }
+    assert_eq!((refused, passed), (100, 100));
+}
