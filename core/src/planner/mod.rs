@@ -795,18 +795,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         if !cuts_in {
             return true;
         }
-        let lim = &self.settings.longitudinal_limits;
         let ts = self.settings.ts;
-        let du = lim.jerk * ts;
-        let (hardest, _) = reach(
-            f.ego.s,
-            f.a_prev.a_s,
-            (&[lim.a_min; N], &[lim.a_max; N]),
-            du * f.rate_fraction,
-            du,
-            (lim.v_min, lim.v_max),
-            ts,
-        );
+        let hardest = self.hardest_braking(f);
         // The QP's row is the position less the free response, checked to `verify_tol`
         // relative to max(1, |bound|); four times that, relative to a sum that bounds it,
         // leaves rounding of the two rollouts no say.
@@ -818,6 +808,24 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             within &= *lo - *hi <= tol * (T::one() + hi.abs() + free.abs());
         }
         within
+    }
+
+    /// The host's positions under the hardest braking the longitudinal QP allows: [`reach`]
+    /// at the physical floor, with the QP's rate and speed limits. Below every sequence's.
+    /// O(N).
+    fn hardest_braking(&self, f: &Frame<'_, T, N, M>) -> [T; N] {
+        let lim = &self.settings.longitudinal_limits;
+        let du = lim.jerk * self.settings.ts;
+        reach(
+            f.ego.s,
+            f.a_prev.a_s,
+            (&[lim.a_min; N], &[lim.a_max; N]),
+            du * f.rate_fraction,
+            du,
+            (lim.v_min, lim.v_max),
+            self.settings.ts,
+        )
+        .0
     }
 
     /// The per-axis problems (state, references, box, limits) for box `bx`. O(N).

@@ -1661,8 +1661,6 @@ fn a_curve_ahead_is_entered_at_its_speed() {
 fn a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp() {
     let set = Settings::<f64>::paper();
     let engine = Engine::<f64, N, M>::new(set).unwrap();
-    let lim = set.longitudinal_limits;
-    let du = lim.jerk * set.ts;
     let mut seed = 0x2545_F491_4F6C_DD1Du64;
     let mut unit = || {
         seed ^= seed << 13;
@@ -1675,15 +1673,7 @@ fn a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp() {
         let e = ego(5.0 + 30.0 * unit());
         let mut tubes = [None; M];
         let f = engine.frame(&scene_with(0.0, e, &[]), &mut tubes).unwrap();
-        let (hardest, _) = reach(
-            f.ego.s,
-            f.a_prev.a_s,
-            (&[lim.a_min; N], &[lim.a_max; N]),
-            du * f.rate_fraction,
-            du,
-            (lim.v_min, lim.v_max),
-            set.ts,
-        );
+        let hardest = engine.hardest_braking(&f);
         let mut bx = OutputBox {
             s_lo: [-1e3; N],
             s_hi: hardest,
