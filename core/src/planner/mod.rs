@@ -797,15 +797,15 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         }
         let ts = self.settings.ts;
         let hardest = self.hardest_braking(f);
-        // The QP's row is the position less the free response, checked to `verify_tol`
-        // relative to max(1, |bound|); four times that, relative to a sum that bounds it,
-        // leaves rounding of the two rollouts no say.
+        // The QP's row is the position less the free response, which a solved point meets
+        // to `verify_tol` relative to max(1, |bound|); four times that leaves rounding of the
+        // two rollouts no say (1e-12 m in f64, 1e-4 m in f32).
         let tol = T::lit(4.0) * self.settings.solver.verify_tol;
         let mut free = f.ego.s.p;
         let mut within = true;
         for (hi, lo) in s_hi.iter().zip(&hardest) {
             free += ts * f.ego.s.v;
-            within &= *lo - *hi <= tol * (T::one() + hi.abs() + free.abs());
+            within &= *lo - *hi <= tol * T::one().at_least((*hi - free).abs());
         }
         within
     }

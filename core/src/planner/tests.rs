@@ -1653,14 +1653,29 @@ fn a_curve_ahead_is_entered_at_its_speed() {
 }
 
 /// The longitudinal QP is said infeasible without being solved (`Engine::stops_within`) only
-/// where it is: a box whose upper bound is cut below the hardest braking's positions at one
-/// step (by 0.1 mm to 1 m) is refused with the lateral QP alone solved, and the longitudinal
-/// QP, solved cold with ten times the cap, proves it infeasible too; a box that keeps above
-/// the hardest braking everywhere (though below the comfortable braking's positions) passes.
+/// where it is, in f64 and f32: a box whose upper bound is cut below the hardest braking's
+/// positions at one step (f64: by 0.1 mm to 1 m; f32: by 1 to 3 m, beyond what its
+/// verification tolerance lets a solved point miss by) is refused with the lateral QP alone solved, and
+/// the longitudinal QP, solved cold with ten times the cap, proves it infeasible too; a box
+/// that keeps above the hardest braking everywhere (though below the comfortable braking's
+/// positions) passes.
 #[test]
 fn a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp() {
-    let set = Settings::<f64>::paper();
-    let engine = Engine::<f64, N, M>::new(set).unwrap();
+    assert_eq!(
+        refuses_what_hardest_braking_cannot_keep::<f64>((-4.0, 0.0)),
+        (100, 100)
+    );
+    assert_eq!(
+        refuses_what_hardest_braking_cannot_keep::<f32>((0.0, 0.5)),
+        (100, 100)
+    );
+}
+
+/// 200 cases of `a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp`, cuts from
+/// `10^cuts.0` m to `10^cuts.1` m: (refused, passed).
+fn refuses_what_hardest_braking_cannot_keep<T: Real>(cuts: (f64, f64)) -> (usize, usize) {
+    let set: Settings<T> = Settings::<f64>::paper().cast();
+    let engine = Engine::<T, N, M>::new(set).unwrap();
     let mut seed = 0x2545_F491_4F6C_DD1Du64;
     let mut unit = || {
         seed ^= seed << 13;
@@ -1670,23 +1685,23 @@ fn a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp() {
     };
     let (mut refused, mut passed) = (0, 0);
     for case in 0..200 {
-        let e = ego(5.0 + 30.0 * unit());
+        let e: EgoState<T> = ego(5.0 + 30.0 * unit()).cast();
         let mut tubes = [None; M];
-        let f = engine.frame(&scene_with(0.0, e, &[]), &mut tubes).unwrap();
+        let f = engine.frame(&scene_at(0, e, &[]), &mut tubes).unwrap();
         let hardest = engine.hardest_braking(&f);
         let mut bx = OutputBox {
-            s_lo: [-1e3; N],
+            s_lo: [T::lit(-1e3); N],
             s_hi: hardest,
-            d_lo: [1.2; N],
-            d_hi: [4.8; N],
+            d_lo: [T::lit(1.2); N],
+            d_hi: [T::lit(4.8); N],
         };
         let refs = References {
-            d: [1.5; N],
+            d: [T::lit(1.5); N],
             v: [e.s.v; N],
         };
         if case % 2 == 0 {
             let k = ((unit() * N as f64) as usize).min(N - 1);
-            bx.s_hi[k] -= 1e-4 * 10f64.powf(4.0 * unit());
+            bx.s_hi[k] -= T::lit(10f64.powf(cuts.0 + (cuts.1 - cuts.0) * unit()));
             assert!(!engine.stops_within(&f, &bx.s_hi), "case {case}");
             let mut stats = PlanStats::default();
             let out = engine.solve(&f, &bx, &refs, &mut WarmStart::default(), &mut stats);
@@ -1705,11 +1720,11 @@ fn a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp() {
             refused += 1;
         } else {
             for (hi, r) in bx.s_hi.iter_mut().zip(&f.boxing.reach_s.0) {
-                *hi += 0.5 * (*r - *hi);
+                *hi += T::lit(0.5) * (*r - *hi);
             }
             assert!(engine.stops_within(&f, &bx.s_hi), "case {case}");
             passed += 1;
         }
     }
-    assert_eq!((refused, passed), (100, 100));
+    (refused, passed)
 }
