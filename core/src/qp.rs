@@ -411,6 +411,21 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         j
     }
 
+    /// The cost of eq. 5 at a solved point `sol` of `qp` (built from `st`): the solver's
+    /// objective plus the constant, O(1), where their sum keeps nine digits of the cost
+    /// through its cancellation (f64, but for a cost a few millionths of the terms that
+    /// cancel); otherwise [`AxisQp::stage_cost`], O(N), whose terms are weighted squares
+    /// (f32 always: the cancellation left it few digits, and this is what enumerated MPC
+    /// ranks its combinations by).
+    pub fn plan_cost(&self, qp: &QpData<T, N>, st: &AxisStep<T, N>, sol: &Solution<T, N>) -> T {
+        let fast = sol.objective + qp.c;
+        if (sol.objective.abs() + qp.c.abs()) * T::EPSILON <= T::lit(1e-9) * fast.abs() {
+            fast
+        } else {
+            self.stage_cost(st, &sol.x)
+        }
+    }
+
     /// KKT residuals of a solution, in the original variables, with the working set's
     /// multipliers (QP-STRUCTURE.md: every result is checkable).
     pub fn kkt(&self, qp: &QpData<T, N>, a: &[T; N], ws: &WorkingSet<T, N>) -> Kkt<T> {
@@ -677,6 +692,57 @@ mod tests {
         std::println!("f32 relative cost error: stage sum {err_stage:.1e}, 1/2 a'Ha + f'a + c {err_quadratic:.1e}");
         assert!(err_stage < 1e-5, "stage sum {err_stage}");
         assert!(err_stage < err_quadratic, "{err_stage} vs {err_quadratic}");
+    }
+
+    /// The plan's cost from the solver's objective (f64) is the stage sum to nine digits,
+    /// at optima whose cost is small against the terms that cancel too (a lane change far
+    /// from the reference); f32 keeps the stage sum, bit for bit.
+    #[test]
+    fn the_plan_cost_is_the_stage_sum_to_nine_digits() {
+        let qp64 = lateral_qp::<f64>();
+        let qp32 = lateral_qp::<f32>();
+        let mut rng = Rng(0x2545F4914F6CDD1D);
+        let (mut fast, mut worst) = (0, 0.0f64);
+        for case in 0..2000 {
+            let mut st = random_step(&mut rng);
+            if case % 2 == 0 {
+                st.z0 = AxisState { p: 6.5, v: -3.0 };
+                st.p_lo = [-10.0; N];
+                st.p_hi = [10.0; N];
+            }
+            let data = qp64.data(&st);
+            let sol = qp64.solve(
+                &data,
+                &mut WorkingSet::default(),
+                &SolverSettings::default(),
+            );
+            if sol.status != SolveStatus::Solved {
+                continue;
+            }
+            let (j, c) = (
+                qp64.stage_cost(&st, &sol.x),
+                qp64.plan_cost(&data, &st, &sol),
+            );
+            if c.to_bits() != j.to_bits() {
+                fast += 1;
+            }
+            worst = worst.max((c - j).abs() / j.max(1e-300));
+            let st32 = convert(&st);
+            let d32 = qp32.data(&st32);
+            let s32 = qp32.solve(&d32, &mut WorkingSet::default(), &SolverSettings::default());
+            if s32.status == SolveStatus::Solved {
+                assert_eq!(
+                    qp32.plan_cost(&d32, &st32, &s32).to_bits(),
+                    qp32.stage_cost(&st32, &s32.x).to_bits(),
+                    "case {case}"
+                );
+            }
+        }
+        std::println!(
+            "plan cost against the stage sum: {fast} from the objective, worst {worst:.1e}"
+        );
+        assert!(worst < 1e-9, "worst relative difference {worst:.1e}");
+        assert!(fast > 1000, "{fast} costs from the objective");
     }
 
     #[test]

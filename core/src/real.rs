@@ -24,6 +24,8 @@ pub trait Real: RealField + Copy + Default {
     const DUAL_BOUND: Self;
     /// Relative violation of an original row that a solved point may show.
     const VERIFY_TOL: Self;
+    /// The machine epsilon: the spacing of the numbers just above one.
+    const EPSILON: Self;
     /// Convert a literal or a setting given in `f64`.
     fn lit(x: f64) -> Self;
     /// Convert an integer (one conversion instruction on an FPU; no double precision on
@@ -62,6 +64,7 @@ impl Real for f64 {
     const PIVOT_TOL: Self = 1e-10;
     const DUAL_BOUND: Self = 1e10;
     const VERIFY_TOL: Self = 1e-7;
+    const EPSILON: Self = f64::EPSILON;
     #[inline(always)]
     fn lit(x: f64) -> Self {
         x
@@ -85,6 +88,7 @@ impl Real for f32 {
     const PIVOT_TOL: Self = 1e-4;
     const DUAL_BOUND: Self = 1e10;
     const VERIFY_TOL: Self = 1e-3;
+    const EPSILON: Self = f32::EPSILON;
     #[inline(always)]
     fn lit(x: f64) -> Self {
         x as f32

@@ -765,11 +765,8 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             count(stats, &lon_sol);
         }
         check(lon_sol.status)?;
-        // Summed stage by stage: the solver's objective plus the constant is the same value,
-        // but its terms cancel to the size of the cost and leave f32 few digits of it (the
-        // plan's cost, and what enumerated MPC ranks its combinations by). O(N).
-        let cost =
-            self.lon.stage_cost(&lon_step, &lon_sol.x) + self.lat.stage_cost(&lat_step, &lat_sol.x);
+        let cost = self.lon.plan_cost(&lon_qp, &lon_step, &lon_sol)
+            + self.lat.plan_cost(&lat_qp, &lat_step, &lat_sol);
         Ok(Solved {
             lon: lon_sol,
             lat: lat_sol,
