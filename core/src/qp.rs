@@ -235,10 +235,21 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         let mut ep = [T::zero(); N];
         let mut ev = [T::zero(); N];
         let mut c = T::lit(0.5) * w.s * st.a_prev * st.a_prev;
-        for k in 0..N {
-            ep[k] = (fp[k] - st.p_ref[k]) * w.q;
-            ev[k] = (fv[k] - st.v_ref[k]) * w.q_v;
-            c += T::lit(0.5) * ((fp[k] - st.p_ref[k]) * ep[k] + (fv[k] - st.v_ref[k]) * ev[k]);
+        // A zero position weight (the longitudinal axis) makes every position term a signed
+        // zero, which adds nothing to `c` and, once `f` is cleaned of negligible entries
+        // below, nothing to `f`: those terms are left out, with the same result bit for bit.
+        let position = w.q != T::zero();
+        if position {
+            for k in 0..N {
+                ep[k] = (fp[k] - st.p_ref[k]) * w.q;
+                ev[k] = (fv[k] - st.v_ref[k]) * w.q_v;
+                c += T::lit(0.5) * ((fp[k] - st.p_ref[k]) * ep[k] + (fv[k] - st.v_ref[k]) * ev[k]);
+            }
+        } else {
+            for k in 0..N {
+                ev[k] = (fv[k] - st.v_ref[k]) * w.q_v;
+                c += T::lit(0.5) * ((fv[k] - st.v_ref[k]) * ev[k]);
+            }
         }
         // f = G_p' Q e_p + G_v' Q_v e_v - D' S e_0 a_prev. Both G are Toeplitz, so
         // (G_p' e)_j = Ts^2 (S1_j + S0_j / 2) and (G_v' e)_j = Ts S0_j with the suffix sums
@@ -246,11 +257,18 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         let ts = self.ts;
         let mut f = [T::zero(); N];
         let (mut s0p, mut s1p, mut s0v) = (T::zero(), T::zero(), T::zero());
-        for j in (0..N).rev() {
-            s1p += s0p;
-            s0p += ep[j];
-            s0v += ev[j];
-            f[j] = ts * ts * (s1p + T::lit(0.5) * s0p) + ts * s0v;
+        if position {
+            for j in (0..N).rev() {
+                s1p += s0p;
+                s0p += ep[j];
+                s0v += ev[j];
+                f[j] = ts * ts * (s1p + T::lit(0.5) * s0p) + ts * s0v;
+            }
+        } else {
+            for j in (0..N).rev() {
+                s0v += ev[j];
+                f[j] = ts * s0v;
+            }
         }
         f[0] -= w.s * st.a_prev;
         // A closed loop that has settled leaves speeds and accelerations decaying towards zero
@@ -640,6 +658,37 @@ mod tests {
             v_lo: st.v_lo as f32,
             v_hi: st.v_hi as f32,
             first_rate: st.first_rate as f32,
+        }
+    }
+
+    /// A QP of the lateral axis's limits with no position weight, as the longitudinal axis
+    /// has: `data` leaves the position terms out.
+    fn speed_only_qp() -> AxisQp<f64, N> {
+        let qp = lateral_qp::<f64>();
+        let weights = AxisWeights {
+            q: 0.0,
+            ..qp.weights
+        };
+        AxisQp::new(qp.ts, weights, qp.limits).expect("positive definite")
+    }
+
+    /// `data` with no position weight is eq. 5 too: `1/2 a'Ha + f'a + c` is the stage sum at
+    /// random steps and inputs (1e-9 relative), so the position terms it leaves out were
+    /// zeros.
+    #[test]
+    fn data_without_a_position_weight_is_eq_5() {
+        let qp = speed_only_qp();
+        let mut rng = Rng(0x2545F4914F6CDD1D);
+        for case in 0..2000 {
+            let mut st = random_step(&mut rng);
+            st.v_ref = core::array::from_fn(|_| rng.range(20.0, 30.0));
+            st.z0.v = rng.range(15.0, 35.0);
+            let a: [f64; N] = core::array::from_fn(|_| rng.range(-3.0, 2.0));
+            let (j, q) = (qp.stage_cost(&st, &a), qp.cost(&qp.data(&st), &a));
+            assert!(
+                (j - q).abs() <= 1e-9 * j.max(1.0),
+                "case {case}: {j} vs {q}"
+            );
         }
     }
 
