@@ -731,7 +731,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             warm.lat.clear();
             return Err(FallbackReason::Infeasible);
         }
-        let (mut lon_step, lat_step) = self.axis_steps(f, bx, refs);
+        let lat_step = self.lat_step(f, bx, refs);
         // The lateral QP first: it is the one that fails when a pass is out of reach, and
         // the braking second chance or the retry with whole margins then solves both axes
         // again, so a longitudinal solve before it is wasted (multi-s2 step 147, the
@@ -747,6 +747,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             warm.lon.clear();
             return Err(FallbackReason::Infeasible);
         }
+        let mut lon_step = self.lon_step(f, bx, refs);
         let mut lon_qp = self.lon.data(&lon_step);
         let mut lon_sol = self
             .lon
@@ -825,17 +826,18 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         .0
     }
 
-    /// The per-axis problems (state, references, box, limits) for box `bx`. O(N).
-    // Inlined: built where `solve` uses them, not moved out (1 kB each in f64).
+    /// The longitudinal problem (state, speed reference, box, limits) for box `bx`. O(N).
+    // Inlined, and one per axis, not a pair: built where `solve` uses it, not moved out of
+    // a tuple (1 kB each in f64).
     #[inline(always)]
-    pub fn axis_steps(
+    pub fn lon_step(
         &self,
         f: &Frame<'_, T, N, M>,
         bx: &OutputBox<T, N>,
         refs: &References<T, N>,
-    ) -> (AxisStep<T, N>, AxisStep<T, N>) {
+    ) -> AxisStep<T, N> {
         let lim = &self.settings.longitudinal_limits;
-        let lon = AxisStep {
+        AxisStep {
             z0: f.ego.s,
             a_prev: f.a_prev.a_s,
             p_ref: [T::zero(); N],
@@ -856,8 +858,18 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             v_lo: lim.v_min,
             v_hi: lim.v_max,
             first_rate: lim.jerk * self.settings.ts * f.rate_fraction,
-        };
-        let lat = AxisStep {
+        }
+    }
+
+    /// The lateral problem (state, lateral reference, box, limits) for box `bx`. O(N).
+    #[inline(always)]
+    pub fn lat_step(
+        &self,
+        f: &Frame<'_, T, N, M>,
+        bx: &OutputBox<T, N>,
+        refs: &References<T, N>,
+    ) -> AxisStep<T, N> {
+        AxisStep {
             z0: f.ego.d,
             a_prev: f.a_prev.a_d,
             p_ref: refs.d,
@@ -869,8 +881,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             v_lo: f.v_lat.0,
             v_hi: f.v_lat.1,
             first_rate: self.settings.lateral_limits.jerk * self.settings.ts * f.rate_fraction,
-        };
-        (lon, lat)
+        }
     }
 
     /// Sides that turn a failed plan into the braking second chance: every obstacle ahead

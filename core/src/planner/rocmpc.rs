@@ -138,7 +138,8 @@ impl<T: Real, const N: usize, const M: usize> Rocmpc<T, N, M> {
         let choice = self.choose_sides_from(&f, [None; M], &barred, false);
         let refs = self.engine.references(&f, &choice.sides, &choice.cuts);
         let (output_box, sides) = (choice.output_box, choice.sides.side);
-        let (lon_step, lat_step) = self.engine.axis_steps(&f, &output_box, &refs);
+        let lon_step = self.engine.lon_step(&f, &output_box, &refs);
+        let lat_step = self.engine.lat_step(&f, &output_box, &refs);
         Ok(Problems {
             lon: self.engine.lon.data(&lon_step),
             lat: self.engine.lat.data(&lat_step),

@@ -1710,7 +1710,7 @@ fn refuses_what_hardest_braking_cannot_keep<T: Real>(cuts: (f64, f64)) -> (usize
                 "case {case}"
             );
             assert_eq!(stats.qps, 1, "case {case}: only the lateral QP");
-            let (lon, _) = engine.axis_steps(&f, &bx, &refs);
+            let lon = engine.lon_step(&f, &bx, &refs);
             let mut cold = set.solver;
             cold.max_iterations *= 10;
             let sol = engine
