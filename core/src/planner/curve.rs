@@ -65,17 +65,25 @@ pub(crate) fn curve_ahead<T: Real, const N: usize>(
             later += T::lit(0.5) * b * ts;
         }
     }
-    let mut a_lo = [T::zero(); N];
-    let mut a_hi = [T::zero(); N];
+    // The bounds are written into the value returned, not into locals copied into it.
     if !profiled && held >= v0 {
         let (lo, hi) = set.lateral_bounds(v0, road.curvature);
-        (a_lo, a_hi) = ([lo; N], [hi; N]);
-    } else {
-        for k in 0..N {
-            (a_lo[k], a_hi[k]) = set.lateral_bounds(v0.at_most(speed[k]), kappa[k]);
+        CurveAhead {
+            speed,
+            a_lo: [lo; N],
+            a_hi: [hi; N],
         }
+    } else {
+        let mut out = CurveAhead {
+            speed,
+            a_lo: [T::zero(); N],
+            a_hi: [T::zero(); N],
+        };
+        for k in 0..N {
+            (out.a_lo[k], out.a_hi[k]) = set.lateral_bounds(v0.at_most(speed[k]), kappa[k]);
+        }
+        out
     }
-    CurveAhead { speed, a_lo, a_hi }
 }
 
 /// The loosest of per-step bounds: for a test whose `false` must prove the QP infeasible
