@@ -435,9 +435,10 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             ws.lambda = lam_star;
             // Multipliers past the bound say the dual is unbounded to working precision, as a
             // dependent step past it does (below): the problem is infeasible. Without the test
-            // an infeasible lateral QP the search found (s3-cutin-car-50 step 11) grew them
-            // through independent entries to 1e15, where rounding undoes every dual step, and
-            // two rows of step 15 then swapped to the cap, warm and cold (100 changes). O(|W|).
+            // an infeasible lateral QP the search found near s3-cutin-car-50 step 11
+            // (tests/data/infeasible_lat_qp.rs) grew them through independent entries to 1e15,
+            // where rounding undoes every dual step, and two rows of step 15 then swapped to the
+            // cap, warm and cold (100 changes). O(|W|).
             let mut largest = T::zero();
             for lam in ws.lambda.iter().take(ws.n()) {
                 largest = largest.at_least(*lam);
