@@ -16,6 +16,13 @@
 //! than `TOLERANCE`; with `--update` it rewrites the reference from this run. Counts depend on the compiler and its
 //! flags: the reference records the `rustc` that wrote it, and `--check` says when another
 //! one runs it.
+//!
+//! Counts also depend on the instruction set the build may use. The default target's baseline
+//! (x86-64, SSE2: two f64 lanes) keeps `COUNTS.md` and `counts-reference.json`; a build with
+//! `-C target-cpu=x86-64-v3` (AVX2 and FMA: four lanes, every x86-64 core since 2013-2015)
+//! keeps `COUNTS-x86-64-v3.md` and `counts-reference-x86-64-v3.json`. The code and its
+//! results are the same: Rust contracts no `a * b + c` into an FMA, so the planner's
+//! arithmetic is bit for bit the same at both levels, and only the instructions differ.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // a harness that cannot run should stop
 
 use rocmpc_core::solver::{SolverSettings, WorkingSet};
@@ -75,6 +82,23 @@ struct Reference {
 }
 
 const PLANNERS: [&str; 3] = ["rocmpc-f64", "rocmpc-f32", "mpc-f64"];
+
+// valgrind 3.19 stops at the first AVX-512 instruction: counts need a level below it.
+#[cfg(target_feature = "avx512f")]
+compile_error!("built with AVX-512, which valgrind does not run: build with -C target-cpu=x86-64-v3 or without a target-cpu");
+
+/// The instruction-set level this binary was built for: its name as written in the files'
+/// names (empty for the baseline) and as described in `COUNTS.md`.
+fn level() -> (&'static str, &'static str) {
+    if cfg!(all(target_feature = "avx2", target_feature = "fma")) {
+        (
+            "-x86-64-v3",
+            "x86-64-v3 (AVX2 and FMA, `-C target-cpu=x86-64-v3`)",
+        )
+    } else {
+        ("", "x86-64 (the default target's baseline, SSE2)")
+    }
+}
 
 fn record() -> Recording {
     let shipped = scenario::shipped().expect("shipped scenarios");
@@ -392,7 +416,11 @@ fn main() {
     let update = args.iter().any(|a| a == "--update");
     // This package is `benches/`; the recordings go to the workspace's target directory.
     let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let dir = here.join("..").join("target").join("counts");
+    let (suffix, isa) = level();
+    let dir = here
+        .join("..")
+        .join("target")
+        .join(format!("counts{suffix}"));
     std::fs::create_dir_all(&dir).unwrap();
     eprintln!("recording scenes from the shipped scenarios (ROCMPC, linear plant)");
     let recording = dir.join("scenes.json");
@@ -404,8 +432,10 @@ fn main() {
         "# Instruction counts\n\nWritten by `cargo bench --bench counts`: valgrind's callgrind \
          counting the instructions of each planning call (`Planner::plan`, nothing around it) \
          over every step of every shipped scenario (the scenes ROCMPC saw in its own closed \
-         loop on the linear plant; N = 20, capacity 8), x86-64, release profile. These do not \
-         move with the machine's load; the times beside them are in `RESULTS.md`.\n"
+         loop on the linear plant; N = 20, capacity 8), {isa}, release profile. These do not \
+         move with the machine's load; the times beside them are in `RESULTS.md` (a build for \
+         the default target). Each x86-64 level has its own file and reference: `COUNTS.md` \
+         for the baseline, `COUNTS-x86-64-v3.md` for x86-64-v3.\n"
     )
     .unwrap();
     writeln!(
@@ -534,12 +564,12 @@ fn main() {
     .unwrap();
     // `--check` only compares: it leaves the committed figures alone.
     if !check {
-        std::fs::write(here.join("COUNTS.md"), &md).unwrap();
-        eprintln!("wrote benches/COUNTS.md");
+        std::fs::write(here.join(format!("COUNTS{suffix}.md")), &md).unwrap();
+        eprintln!("wrote benches/COUNTS{suffix}.md");
     }
     print!("{md}");
 
-    let ref_path = here.join("counts-reference.json");
+    let ref_path = here.join(format!("counts-reference{suffix}.json"));
     if update {
         std::fs::write(
             &ref_path,
