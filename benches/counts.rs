@@ -173,7 +173,9 @@ fn counted_solve<T: rocmpc_core::Real>(
 }
 
 /// Replay `steps` through `p`, one counted call per step, writing `name step iterations
-/// qps` per call (the instructions come from callgrind's dumps, in the same order).
+/// qps a_s a_d` per call, the control's bits in hex (the instructions come from callgrind's
+/// dumps, in the same order). Builds for two x86-64 levels must write the same lines: CI
+/// compares them.
 fn plans<T: Real, P: Planner<T, N, CAPACITY>>(
     mut p: P,
     name: &str,
@@ -184,7 +186,14 @@ fn plans<T: Real, P: Planner<T, N, CAPACITY>>(
     each_scene(sc, steps, |k, scene| {
         let plan = counted_plan(&mut p, scene);
         let (it, qps) = (plan.stats.max_iterations, plan.stats.qps);
-        writeln!(lines, "{name} {k} {it} {qps}").unwrap();
+        let (a_s, a_d) = (plan.control.a_s.to_f64(), plan.control.a_d.to_f64());
+        writeln!(
+            lines,
+            "{name} {k} {it} {qps} {:016x} {:016x}",
+            a_s.to_bits(),
+            a_d.to_bits()
+        )
+        .unwrap();
     });
 }
 
