@@ -148,13 +148,16 @@ fn each_scene<T: Real>(sc: &Scenario, steps: &[Step], mut visit: impl FnMut(usiz
     }
 }
 
-/// The measured call: callgrind collects only inside it and dumps when it returns.
+/// The measured call: callgrind collects only inside it and dumps when it returns. The
+/// `Result` is the caller's to open: `p.plan`'s return slot is this function's, so the plan
+/// is written once, where the caller reads it. Opened here, its move out of the `Result`
+/// (1.7 kB in f64) was counted as the planner's, 196 instructions a call.
 #[inline(never)]
 fn counted_plan<T: rocmpc_core::Real, P: Planner<T, N, CAPACITY>>(
     p: &mut P,
     scene: &Scene<'_, T>,
-) -> rocmpc_core::Plan<T, N, CAPACITY> {
-    black_box(p.plan(black_box(scene))).expect("recorded scenes are valid")
+) -> Result<rocmpc_core::Plan<T, N, CAPACITY>, rocmpc_core::input::InputError> {
+    p.plan(black_box(scene))
 }
 
 /// One axis QP solved cold by the in-house solver: callgrind collects only inside it. Cold
@@ -184,7 +187,7 @@ fn plans<T: Real, P: Planner<T, N, CAPACITY>>(
     lines: &mut String,
 ) {
     each_scene(sc, steps, |k, scene| {
-        let plan = counted_plan(&mut p, scene);
+        let plan = counted_plan(&mut p, scene).expect("recorded scenes are valid");
         let (it, qps) = (plan.stats.max_iterations, plan.stats.qps);
         let (a_s, a_d) = (plan.control.a_s.to_f64(), plan.control.a_d.to_f64());
         writeln!(
