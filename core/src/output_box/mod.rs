@@ -232,11 +232,14 @@ impl<T: Real, const N: usize> Tube<T, N> {
         } else {
             T::one() / T::zero()
         };
-        for k in 0..N {
-            if let Some((Some(&s), Some(&d), fc, s0)) =
-                forecast.map(|(fc, s0)| (fc.s.get(k), fc.d.get(k), fc, s0))
-            {
-                let s = s - s0;
+        // The forecast's steps first: steps it has no point for (a short forecast, which the
+        // planner refuses but a caller of `Tube` may pass) are constant velocity, as are all
+        // steps without one.
+        let forecast_steps = forecast.map_or(0, |(fc, _)| fc.s.len().min(fc.d.len()).min(N));
+        if let Some((fc, s0)) = forecast {
+            for k in 0..forecast_steps {
+                let s = fc.s[k] - s0;
+                let d = fc.d[k];
                 let grow = |e: &[T], size: T| {
                     e.get(k)
                         .map_or(T::zero(), |e| half * (e.at_least(size) - size))
@@ -248,22 +251,30 @@ impl<T: Real, const N: usize> Tube<T, N> {
                 t.s_hi[k] = s + hs + t.room_ahead;
                 t.d_lo[k] = d - hd;
                 t.d_hi[k] = d + hd;
-                continue;
             }
+        }
+        // A lane change stops at the next lane's centre (never short of where it is now): a
+        // cap from above moving left, from below moving right, none in lane.
+        let inf = T::one() / T::zero();
+        let (d_floor, d_cap) = match stop {
+            Some(c) if o.d.v > T::zero() => (-inf, c.at_least(o.d.p)),
+            Some(c) => (c.at_most(o.d.p), inf),
+            None => (-inf, inf),
+        };
+        let braked = braking < T::zero();
+        // Constant velocity (section 2.3), without a branch on `k`: it vectorises.
+        for k in forecast_steps..N {
             let t_k = T::from_int(k as u32 + 1) * ts;
-            let (s, mut d) = o.predict(t_k);
+            let (s, d) = o.predict(t_k);
             let s = s.at_most(queue[k]);
-            let mut s_braking = s;
-            if braking < T::zero() {
-                let tb = t_k.at_most(t_stop);
-                s_braking = o.s.p + o.s.v * tb + T::lit(0.5) * braking * tb * tb;
-            }
+            let tb = t_k.at_most(t_stop);
+            let s_braking = if braked {
+                o.s.p + o.s.v * tb + T::lit(0.5) * braking * tb * tb
+            } else {
+                s
+            };
             t.hard_s_lo[k] = s_braking.at_most(s) - (hs - t.margin_s);
-            match stop {
-                Some(c) if o.d.v > T::zero() => d = d.at_most(c.at_least(o.d.p)),
-                Some(c) => d = d.at_least(c.at_most(o.d.p)),
-                None => {}
-            }
+            let d = d.at_most(d_cap).at_least(d_floor);
             t.s_lo[k] = s - hs;
             t.s_hi[k] = s + hs + t.room_ahead;
             t.d_lo[k] = d - hd;
@@ -573,6 +584,91 @@ pub fn reachable<T: Real, const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::{Forecast, VehicleClass};
+
+    /// A car 30 m ahead in the right lane of three at 20 m/s, changing left at 1 m/s.
+    fn tube_of(forecast: Option<ForecastFrom<'_, '_, f64>>, braking: f64) -> Tube<f64, 20> {
+        let o = Obstacle {
+            id: 1,
+            size: VehicleClass::PassengerCar.dimensions(),
+            s: AxisState { p: 30.0, v: 20.0 },
+            d: AxisState { p: 1.75, v: 1.0 },
+        };
+        let road = Road {
+            lanes: 3,
+            lane_width: 3.5,
+            curvature: 0.0,
+            curvature_ahead: Default::default(),
+        };
+        let set = crate::Settings::<f64>::paper();
+        let queue = [f64::INFINITY; 20];
+        Tube::new(
+            &o,
+            (braking, &queue, forecast),
+            2.0,
+            &set.host,
+            &set.output_box,
+            &road,
+            0.25,
+        )
+    }
+
+    #[test]
+    fn a_tube_follows_a_short_forecast_then_constant_velocity() {
+        let cv = tube_of(None, 0.0);
+        let half_d = cv.d_hi[0] - 1.75 - 0.25;
+        // Constant velocity: the lane change stops at the middle lane's centre, 5.25 m,
+        // which it reaches after 3.5 s (step 14), and the footprint moves 5 m a step.
+        for k in 0..20 {
+            let d = (1.75 + 0.25 * (k as f64 + 1.0)).min(5.25);
+            assert!((cv.d_hi[k] - half_d - d).abs() < 1e-12, "step {k}");
+            if k > 0 {
+                assert!(
+                    (cv.s_lo[k] - cv.s_lo[k - 1] - 5.0).abs() < 1e-12,
+                    "step {k}"
+                );
+            }
+        }
+        // A forecast with points for 8 steps: those steps are the forecast's (holding the
+        // car in its lane 40 m ahead), the rest constant velocity as without one.
+        let (s, d) = ([70.0; 8], [1.75; 8]);
+        let fc = Forecast::centre(1, &s, &d);
+        let t = tube_of(Some((&fc, 10.0)), 0.0);
+        for k in 0..20 {
+            if k < 8 {
+                assert!(
+                    (t.s_lo[k] - (cv.s_lo[0] - 35.0 + 60.0)).abs() < 1e-12,
+                    "step {k}"
+                );
+                assert!((t.d_lo[k] - (1.75 - half_d)).abs() < 1e-12, "step {k}");
+            } else {
+                assert_eq!(
+                    (t.s_lo[k], t.s_hi[k], t.d_lo[k], t.d_hi[k], t.hard_s_lo[k]),
+                    (
+                        cv.s_lo[k],
+                        cv.s_hi[k],
+                        cv.d_lo[k],
+                        cv.d_hi[k],
+                        cv.hard_s_lo[k]
+                    ),
+                    "step {k}"
+                );
+            }
+        }
+        // Braking at 4 m/s^2, the car stops after 5 s (step 20) and its hard rear is that of
+        // the braking car; the tube (constant velocity) is not moved by it.
+        let b = tube_of(None, -4.0);
+        for k in 0..20 {
+            let t_k = 0.25 * (k as f64 + 1.0);
+            let braked = 30.0 + 20.0 * t_k - 2.0 * t_k * t_k;
+            let hard_cv = cv.hard_s_lo[k] - (30.0 + 20.0 * t_k);
+            assert!(
+                (b.hard_s_lo[k] - (braked + hard_cv)).abs() < 1e-9,
+                "step {k}"
+            );
+            assert_eq!(b.s_lo[k], cv.s_lo[k], "step {k}");
+        }
+    }
 
     #[test]
     fn push_keeps_the_width_away_from_a_cut() {
