@@ -415,14 +415,14 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                 };
                 // Usable only if it predicted the host's present position to within the box.
                 if (ps - s0).abs() < half_s && (pd - scene.ego.d.p).abs() < half_d {
-                    for k in 0..N {
-                        let (s, d) = if whole {
-                            m.plan_at_step(steps + k as u32 + 1, ts)
-                        } else {
-                            m.plan_at(elapsed + T::from_int(k as u32 + 1), ts)
-                        };
-                        centre_s[k] = s - s0;
-                        centre_d[k] = d;
+                    if whole {
+                        m.plan_from_step(steps, ts, s0, &mut centre_s, &mut centre_d);
+                    } else {
+                        for k in 0..N {
+                            let (s, d) = m.plan_at(elapsed + T::from_int(k as u32 + 1), ts);
+                            centre_s[k] = s - s0;
+                            centre_d[k] = d;
+                        }
                     }
                     from_plan = true;
                 }
