@@ -296,7 +296,8 @@ impl<T: Real, const N: usize> Tube<T, N> {
     pub fn meets(&self, s_lo: &[T; N], s_hi: &[T; N]) -> [bool; N] {
         let mut m = [false; N];
         for k in 0..N {
-            m[k] = s_lo[k] < self.s_hi[k] && s_hi[k] > self.s_lo[k];
+            // `&`, not `&&`: no branch per step, so the loop vectorises.
+            m[k] = (s_lo[k] < self.s_hi[k]) & (s_hi[k] > self.s_lo[k]);
         }
         m
     }
@@ -435,7 +436,8 @@ pub fn reachable_steps<T: Real, const N: usize>(
 ) -> [bool; N] {
     let mut ok = [false; N];
     for k in 0..N {
-        ok[k] = lo[k] <= hi[k] && lo[k] <= r_hi[k] && hi[k] >= r_lo[k];
+        // `&`, not `&&`: no branch per step, so the loop vectorises.
+        ok[k] = (lo[k] <= hi[k]) & (lo[k] <= r_hi[k]) & (hi[k] >= r_lo[k]);
     }
     ok
 }
@@ -500,8 +502,8 @@ pub fn settles<T: Real, const N: usize>(
     let (mut rises, mut falls) = (false, false);
     for k in 0..N {
         let coast = z0.p + z0.v * (ts * T::from_int(k as u32 + 1));
-        rises |= lo[k] > coast + tol && lo[k].is_finite();
-        falls |= hi[k] < coast - tol && hi[k].is_finite();
+        rises |= (lo[k] > coast + tol) & lo[k].is_finite();
+        falls |= (hi[k] < coast - tol) & hi[k].is_finite();
     }
     (!rises || rises_and_settles(z0, lo, hi, a, ts))
         && (!falls
