@@ -251,6 +251,11 @@ impl<T: Real, const N: usize> Ldp<T, N> {
     /// twenty changes and more for a plan that had barely changed. O(|W|^2 N): at most `2 N`
     /// border computations of O(|W| N), and no iteration.
     pub fn shift(&self, ws: &mut WorkingSet<T, N>, pivot_tol: T) {
+        // Most cycles end with no row active: nothing to move, and the copies of the set's
+        // rows below cost more than the rest of an empty shift (174 instructions a QP).
+        if ws.is_empty() {
+            return;
+        }
         let (ids, uppers, lambdas, n) = (ws.id, ws.upper, ws.lambda, ws.n());
         let last = N.saturating_sub(1);
         ws.clear();
