@@ -386,11 +386,11 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         let tol = settings.primal_tol;
         let miss = |bound: T, norm: T| tol * smaller(abs_or_one(bound), norm);
 
-        let mut x = [T::zero(); N];
         let mut iterations: u16 = 0;
         let mut status = SolveStatus::IterationLimit;
-        // `A x` of the last point and whether a row of it passed the first scan's floor.
-        let mut ax = [[T::zero(); N]; BLOCKS];
+        // The point is built in `out.x`; its `A x` and whether a row of it passed the first
+        // scan's floor live within a pass. Held over the loop, they were zeroed before it (a
+        // memset a solve, 49 instructions at x86-64-v3).
         // Entry `k` of the equality-constrained problem's right-hand side on W.
         let rhs = |ws: &WorkingSet<T, N>, mv: &[[T; N]; BLOCKS], k: usize| {
             // Clamped as in `gram`.
@@ -402,7 +402,6 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 dlo(mv, b, i)
             }
         };
-        let mut suspect = true;
         // `L^-1 rhs` of the working set's leading `z_valid` rows (`WorkingSet::solve_gram`);
         // every `ws.remove(k)` below lowers `z_valid` to `k`.
         let mut z = [T::zero(); N];
@@ -455,7 +454,8 @@ impl<T: Real, const N: usize> Ldp<T, N> {
 
             // Primal point u = sum w_k m_k, w_k = -lambda_k at an upper bound, lambda_k at a
             // lower, and a = R^-1 (u - v) = sum w_k q_k - g.
-            x = g;
+            let x = &mut out.x;
+            *x = g;
             for xj in x.iter_mut() {
                 *xj = -*xj;
             }
@@ -478,7 +478,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             // both are read off `A x`, evaluated through the rows' structure
             // (`Rows::apply`), not as a dense product with M.
             // Both tests in one threshold per bound (`miss`).
-            ax = rows.apply(&x);
+            let ax = rows.apply(x);
             // First a scan against the floor of every threshold: at a solved point it clears
             // every row, and only when a row is not cleared are the rows tested against their
             // own thresholds. Branch-free within a block (`|=`, which vectorises on x86-64),
@@ -487,16 +487,16 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             // per row cost x86-64 the vectorised loop; per block, against a branch per row:
             // x86-64 cold axis solves -6.5 %, planning calls f64 -1.6 %, f32 -5.3 % (counts
             // worker), the Cortex-M4 median unchanged and its maximum -0.7 % (firmware_qemu).
-            suspect = false;
+            let mut suspect = false;
             // The blocks before `first` cleared the floor: the full scan starts at `first`.
             let mut first = BLOCKS;
             for b in 0..BLOCKS {
-                let mut out = false;
+                let mut missed = false;
                 for i in 0..N {
                     let th = tol * self.floor[b][i];
-                    out |= (ax[b][i] - hi[b][i] > th) | (lo[b][i] - ax[b][i] > th);
+                    missed |= (ax[b][i] - hi[b][i] > th) | (lo[b][i] - ax[b][i] > th);
                 }
-                if out {
+                if missed {
                     suspect = true;
                     first = b;
                     break;
@@ -539,7 +539,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 }
             }
             let Some((id, upper)) = add else {
-                status = SolveStatus::Solved;
+                status = verified(&ax, lo, hi, suspect, settings);
                 break;
             };
             // The first row to enter an empty set: the point was -g, and negation is exact,
@@ -560,7 +560,7 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             // within `NEAR_MISS` tolerances, this point is as good as the precision allows;
             // the KKT check (`verify_tol`) still has the last word.
             if near && dropped_dependent == Some(id) {
-                status = SolveStatus::Solved;
+                status = verified(&ax, lo, hi, suspect, settings);
                 break;
             }
             dropped_dependent = None;
@@ -614,23 +614,10 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             iterations = iterations.saturating_add(1);
         }
 
-        // A solved point is verified against the original rows in the problem's units: near
-        // an infeasible problem the least-distance point can satisfy its own rows (the
-        // working set's are not scanned) while `a = R^-1 u - g` loses the digits that made
-        // it feasible (seen in f32 with multipliers near 1e6). Such a point is `Infeasible`,
-        // never used. A last scan that cleared every row at the floor has proved it already
-        // when `primal_tol <= verify_tol`.
-        if status == SolveStatus::Solved
-            && (suspect || settings.primal_tol > settings.verify_tol)
-            && !within(&ax, lo, hi, settings.verify_tol)
-        {
-            status = SolveStatus::Infeasible;
-        }
         out.status = status;
         out.iterations = iterations;
         out.active = ws.len as u8;
         if status == SolveStatus::Solved {
-            out.x = x;
             // 1/2 a'Ha + f'a = 1/2 |u|^2 - 1/2 |v|^2, with |v|^2 = f'g and, since the
             // multipliers solve G_W lambda = rhs and u'u = lambda' G_W lambda, |u|^2 =
             // lambda . rhs: O(|W|).
@@ -641,8 +628,33 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             out.objective = T::lit(0.5) * (uu - dot(f, &g));
         } else {
             ws.clear();
+            // Not meaningful, but defined: never a stale iterate.
+            out.x = [T::zero(); N];
         }
         out
+    }
+}
+
+/// The outcome of a solve that stopped at a point `x` (`A x = ax`) with no row left to add: a solved
+/// point is verified against the original rows in the problem's units. Near an infeasible
+/// problem the least-distance point can satisfy its own rows (the working set's are not
+/// scanned) while `a = R^-1 u - g` loses the digits that made it feasible (seen in f32 with
+/// multipliers near 1e6). Such a point is `Infeasible`, never used. A last scan that cleared
+/// every row at the floor (`suspect` false) has proved it already when
+/// `primal_tol <= verify_tol`. O(N).
+fn verified<T: Real, const N: usize>(
+    ax: &[[T; N]; BLOCKS],
+    lo: &[[T; N]; BLOCKS],
+    hi: &[[T; N]; BLOCKS],
+    suspect: bool,
+    settings: &SolverSettings<T>,
+) -> SolveStatus {
+    if (suspect || settings.primal_tol > settings.verify_tol)
+        && !within(ax, lo, hi, settings.verify_tol)
+    {
+        SolveStatus::Infeasible
+    } else {
+        SolveStatus::Solved
     }
 }
 
