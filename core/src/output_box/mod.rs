@@ -118,6 +118,23 @@ pub struct Tube<T, const N: usize> {
     pub rear_intrusion: T,
 }
 
+/// A tube of zeros, to be written over by [`Tube::predict`].
+impl<T: Real, const N: usize> Default for Tube<T, N> {
+    fn default() -> Self {
+        Tube {
+            s_lo: [T::zero(); N],
+            s_hi: [T::zero(); N],
+            d_lo: [T::zero(); N],
+            d_hi: [T::zero(); N],
+            margin_d: T::zero(),
+            margin_s: T::zero(),
+            hard_s_lo: [T::zero(); N],
+            room_ahead: T::zero(),
+            rear_intrusion: T::zero(),
+        }
+    }
+}
+
 /// Lateral speed below which an obstacle is predicted to keep its lateral position, m/s.
 pub const LANE_KEEPING: f64 = 0.5;
 
@@ -182,30 +199,42 @@ impl<T: Real, const N: usize> Tube<T, N> {
     /// size at each step, never below it.
     pub fn new(
         o: &Obstacle<T>,
-        (braking, queue, forecast): (T, &[T; N], Option<ForecastFrom<'_, '_, T>>),
+        shown: (T, &[T; N], Option<ForecastFrom<'_, '_, T>>),
         room_ahead: T,
         host: &Dimensions<T>,
         set: &BoxSettings<T>,
         road: &Road<T>,
         ts: T,
     ) -> Self {
+        let mut t = Tube::default();
+        t.predict(o, shown, room_ahead, host, set, road, ts);
+        t
+    }
+
+    /// [`Tube::new`] written over this tube, every field and step of it: the planner builds
+    /// its tubes where they are kept (built and then moved there, each cost a copy of 832
+    /// bytes in f64). O(N).
+    pub fn predict(
+        &mut self,
+        o: &Obstacle<T>,
+        (braking, queue, forecast): (T, &[T; N], Option<ForecastFrom<'_, '_, T>>),
+        room_ahead: T,
+        host: &Dimensions<T>,
+        set: &BoxSettings<T>,
+        road: &Road<T>,
+        ts: T,
+    ) {
         let half = T::lit(0.5);
         let margin_s = set.margin_length_factor * o.size.length;
         let margin_d = set.margin_width_factor * o.size.width;
         let hs = half * (o.size.length + host.length) + margin_s;
         let hd = half * (o.size.width + host.width) + margin_d;
-        let mut t = Tube {
-            s_lo: [T::zero(); N],
-            s_hi: [T::zero(); N],
-            d_lo: [T::zero(); N],
-            d_hi: [T::zero(); N],
-            margin_d,
-            margin_s,
-            hard_s_lo: [T::zero(); N],
-            room_ahead: room_ahead.at_least(T::zero()),
-            // `o` is in the planning frame: the host's centre is at 0.
-            rear_intrusion: (hs - o.s.p).at_least(T::zero()).at_most(margin_s),
-        };
+        let t = self;
+        t.margin_d = margin_d;
+        t.margin_s = margin_s;
+        t.room_ahead = room_ahead.at_least(T::zero());
+        // `o` is in the planning frame: the host's centre is at 0.
+        t.rear_intrusion = (hs - o.s.p).at_least(T::zero()).at_most(margin_s);
         let w = road.lane_width;
         let top = T::from_int(u32::from(road.lanes.max(1) - 1));
         let rel = o.d.p / w - half;
@@ -280,7 +309,6 @@ impl<T: Real, const N: usize> Tube<T, N> {
             t.d_lo[k] = d - hd;
             t.d_hi[k] = d + hd;
         }
-        t
     }
 
     /// True when a host centre at `(s, d)` at step `k` makes the footprints overlap (the
@@ -590,6 +618,15 @@ mod tests {
 
     /// A car 30 m ahead in the right lane of three at 20 m/s, changing left at 1 m/s.
     fn tube_of(forecast: Option<ForecastFrom<'_, '_, f64>>, braking: f64) -> Tube<f64, 20> {
+        tube_over(None, forecast, braking)
+    }
+
+    /// [`tube_of`] predicted over `start` with [`Tube::predict`], or built by [`Tube::new`].
+    fn tube_over(
+        start: Option<Tube<f64, 20>>,
+        forecast: Option<ForecastFrom<'_, '_, f64>>,
+        braking: f64,
+    ) -> Tube<f64, 20> {
         let o = Obstacle {
             id: 1,
             size: VehicleClass::PassengerCar.dimensions(),
@@ -604,15 +641,42 @@ mod tests {
         };
         let set = crate::Settings::<f64>::paper();
         let queue = [f64::INFINITY; 20];
-        Tube::new(
-            &o,
-            (braking, &queue, forecast),
-            2.0,
-            &set.host,
-            &set.output_box,
-            &road,
-            0.25,
-        )
+        let shown = (braking, &queue, forecast);
+        let Some(mut t) = start else {
+            return Tube::new(&o, shown, 2.0, &set.host, &set.output_box, &road, 0.25);
+        };
+        t.predict(&o, shown, 2.0, &set.host, &set.output_box, &road, 0.25);
+        t
+    }
+
+    /// The planner predicts each tube over the one its slot held: every field and step must
+    /// be written, none left from before. Over a tube of NaNs, and over a different
+    /// obstacle's tube, the result is [`Tube::new`]'s bit for bit, with a forecast that
+    /// covers only some steps, and braking.
+    #[test]
+    fn a_tube_predicted_over_another_is_the_new_tube() {
+        let nan = Tube {
+            s_lo: [f64::NAN; 20],
+            s_hi: [f64::NAN; 20],
+            d_lo: [f64::NAN; 20],
+            d_hi: [f64::NAN; 20],
+            margin_d: f64::NAN,
+            margin_s: f64::NAN,
+            hard_s_lo: [f64::NAN; 20],
+            room_ahead: f64::NAN,
+            rear_intrusion: f64::NAN,
+        };
+        let (s, d) = ([70.0; 8], [1.75; 8]);
+        let fc = Forecast::centre(1, &s, &d);
+        for (forecast, braking) in [(None, 0.0), (Some((&fc, 10.0)), 0.0), (None, -4.0)] {
+            let fresh = tube_of(forecast, braking);
+            let other = tube_of(None, -1.0);
+            for start in [nan, other] {
+                let t = tube_over(Some(start), forecast, braking);
+                // `==` is false for any NaN left behind.
+                assert_eq!(t, fresh, "{forecast:?} {braking}");
+            }
+        }
     }
 
     #[test]

@@ -499,7 +499,9 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                     *q -= s0;
                 }
             }
-            let tube = Tube::new(
+            // Predicted where it is kept: built beside it and moved in, it cost a copy.
+            let tube = tubes[j].insert(Tube::default());
+            tube.predict(
                 &rel,
                 (predicted, &queue, forecast),
                 room,
@@ -521,7 +523,6 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
                         *lo + tube.margin_d < ego.d.p && ego.d.p < *hi - tube.margin_d
                     });
             followed[j] = rel.s.p < T::zero() && (beside || merging);
-            tubes[j] = Some(tube);
             let ttc = time_to_collision(&ego, &set.host, &rel);
             let ov = overlap(&ego, &set.host, &rel);
             braking[j] = must_brake(&set.decision, ttc, ov);
