@@ -969,6 +969,10 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 
     /// Assemble the plan from a solution or the fallback, and remember it. O(N + M).
+    // Inlined into each planner's only call: the solutions and the plan's pieces are then
+    // not moved through a call (callgrind, mean per call: x86-64-v3 -205 instructions,
+    // baseline -82).
+    #[inline(always)]
     pub fn finish(
         &mut self,
         scene: &Scene<'_, T>,
