@@ -328,11 +328,12 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         for fi in f {
             finite &= fi.is_finite();
         }
+        // Over the flattened rows: block by block, the compiler vectorised across the blocks,
+        // gathering one entry of each into a vector (300 instructions a solve at x86-64-v3,
+        // three times the contiguous loop's).
         let mut ordered = true;
-        for (lo_b, hi_b) in lo.iter().zip(hi) {
-            for (l, h) in lo_b.iter().zip(hi_b) {
-                ordered &= l <= h;
-            }
+        for (l, h) in lo.as_flattened().iter().zip(hi.as_flattened()) {
+            ordered &= l <= h;
         }
         if !(finite && ordered) {
             let nan = !finite
