@@ -285,6 +285,32 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         }
     }
 
+    /// The first block with a row of `ax` that does not clear the floor of its thresholds
+    /// (`tol * floor`) against `lo`, `hi`, or `BLOCKS` when every row clears it. Not inlined:
+    /// inlined into the solve's loop, the bounds and thresholds it reads were hoisted out of
+    /// the loop into copies on the stack (x86-64-v3: 145 instructions a solve, most solves
+    /// making one pass). O(BLOCKS N).
+    #[inline(never)]
+    fn first_missed_block(
+        &self,
+        ax: &[[T; N]; BLOCKS],
+        lo: &[[T; N]; BLOCKS],
+        hi: &[[T; N]; BLOCKS],
+        tol: T,
+    ) -> usize {
+        for b in 0..BLOCKS {
+            let mut missed = false;
+            for i in 0..N {
+                let th = tol * self.floor[b][i];
+                missed |= (ax[b][i] - hi[b][i] > th) | (lo[b][i] - ax[b][i] > th);
+            }
+            if missed {
+                return b;
+            }
+        }
+        BLOCKS
+    }
+
     /// Entry `k` of the Gram column of a row `id` at its `upper` or lower bound: `m_k . m_id`
     /// with both rows' sides.
     #[inline]
@@ -488,21 +514,9 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             // per row cost x86-64 the vectorised loop; per block, against a branch per row:
             // x86-64 cold axis solves -6.5 %, planning calls f64 -1.6 %, f32 -5.3 % (counts
             // worker), the Cortex-M4 median unchanged and its maximum -0.7 % (firmware_qemu).
-            let mut suspect = false;
             // The blocks before `first` cleared the floor: the full scan starts at `first`.
-            let mut first = BLOCKS;
-            for b in 0..BLOCKS {
-                let mut missed = false;
-                for i in 0..N {
-                    let th = tol * self.floor[b][i];
-                    missed |= (ax[b][i] - hi[b][i] > th) | (lo[b][i] - ax[b][i] > th);
-                }
-                if missed {
-                    suspect = true;
-                    first = b;
-                    break;
-                }
-            }
+            let first = self.first_missed_block(&ax, lo, hi, tol);
+            let suspect = first < BLOCKS;
             let mut worst = T::zero();
             let mut add: Option<(RowId, bool)> = None;
             let mut near = false;
