@@ -404,8 +404,9 @@ pub fn reach<T: Real, const N: usize>(
     v: (T, T),
     ts: T,
 ) -> ([T; N], [T; N]) {
-    let mut lo = [T::zero(); N];
-    let mut hi = [T::zero(); N];
+    // One local returned whole: it is the return slot itself, so the envelopes are written
+    // where the caller reads them (a pair built from two arrays was copied there).
+    let mut env = ([T::zero(); N], [T::zero(); N]);
     let (mut zl, mut zh) = (z0, z0);
     let (mut al, mut ah) = (a_prev, a_prev);
     for k in 0..N {
@@ -422,10 +423,10 @@ pub fn reach<T: Real, const N: usize>(
         }
         zl = zl.step(al, ts);
         zh = zh.step(ah, ts);
-        lo[k] = zl.p;
-        hi[k] = zh.p;
+        env.0[k] = zl.p;
+        env.1[k] = zh.p;
     }
-    (lo, hi)
+    env
 }
 
 /// Where a box bound asks for more than the host can reach, ask for the most it can reach,
