@@ -81,8 +81,8 @@ pub(crate) fn longitudinal_box<T: Real, const N: usize, const M: usize>(
     sides: &Sides<M>,
 ) -> ([T; N], [T; N]) {
     let inf = T::one() / T::zero();
-    let mut lo = [T::zero(); N];
-    let mut hi = [T::zero(); N];
+    // One local returned whole, as in `reach`: written in the return slot, not copied there.
+    let mut bx = ([T::zero(); N], [T::zero(); N]);
     let mut hard_lo = [-inf; N];
     let mut hard_hi = [inf; N];
     let mut cut_lo = [-inf; N];
@@ -115,7 +115,7 @@ pub(crate) fn longitudinal_box<T: Real, const N: usize, const M: usize>(
     }
     for k in 0..N {
         let c = b.centre_s[k];
-        (lo[k], hi[k]) = push(
+        (bx.0[k], bx.1[k]) = push(
             c - b.half_s,
             c + b.half_s,
             cut_lo[k],
@@ -128,8 +128,8 @@ pub(crate) fn longitudinal_box<T: Real, const N: usize, const M: usize>(
     // rather than give up the plan or restore the margin at the limit; the hard set
     // where the footprints touch stays, and may ask for more, up to the limit.
     relax(
-        &mut lo,
-        &mut hi,
+        &mut bx.0,
+        &mut bx.1,
         &hard_lo,
         &hard_hi,
         &b.reach_s.0,
@@ -139,12 +139,12 @@ pub(crate) fn longitudinal_box<T: Real, const N: usize, const M: usize>(
     // bound (the previous plan's centre less half the box) gives way down to that reach
     // too, so that closing the margin at the comfortable deceleration is a plan the box
     // admits; an obstacle's cut from below stays.
-    if (0..N).any(|k| hi[k] == b.reach_s.0[k]) {
+    if (0..N).any(|k| bx.1[k] == b.reach_s.0[k]) {
         for k in 0..N {
-            lo[k] = lo[k].at_most(b.reach_s.0[k]).at_least(cut_lo[k]);
+            bx.0[k] = bx.0[k].at_most(b.reach_s.0[k]).at_least(cut_lo[k]);
         }
     }
-    (lo, hi)
+    bx
 }
 
 /// The whole box `sides` leave, with the lateral cuts it was built from (rules 1-5): with
@@ -262,16 +262,17 @@ impl<T: Real, const N: usize> Cuts<T, N> {
         b: &BoxInputs<'_, T, N, M>,
         feedback: bool,
     ) -> ([T; N], [T; N]) {
-        let (mut lo, mut hi) = self.nominal_box(b, feedback);
+        // One local returned whole, as in `reach`.
+        let mut bx = self.nominal_box(b, feedback);
         relax(
-            &mut lo,
-            &mut hi,
+            &mut bx.0,
+            &mut bx.1,
             &self.hard_lo,
             &self.hard_hi,
             &b.reach_d.0,
             &b.reach_d.1,
         );
-        (lo, hi)
+        bx
     }
 
     /// The lateral box before rule 5: with `feedback` the nominal box about the previous
@@ -281,21 +282,22 @@ impl<T: Real, const N: usize> Cuts<T, N> {
         b: &BoxInputs<'_, T, N, M>,
         feedback: bool,
     ) -> ([T; N], [T; N]) {
+        // One local returned whole, as in `reach`.
+        let mut bx = ([T::zero(); N], [T::zero(); N]);
         if !feedback {
-            return (self.lo, self.hi);
+            bx = (self.lo, self.hi);
+        } else {
+            for k in 0..N {
+                let c = b.centre_d[k];
+                (bx.0[k], bx.1[k]) = push(
+                    c - b.half_d,
+                    c + b.half_d,
+                    self.lo[k],
+                    self.hi[k],
+                    b.half_d + b.half_d,
+                );
+            }
         }
-        let mut lo = [T::zero(); N];
-        let mut hi = [T::zero(); N];
-        for k in 0..N {
-            let c = b.centre_d[k];
-            (lo[k], hi[k]) = push(
-                c - b.half_d,
-                c + b.half_d,
-                self.lo[k],
-                self.hi[k],
-                b.half_d + b.half_d,
-            );
-        }
-        (lo, hi)
+        bx
     }
 }
