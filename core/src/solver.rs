@@ -354,9 +354,9 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         for fi in f {
             finite &= fi.is_finite();
         }
-        // Over the flattened rows: block by block, the compiler vectorised across the blocks,
-        // gathering one entry of each into a vector (300 instructions a solve at x86-64-v3,
-        // three times the contiguous loop's).
+        // Over the flattened rows: block by block, the x86-64-v3 build vectorised across the
+        // blocks, gathering one entry of each into a vector (about 300 instructions a solve;
+        // flattened, the mean planning call fell by 440).
         let mut ordered = true;
         for (l, h) in lo.as_flattened().iter().zip(hi.as_flattened()) {
             ordered &= l <= h;
@@ -415,9 +415,8 @@ impl<T: Real, const N: usize> Ldp<T, N> {
 
         let mut iterations: u16 = 0;
         let mut status = SolveStatus::IterationLimit;
-        // The point is built in `out.x`; its `A x` and whether a row of it passed the first
-        // scan's floor live within a pass. Held over the loop, they were zeroed before it (a
-        // memset a solve, 49 instructions at x86-64-v3).
+        // The point is built in `out.x`, and its `A x` lives within a pass: held over the
+        // loop, it was zeroed before it (a memset a solve, 49 instructions at x86-64-v3).
         // Entry `k` of the equality-constrained problem's right-hand side on W.
         let rhs = |ws: &WorkingSet<T, N>, mv: &[[T; N]; BLOCKS], k: usize| {
             // Clamped as in `gram`.
@@ -650,8 +649,8 @@ impl<T: Real, const N: usize> Ldp<T, N> {
     }
 }
 
-/// The outcome of a solve that stopped at a point `x` (`A x = ax`) with no row left to add: a solved
-/// point is verified against the original rows in the problem's units. Near an infeasible
+/// The outcome of a solve that stopped at a point with no row left to add (`ax` its `A x`): a
+/// solved point is verified against the original rows in the problem's units. Near an infeasible
 /// problem the least-distance point can satisfy its own rows (the working set's are not
 /// scanned) while `a = R^-1 u - g` loses the digits that made it feasible (seen in f32 with
 /// multipliers near 1e6). Such a point is `Infeasible`, never used. A last scan that cleared
