@@ -299,16 +299,34 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         tol: T,
     ) -> usize {
         for b in 0..BLOCKS {
-            let mut missed = false;
-            for i in 0..N {
-                let th = tol * self.floor[b][i];
-                missed |= (ax[b][i] - hi[b][i] > th) | (lo[b][i] - ax[b][i] > th);
-            }
-            if missed {
-                return b;
+            for base in (0..N).step_by(32) {
+                if Self::floor_misses(&ax[b], &lo[b], &hi[b], &self.floor[b], tol, base) != 0 {
+                    return b;
+                }
             }
         }
         BLOCKS
+    }
+
+    /// Bit `i - base` set for each row `i` of `base..base + 32` (within `N`) of one block's
+    /// `ax` that does not clear the floor of its thresholds (`tol * floor`) against `lo`,
+    /// `hi`: the floor test of both scans of a point. Branch-free, so it vectorises. O(32).
+    #[inline(always)]
+    fn floor_misses(
+        ax: &[T; N],
+        lo: &[T; N],
+        hi: &[T; N],
+        floor: &[T; N],
+        tol: T,
+        base: usize,
+    ) -> u32 {
+        let mut hits = 0;
+        for (bit, i) in (base..N).take(32).enumerate() {
+            let th = tol * floor[i];
+            let hit = (ax[i] - hi[i] > th) | (lo[i] - ax[i] > th);
+            hits |= u32::from(hit) << bit;
+        }
+        hits
     }
 
     /// Entry `k` of the Gram column of a row `id` at its `upper` or lower bound: `m_k . m_id`
@@ -520,34 +538,43 @@ impl<T: Real, const N: usize> Ldp<T, N> {
             let mut add: Option<(RowId, bool)> = None;
             let mut near = false;
             for b in first..BLOCKS {
-                for i in 0..N {
-                    let over = ax[b][i] - hi[b][i];
-                    let under = lo[b][i] - ax[b][i];
-                    // Cleared at the floor: no threshold (and no square root) to compute.
-                    let th = tol * self.floor[b][i];
-                    if !(over > th || under > th) {
-                        continue;
-                    }
-                    let norm = self.norm2[b][i].sqrt();
-                    let (miss_hi, miss_lo) = (miss(hi[b][i], norm), miss(lo[b][i], norm));
-                    let (excess, upper, miss) = if over > miss_hi {
-                        (over, true, miss_hi)
-                    } else if under > miss_lo {
-                        (under, false, miss_lo)
-                    } else {
-                        continue;
-                    };
-                    // Only a row that misses its bound gets here: the division is rare.
-                    let viol = excess / norm;
-                    if viol > worst {
-                        let id = RowId {
-                            block: b as u8,
-                            row: i as u8,
+                // The rows not cleared at the floor, 32 at a time as the bits of a mask
+                // computed without a branch (vectorised on x86-64), then visited bit by bit
+                // in row order: a row cleared at the floor needs no threshold (and no square
+                // root). Against a branch per row (counts worker): the costliest f64 call
+                // 128449 -> 117289 instructions, the mean call +4; the Cortex-M4 median
+                // +0.4 % (firmware_qemu). Bound: `N / 32` rounded up chunks, each visiting
+                // at most 32 rows.
+                for base in (0..N).step_by(32) {
+                    let mut hits =
+                        Self::floor_misses(&ax[b], &lo[b], &hi[b], &self.floor[b], tol, base);
+                    while hits != 0 {
+                        let i = base + hits.trailing_zeros() as usize;
+                        hits &= hits - 1;
+                        let i = i.min(N.saturating_sub(1));
+                        let over = ax[b][i] - hi[b][i];
+                        let under = lo[b][i] - ax[b][i];
+                        let norm = self.norm2[b][i].sqrt();
+                        let (miss_hi, miss_lo) = (miss(hi[b][i], norm), miss(lo[b][i], norm));
+                        let (excess, upper, miss) = if over > miss_hi {
+                            (over, true, miss_hi)
+                        } else if under > miss_lo {
+                            (under, false, miss_lo)
+                        } else {
+                            continue;
                         };
-                        if !ws.contains(id) {
-                            worst = viol;
-                            add = Some((id, upper));
-                            near = excess <= T::lit(NEAR_MISS) * miss;
+                        // Only a row that misses its bound gets here: the division is rare.
+                        let viol = excess / norm;
+                        if viol > worst {
+                            let id = RowId {
+                                block: b as u8,
+                                row: i as u8,
+                            };
+                            if !ws.contains(id) {
+                                worst = viol;
+                                add = Some((id, upper));
+                                near = excess <= T::lit(NEAR_MISS) * miss;
+                            }
                         }
                     }
                 }
