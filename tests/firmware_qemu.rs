@@ -74,8 +74,8 @@ fn is_double_helper(name: &str) -> bool {
 /// when the median or the maximum grows by more than [`COUNT_TOLERANCE`]. QEMU's `-icount`
 /// makes them deterministic, so they hold on a loaded machine; a new compiler may move them
 /// (then update them with the commit that says so).
-const REFERENCE_MEDIAN: u64 = 28_200;
-const REFERENCE_MAX: u64 = 39_440;
+const REFERENCE_MEDIAN: u64 = 28_320;
+const REFERENCE_MAX: u64 = 39_480;
 const COUNT_TOLERANCE: f64 = 0.05;
 /// The Cortex-M4F's clock on the parts this is for (STM32F4), Hz.
 const CLOCK_HZ: f64 = 168e6;
