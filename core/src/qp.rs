@@ -522,7 +522,7 @@ mod tests {
 
     const N: usize = 20;
 
-    fn lateral_qp<T: Real>() -> AxisQp<T, N> {
+    fn lateral_qp<T: Real, const L: usize>() -> AxisQp<T, L> {
         AxisQp::new(
             T::lit(0.25),
             AxisWeights {
@@ -566,7 +566,7 @@ mod tests {
             let mut st = random_step(&mut rng);
             st.v_ref = core::array::from_fn(|_| rng.range(-3.0, 3.0));
             let a: [f64; N] = core::array::from_fn(|_| rng.range(-2.0, 2.0));
-            let mut qp = lateral_qp::<f64>();
+            let mut qp = lateral_qp::<f64, N>();
             if case % 2 == 1 {
                 qp.weights.q = 0.0;
             }
@@ -577,7 +577,7 @@ mod tests {
                 "case {case}"
             );
             let (st32, a32) = (convert(&st), a.map(|x| x as f32));
-            let mut qp32 = lateral_qp::<f32>();
+            let mut qp32 = lateral_qp::<f32, N>();
             qp32.weights.q = qp.weights.q as f32;
             let plain = plain_stage_cost(&qp32.weights, qp32.ts, &st32, &a32);
             assert_eq!(
@@ -664,7 +664,7 @@ mod tests {
     /// A QP of the lateral axis's limits with no position weight, as the longitudinal axis
     /// has: `data` leaves the position terms out.
     fn speed_only_qp() -> AxisQp<f64, N> {
-        let qp = lateral_qp::<f64>();
+        let qp = lateral_qp::<f64, N>();
         let weights = AxisWeights {
             q: 0.0,
             ..qp.weights
@@ -696,8 +696,8 @@ mod tests {
     fn the_stage_cost_is_eq_5_without_cancellation() {
         // The same cost as 1/2 a'Ha + f'a + c in f64; in f32 closer to the f64 value than
         // that form, whose terms cancel.
-        let qp64 = lateral_qp::<f64>();
-        let qp32 = lateral_qp::<f32>();
+        let qp64 = lateral_qp::<f64, N>();
+        let qp32 = lateral_qp::<f32, N>();
         let mut rng = Rng(0x2545F4914F6CDD1D);
         let (mut err_stage, mut err_quadratic) = (0.0f64, 0.0f64);
         for case in 0..2000 {
@@ -748,8 +748,8 @@ mod tests {
     /// from the reference); f32 keeps the stage sum, bit for bit.
     #[test]
     fn the_plan_cost_is_the_stage_sum_to_nine_digits() {
-        let qp64 = lateral_qp::<f64>();
-        let qp32 = lateral_qp::<f32>();
+        let qp64 = lateral_qp::<f64, N>();
+        let qp32 = lateral_qp::<f32, N>();
         let mut rng = Rng(0x2545F4914F6CDD1D);
         let (mut fast, mut worst) = (0, 0.0f64);
         for case in 0..2000 {
@@ -796,8 +796,8 @@ mod tests {
 
     #[test]
     fn kkt_holds_on_random_planner_shaped_qps_and_f32_agrees() {
-        let qp64 = lateral_qp::<f64>();
-        let qp32 = lateral_qp::<f32>();
+        let qp64 = lateral_qp::<f64, N>();
+        let qp32 = lateral_qp::<f32, N>();
         let settings = SolverSettings::default();
         let s32 = SolverSettings::<f32>::default();
         let mut rng = Rng(0x9E3779B97F4A7C15);
@@ -880,9 +880,56 @@ mod tests {
         std::println!("{solved} solved, {infeasible} infeasible ({borderline} f32 borderline, {capped} f32 capped), {warm} warm");
     }
 
+    /// A horizon of 40 steps, longer than the 32 rows the solver's scan takes at a time
+    /// (`floor_misses`): a box that lifts the position only at steps 34 to 38 is met there,
+    /// with those rows active, and the KKT conditions hold. A scan that missed the rows past
+    /// the first 32 of a block would leave them violated (a verified point is then
+    /// `Infeasible`).
+    #[test]
+    fn rows_past_the_first_32_of_a_block_enter_and_the_kkt_holds() {
+        const L: usize = 40;
+        let qp = lateral_qp::<f64, L>();
+        let mut p_lo = [0.9; L];
+        for lo in &mut p_lo[34..39] {
+            *lo = 3.5;
+        }
+        let st = AxisStep {
+            z0: AxisState { p: 1.5, v: 0.0 },
+            a_prev: 0.0,
+            p_ref: [1.5; L],
+            v_ref: [0.0; L],
+            p_lo,
+            p_hi: [5.1; L],
+            a_lo: [-1.98; L],
+            a_hi: [1.98; L],
+            v_lo: -3.0,
+            v_hi: 3.0,
+            first_rate: 1.0,
+        };
+        let data = qp.data(&st);
+        let mut ws = WorkingSet::default();
+        let sol = qp.solve(&data, &mut ws, &SolverSettings::default());
+        assert_eq!(sol.status, SolveStatus::Solved);
+        let k = qp.kkt(&data, &sol.x, &ws);
+        assert!(k.stationarity < 1e-8, "stationarity {k:?}");
+        assert!(k.primal < 1e-8, "primal {k:?}");
+        assert!(k.dual <= 0.0, "dual {k:?}");
+        assert!(k.complementarity < 1e-8, "complementarity {k:?}");
+        // The output box is block 2 (eq. 8): some of its rows past 32 hold the position up.
+        let lifted = ws
+            .active()
+            .filter(|(id, upper, _)| id.block == 2 && id.row >= 32 && !upper)
+            .count();
+        assert!(
+            lifted >= 1,
+            "no output-box row past 32 active: {:?}",
+            ws.active().collect::<std::vec::Vec<_>>()
+        );
+    }
+
     #[test]
     fn crossed_or_unreachable_bounds_are_infeasible() {
-        let qp = lateral_qp::<f64>();
+        let qp = lateral_qp::<f64, N>();
         let mut st = AxisStep {
             z0: AxisState { p: 1.5, v: 0.0 },
             a_prev: 0.0,
@@ -910,7 +957,7 @@ mod tests {
 
     #[test]
     fn nan_is_invalid_input_not_a_result() {
-        let qp = lateral_qp::<f64>();
+        let qp = lateral_qp::<f64, N>();
         let mut st = random_step(&mut Rng(7));
         st.z0.v = f64::NAN;
         let mut ws = WorkingSet::default();
@@ -923,7 +970,7 @@ mod tests {
     /// assist per operation on x86 (the f32 step's p99 tripled before `data` flushed them).
     #[test]
     fn a_settled_axis_gives_the_solver_no_subnormal_operand() {
-        let qp = lateral_qp::<f32>();
+        let qp = lateral_qp::<f32, N>();
         let mut ws = WorkingSet::default();
         for tiny in [2e-38_f32, -5e-37, 3e-30, 1e-21] {
             let st = lane_step(AxisState { p: 1.5, v: tiny }, -tiny);
@@ -945,7 +992,7 @@ mod tests {
 
     #[test]
     fn warm_start_reuses_the_active_set() {
-        let qp = lateral_qp::<f64>();
+        let qp = lateral_qp::<f64, N>();
         let mut rng = Rng(11);
         let st = random_step(&mut rng);
         let data = qp.data(&st);
@@ -967,7 +1014,7 @@ mod tests {
     /// solver proves infeasible, without a solve.
     #[test]
     fn settles_refuses_no_feasible_box_and_many_infeasible_ones() {
-        let qp = lateral_qp::<f64>();
+        let qp = lateral_qp::<f64, N>();
         let set = SolverSettings::default();
         let mut rng = Rng(23);
         let (mut infeasible, mut refused) = (0, 0);
@@ -1035,7 +1082,7 @@ mod tests {
     /// input sequence arrives slowly enough to stay under the top.
     #[test]
     fn a_box_reachable_only_at_full_speed_is_refused_before_a_solve() {
-        let qp = lateral_qp::<f64>();
+        let qp = lateral_qp::<f64, N>();
         let mut st = lane_step(AxisState { p: 1.75, v: 0.0 }, 0.0);
         st.p_lo = [1.135; N];
         st.p_hi = [4.865; N];
@@ -1076,7 +1123,7 @@ mod tests {
     /// sits on the wrong steps.
     #[test]
     fn a_working_set_moved_with_the_horizon_finds_the_next_plan_in_few_changes() {
-        let qp = lateral_qp::<f64>();
+        let qp = lateral_qp::<f64, N>();
         let set = SolverSettings::default();
         let mut z = AxisState { p: 3.7, v: 0.0 };
         let mut a_prev = 0.0;
