@@ -590,16 +590,16 @@ mod tests {
 
     /// A lateral step on a two-lane road tracking the right lane's centre, from `z0` with
     /// `a_prev` in force.
-    fn lane_step<T: Real>(z0: AxisState<T>, a_prev: T) -> AxisStep<T, N> {
+    fn lane_step<T: Real, const L: usize>(z0: AxisState<T>, a_prev: T) -> AxisStep<T, L> {
         AxisStep {
             z0,
             a_prev,
-            p_ref: [T::lit(1.5); N],
-            v_ref: [T::zero(); N],
-            p_lo: [T::lit(0.9); N],
-            p_hi: [T::lit(5.1); N],
-            a_lo: [T::lit(-1.98); N],
-            a_hi: [T::lit(1.98); N],
+            p_ref: [T::lit(1.5); L],
+            v_ref: [T::zero(); L],
+            p_lo: [T::lit(0.9); L],
+            p_hi: [T::lit(5.1); L],
+            a_lo: [T::lit(-1.98); L],
+            a_hi: [T::lit(1.98); L],
             v_lo: T::lit(-3.0),
             v_hi: T::lit(3.0),
             first_rate: T::one(),
@@ -889,23 +889,10 @@ mod tests {
     fn rows_past_the_first_32_of_a_block_enter_and_the_kkt_holds() {
         const L: usize = 40;
         let qp = lateral_qp::<f64, L>();
-        let mut p_lo = [0.9; L];
-        for lo in &mut p_lo[34..39] {
+        let mut st = lane_step::<f64, L>(AxisState { p: 1.5, v: 0.0 }, 0.0);
+        for lo in &mut st.p_lo[34..39] {
             *lo = 3.5;
         }
-        let st = AxisStep {
-            z0: AxisState { p: 1.5, v: 0.0 },
-            a_prev: 0.0,
-            p_ref: [1.5; L],
-            v_ref: [0.0; L],
-            p_lo,
-            p_hi: [5.1; L],
-            a_lo: [-1.98; L],
-            a_hi: [1.98; L],
-            v_lo: -3.0,
-            v_hi: 3.0,
-            first_rate: 1.0,
-        };
         let data = qp.data(&st);
         let mut ws = WorkingSet::default();
         let sol = qp.solve(&data, &mut ws, &SolverSettings::default());
