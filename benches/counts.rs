@@ -61,8 +61,30 @@ struct Call {
     scenario: String,
     step: usize,
     instructions: u64,
+    /// Active-set changes of the call's largest QP.
     iterations: u16,
     qps: u16,
+    /// Active-set changes summed over the call's QPs.
+    changes: u16,
+}
+
+/// One scene `cargo bench --bench search` found costly (`benches/search-worst.json`).
+#[derive(Deserialize)]
+struct Searched {
+    scenario: String,
+    step: usize,
+    time_s: f64,
+    /// `(s, v_s, d, v_d)`.
+    ego: [f64; 4],
+    obstacles: Vec<ObstacleRecord>,
+    /// Active-set changes summed over the call's QPs, as the search counted them (f64).
+    iterations: u16,
+}
+
+fn searched_scenes() -> Vec<Searched> {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("search-worst.json");
+    serde_json::from_str(&std::fs::read_to_string(&path).unwrap())
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -126,25 +148,32 @@ fn record() -> Recording {
     Recording { scenarios }
 }
 
+/// Call `visit` with the step `(t, e, obs)` of `sc` as a scene in scalar `T`.
+fn with_scene<T: Real, R>(
+    sc: &Scenario,
+    (t, e, obs): &Step,
+    visit: impl FnOnce(&Scene<'_, T>) -> R,
+) -> R {
+    let (road, target) = sim::road_and_target(sc, e[0]);
+    let (road, target): (Road<T>, Target<T>) = (road.cast(), target.cast());
+    let ego = EgoState {
+        s: AxisState { p: e[0], v: e[1] },
+        d: AxisState { p: e[2], v: e[3] },
+    };
+    let obstacles: Vec<Obstacle<T>> = obs.iter().map(|o| obstacle_from_record(o).cast()).collect();
+    visit(&Scene {
+        time_ns: rocmpc_core::nanoseconds(*t),
+        ego: ego.cast(),
+        road,
+        target,
+        obstacles: &obstacles,
+    })
+}
+
 /// Call `visit` with each recorded step of `sc` as a scene in scalar `T`.
 fn each_scene<T: Real>(sc: &Scenario, steps: &[Step], mut visit: impl FnMut(usize, &Scene<'_, T>)) {
-    for (k, (t, e, obs)) in steps.iter().enumerate() {
-        let (road, target) = sim::road_and_target(sc, e[0]);
-        let (road, target): (Road<T>, Target<T>) = (road.cast(), target.cast());
-        let ego = EgoState {
-            s: AxisState { p: e[0], v: e[1] },
-            d: AxisState { p: e[2], v: e[3] },
-        };
-        let obstacles: Vec<Obstacle<T>> =
-            obs.iter().map(|o| obstacle_from_record(o).cast()).collect();
-        let scene = Scene {
-            time_ns: rocmpc_core::nanoseconds(*t),
-            ego: ego.cast(),
-            road,
-            target,
-            obstacles: &obstacles,
-        };
-        visit(k, &scene);
+    for (k, step) in steps.iter().enumerate() {
+        with_scene(sc, step, |scene| visit(k, scene));
     }
 }
 
@@ -175,10 +204,31 @@ fn counted_solve<T: rocmpc_core::Real>(
     black_box(qp.solve(black_box(data), ws, settings)).iterations
 }
 
-/// Replay `steps` through `p`, one counted call per step, writing `name step iterations
-/// qps a_s a_d` per call, the control's bits in hex (the instructions come from callgrind's
-/// dumps, in the same order). Builds for two x86-64 levels must write the same lines: CI
-/// compares them.
+/// Write `name step iterations qps a_s a_d changes` for one counted call: the largest QP's
+/// active-set changes, the QPs, the control's bits in hex and the changes of all QPs (the
+/// instructions come from callgrind's dumps, in the same order). Builds for two x86-64 levels
+/// must write the same lines: CI compares them.
+fn line<T: Real>(
+    lines: &mut String,
+    name: &str,
+    k: usize,
+    plan: &rocmpc_core::Plan<T, N, CAPACITY>,
+) {
+    let s = &plan.stats;
+    let (a_s, a_d) = (plan.control.a_s.to_f64(), plan.control.a_d.to_f64());
+    writeln!(
+        lines,
+        "{name} {k} {} {} {:016x} {:016x} {}",
+        s.max_iterations,
+        s.qps,
+        a_s.to_bits(),
+        a_d.to_bits(),
+        s.iterations
+    )
+    .unwrap();
+}
+
+/// Replay `steps` through `p`, one counted call per step.
 fn plans<T: Real, P: Planner<T, N, CAPACITY>>(
     mut p: P,
     name: &str,
@@ -188,16 +238,29 @@ fn plans<T: Real, P: Planner<T, N, CAPACITY>>(
 ) {
     each_scene(sc, steps, |k, scene| {
         let plan = counted_plan(&mut p, scene).expect("recorded scenes are valid");
-        let (it, qps) = (plan.stats.max_iterations, plan.stats.qps);
-        let (a_s, a_d) = (plan.control.a_s.to_f64(), plan.control.a_d.to_f64());
-        writeln!(
-            lines,
-            "{name} {k} {it} {qps} {:016x} {:016x}",
-            a_s.to_bits(),
-            a_d.to_bits()
-        )
-        .unwrap();
+        line(lines, name, k, &plan);
     });
+}
+
+/// One counted call on the searched scene `found`. The search costed it with the planner in
+/// the state its closed loop left (memory, warm start), so the scenario's recorded steps
+/// before it are replayed first, uncounted.
+fn searched<T: Real, P: Planner<T, N, CAPACITY>>(
+    mut p: P,
+    found: &Searched,
+    steps: &[Step],
+    sc: &Scenario,
+    lines: &mut String,
+) {
+    for step in &steps[..found.step] {
+        with_scene(sc, step, |scene| {
+            p.plan(scene).expect("recorded scenes are valid");
+        });
+    }
+    let step = (found.time_s, found.ego, found.obstacles.clone());
+    let plan = with_scene(sc, &step, |scene| counted_plan(&mut p, scene))
+        .expect("searched scenes are valid");
+    line(lines, &found.scenario, found.step, &plan);
 }
 
 /// Replay `steps` through `p`, counting the cold solve of each step's first box on both
@@ -223,8 +286,9 @@ fn solves<T: Real>(
     });
 }
 
-/// Worker: replay every recorded scenario through `planner` (`solves`: its axis solves).
-fn worker(planner: &str, solve: bool, recording: &Path, out: &Path) {
+/// Worker: replay every recorded scenario through `planner`, counting its calls (`Plans`), its
+/// axis solves (`Solves`), or its calls on the searched scenes only (`Searched`).
+fn worker(planner: &str, mode: Mode, recording: &Path, out: &Path) {
     let rec: Recording =
         serde_json::from_str(&std::fs::read_to_string(recording).unwrap()).unwrap();
     let shipped: BTreeMap<String, Scenario> = scenario::shipped()
@@ -233,23 +297,39 @@ fn worker(planner: &str, solve: bool, recording: &Path, out: &Path) {
         .map(|(_, s)| (s.name.clone(), s))
         .collect();
     let mut lines = String::new();
+    let l = &mut lines;
+    let roc64 = |sc| Rocmpc::<f64, N, CAPACITY>::new(sim::settings(sc)).unwrap();
+    let roc32 = |sc| Rocmpc::<f32, N, CAPACITY>::new(sim::settings_f32(sc)).unwrap();
+    if mode == Mode::Searched {
+        let steps: BTreeMap<&str, &[Step]> = rec
+            .scenarios
+            .iter()
+            .map(|(name, steps)| (name.as_str(), steps.as_slice()))
+            .collect();
+        for found in &searched_scenes() {
+            let (sc, steps) = (&shipped[&found.scenario], steps[found.scenario.as_str()]);
+            match planner {
+                "rocmpc-f64" => searched(roc64(sc), found, steps, sc, l),
+                "rocmpc-f32" => searched(roc32(sc), found, steps, sc, l),
+                other => panic!("no searched scenes for {other}"),
+            }
+        }
+    }
     for (name, steps) in &rec.scenarios {
         let sc = &shipped[name];
-        let l = &mut lines;
-        let roc64 = || Rocmpc::<f64, N, CAPACITY>::new(sim::settings(sc)).unwrap();
-        let roc32 = || Rocmpc::<f32, N, CAPACITY>::new(sim::settings_f32(sc)).unwrap();
-        match (planner, solve) {
-            ("rocmpc-f64", false) => plans(roc64(), name, steps, sc, l),
-            ("rocmpc-f32", false) => plans(roc32(), name, steps, sc, l),
-            ("mpc-f64", false) => plans(
+        match (planner, mode) {
+            (_, Mode::Searched) => {}
+            ("rocmpc-f64", Mode::Plans) => plans(roc64(sc), name, steps, sc, l),
+            ("rocmpc-f32", Mode::Plans) => plans(roc32(sc), name, steps, sc, l),
+            ("mpc-f64", Mode::Plans) => plans(
                 EnumeratedMpc::<f64, N, CAPACITY>::new(sim::settings(sc)).unwrap(),
                 name,
                 steps,
                 sc,
                 l,
             ),
-            ("rocmpc-f64", true) => solves(roc64(), name, steps, sc, l),
-            ("rocmpc-f32", true) => solves(roc32(), name, steps, sc, l),
+            ("rocmpc-f64", Mode::Solves) => solves(roc64(sc), name, steps, sc, l),
+            ("rocmpc-f32", Mode::Solves) => solves(roc32(sc), name, steps, sc, l),
             (other, _) => panic!("unknown planner {other}"),
         }
     }
@@ -319,17 +399,39 @@ fn dumps(dir: &Path, stem: &str) -> (Vec<u64>, BTreeMap<String, u64>) {
     (totals, own)
 }
 
+/// What a worker counts.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Mode {
+    /// Every planning call of the recorded closed loops.
+    Plans,
+    /// The cold solve of every step's first box, per axis.
+    Solves,
+    /// The planning calls on the searched scenes.
+    Searched,
+}
+
+impl Mode {
+    /// The worker's argument and the stem of its files.
+    fn name(self) -> &'static str {
+        match self {
+            Mode::Plans => "plan",
+            Mode::Solves => "solve",
+            Mode::Searched => "searched",
+        }
+    }
+}
+
 /// Run the worker for `planner` under callgrind and pair its dumps with its lines.
 fn count(
     planner: &str,
-    solves: bool,
+    mode: Mode,
     recording: &Path,
     dir: &Path,
 ) -> (Vec<Call>, BTreeMap<String, u64>) {
-    let stem = format!("cg-{planner}-{}", if solves { "solve" } else { "plan" });
+    let stem = format!("cg-{planner}-{}", mode.name());
     let lines = dir.join(format!("{stem}.txt"));
     // Exact demangled names: callgrind 3.19 takes no wildcard in `--dump-after`.
-    let func = if solves {
+    let func = if mode == Mode::Solves {
         "counts::counted_solve"
     } else {
         "counts::counted_plan"
@@ -350,7 +452,7 @@ fn count(
         .arg(&exe)
         .arg("--worker")
         .arg(planner)
-        .arg(if solves { "solves" } else { "plans" })
+        .arg(mode.name())
         .arg(recording)
         .arg(&lines)
         .status()
@@ -364,12 +466,14 @@ fn count(
         .zip(&counts)
         .map(|(l, &instructions)| {
             let f: Vec<&str> = l.split_whitespace().collect();
+            let iterations = f[2].parse().unwrap();
             Call {
                 scenario: f[0].to_string(),
                 step: f[1].parse().unwrap(),
                 instructions,
-                iterations: f[2].parse().unwrap(),
+                iterations,
                 qps: f[3].parse().unwrap(),
+                changes: f.get(6).map_or(iterations, |c| c.parse().unwrap()),
             }
         })
         .collect();
@@ -413,12 +517,82 @@ fn fit(calls: &[Call]) -> (f64, f64) {
     ((sy - b * sx) / n, b)
 }
 
+/// Count ROCMPC's calls on the searched scenes (f64, and the same scenes in f32), write their
+/// table to `md` and their figures to `reference` as `<planner>-searched`.
+fn searched_section(md: &mut String, reference: &mut Reference, recording: &Path, dir: &Path) {
+    let found = searched_scenes();
+    let mut counted = Vec::new();
+    for planner in ["rocmpc-f64", "rocmpc-f32"] {
+        eprintln!("counting {planner} on the searched scenes under callgrind");
+        let (calls, _) = count(planner, Mode::Searched, recording, dir);
+        assert_eq!(
+            calls.len(),
+            found.len(),
+            "{planner}: one call per searched scene"
+        );
+        let f = figures(&calls);
+        writeln!(
+            md,
+            "{}| {planner} | {} | {} | {} | {} |",
+            if counted.is_empty() {
+                "\n## The searched scenes\n\nThe scenes `cargo bench --bench search` found \
+                 costliest (`benches/search-worst.json`, found for ROCMPC f64), each called \
+                 once with the planner in the state its closed loop left it in (the \
+                 scenario's recorded steps before the scene replayed first, uncounted), as the \
+                 search costed them. f32 is called on the same scenes, cast.\n\n\
+                 | planner | scenes | median | max | most changes in a call |\n|---|---|---|---|---|\n"
+            } else {
+                ""
+            },
+            f.calls,
+            f.median,
+            f.max,
+            calls.iter().map(|c| c.changes).max().unwrap_or(0)
+        )
+        .unwrap();
+        reference.planners.insert(format!("{planner}-searched"), f);
+        counted.push(calls);
+    }
+    writeln!(
+        md,
+        "\n| scenario | step | changes (search) | f64 changes / QPs | f64 instructions | f32 changes / QPs | f32 instructions |\n|---|---|---|---|---|---|---|"
+    )
+    .unwrap();
+    let mut rows: Vec<(&Searched, &Call, &Call)> = found
+        .iter()
+        .zip(&counted[0])
+        .zip(&counted[1])
+        .map(|((s, a), b)| (s, a, b))
+        .collect();
+    rows.sort_by_key(|(_, a, _)| std::cmp::Reverse(a.instructions));
+    for (s, a, b) in rows {
+        writeln!(
+            md,
+            "| {} | {} | {} | {} / {} | {} | {} / {} | {} |",
+            s.scenario,
+            s.step,
+            s.iterations,
+            a.changes,
+            a.qps,
+            a.instructions,
+            b.changes,
+            b.qps,
+            b.instructions
+        )
+        .unwrap();
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if let Some(i) = args.iter().position(|a| a == "--worker") {
+        let mode = [Mode::Plans, Mode::Solves, Mode::Searched]
+            .into_iter()
+            .find(|m| m.name() == args[i + 2])
+            .expect("a mode: plan, solve or searched");
         worker(
             &args[i + 1],
-            args[i + 2] == "solves",
+            mode,
             Path::new(&args[i + 3]),
             Path::new(&args[i + 4]),
         );
@@ -467,7 +641,7 @@ fn main() {
     let mut slow_tables = String::new();
     for planner in PLANNERS {
         eprintln!("counting {planner} under callgrind");
-        let (calls, own) = count(planner, false, &recording, &dir);
+        let (calls, own) = count(planner, Mode::Plans, &recording, &dir);
         let f = figures(&calls);
         let max_it = calls.iter().map(|c| c.iterations).max().unwrap_or(0);
         writeln!(
@@ -532,6 +706,7 @@ fn main() {
         reference.planners.insert(planner.to_string(), f);
     }
     md.push_str(&slow_tables);
+    searched_section(&mut md, &mut reference, &recording, &dir);
     writeln!(
         md,
         "\n## One axis QP, solved cold\n\nThe in-house solver on each step's first box (both \
@@ -543,7 +718,7 @@ fn main() {
     let mut bounds = String::new();
     for planner in ["rocmpc-f64", "rocmpc-f32"] {
         eprintln!("counting {planner} axis solves under callgrind");
-        let (calls, _) = count(planner, true, &recording, &dir);
+        let (calls, _) = count(planner, Mode::Solves, &recording, &dir);
         let f = figures(&calls);
         let (a, b) = fit(&calls);
         let most = calls.iter().map(|c| c.iterations).max().unwrap_or(0);
