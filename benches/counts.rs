@@ -39,6 +39,9 @@ use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod searched_scene;
+use searched_scene::SearchedScene;
+
 const N: usize = 20;
 /// Growth of a median or a maximum, against the reference, that fails `--check`.
 const TOLERANCE: f64 = 0.05;
@@ -68,20 +71,7 @@ struct Call {
     changes: u16,
 }
 
-/// One scene `cargo bench --bench search` found costly (`benches/search-worst.json`).
-#[derive(Deserialize)]
-struct Searched {
-    scenario: String,
-    step: usize,
-    time_s: f64,
-    /// `(s, v_s, d, v_d)`.
-    ego: [f64; 4],
-    obstacles: Vec<ObstacleRecord>,
-    /// Active-set changes summed over the call's QPs, as the search counted them (f64).
-    iterations: u16,
-}
-
-fn searched_scenes() -> Vec<Searched> {
+fn searched_scenes() -> Vec<SearchedScene> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("search-worst.json");
     serde_json::from_str(&std::fs::read_to_string(&path).unwrap())
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
@@ -247,7 +237,7 @@ fn plans<T: Real, P: Planner<T, N, CAPACITY>>(
 /// before it are replayed first, uncounted.
 fn searched<T: Real, P: Planner<T, N, CAPACITY>>(
     mut p: P,
-    found: &Searched,
+    found: &SearchedScene,
     steps: &[Step],
     sc: &Scenario,
     lines: &mut String,
@@ -558,7 +548,7 @@ fn searched_section(md: &mut String, reference: &mut Reference, recording: &Path
         "\n| scenario | step | changes (search) | f64 changes / QPs | f64 instructions | f32 changes / QPs | f32 instructions |\n|---|---|---|---|---|---|---|"
     )
     .unwrap();
-    let mut rows: Vec<(&Searched, &Call, &Call)> = found
+    let mut rows: Vec<(&SearchedScene, &Call, &Call)> = found
         .iter()
         .zip(&counted[0])
         .zip(&counted[1])
@@ -566,6 +556,14 @@ fn searched_section(md: &mut String, reference: &mut Reference, recording: &Path
         .collect();
     rows.sort_by_key(|(_, a, _)| std::cmp::Reverse(a.instructions));
     for (s, a, b) in rows {
+        if (a.changes, a.qps) != (s.iterations, s.qps) {
+            eprintln!(
+                "note: {} step {}: the search counted {} changes over {} QPs, the replay {} over \
+                 {}: the solver has changed since benches/search-worst.json was written (cargo \
+                 bench --bench search rewrites it)",
+                s.scenario, s.step, s.iterations, s.qps, a.changes, a.qps
+            );
+        }
         writeln!(
             md,
             "| {} | {} | {} | {} / {} | {} | {} / {} | {} |",

@@ -17,12 +17,14 @@ use rocmpc_core::{Obstacle, Plan, PlanStatus, Planner, Rocmpc, Scene};
 use rocmpc_host::crosscheck::Rng;
 use rocmpc_host::scenario::{self, CAPACITY};
 use rocmpc_host::sim;
-use rocmpc_host::traffic::{obstacle_record, ObstacleRecord};
-use serde::Serialize;
+use rocmpc_host::traffic::obstacle_record;
+use searched_scene::SearchedScene;
 use std::fmt::Write as _;
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::Instant;
+
+mod searched_scene;
 
 const N: usize = 20;
 /// Recorded steps the search starts from (the costliest).
@@ -49,18 +51,6 @@ struct Found {
 struct Cost {
     iterations: u16,
     max_iterations: u16,
-    qps: u16,
-}
-
-#[derive(Serialize)]
-struct SavedScene {
-    scenario: String,
-    step: usize,
-    time_s: f64,
-    /// `(s, v_s, d, v_d)`.
-    ego: [f64; 4],
-    obstacles: Vec<ObstacleRecord>,
-    iterations: u16,
     qps: u16,
 }
 
@@ -217,7 +207,7 @@ fn main() {
         )
         .unwrap();
         let (t, e, obs) = &f.scene_at;
-        saved.push(SavedScene {
+        saved.push(SearchedScene {
             scenario: f.scenario.clone(),
             step: f.step,
             time_s: *t,
