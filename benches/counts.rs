@@ -9,7 +9,9 @@
 //! planner counts each axis QP solve on its own (`counted_solve`, the dense in-house solver
 //! on the planner's first box of every step) beside the solver's active-set iterations, and
 //! fits instructions = fixed + per-iteration x iterations, so the cost of one iteration is
-//! measured, not derived from times.
+//! measured, not derived from times. A third pass counts ROCMPC's call (f64, and f32 on the
+//! same scenes) on each scene `cargo bench --bench search` kept (`benches/search-worst.json`),
+//! with the planner in the state its closed loop left: the worst call found, in instructions.
 //!
 //! Writes `benches/COUNTS.md`. With `--check` it writes nothing and compares against
 //! `benches/counts-reference.json`, exiting non-zero when a median or a maximum grew by more
