@@ -307,10 +307,9 @@ fn worker(planner: &str, mode: Mode, recording: &Path, out: &Path) {
             }
         }
     }
-    for (name, steps) in &rec.scenarios {
+    for (name, steps) in rec.scenarios.iter().filter(|_| mode != Mode::Searched) {
         let sc = &shipped[name];
         match (planner, mode) {
-            (_, Mode::Searched) => {}
             ("rocmpc-f64", Mode::Plans) => plans(roc64(sc), name, steps, sc, l),
             ("rocmpc-f32", Mode::Plans) => plans(roc32(sc), name, steps, sc, l),
             ("mpc-f64", Mode::Plans) => plans(
@@ -513,6 +512,16 @@ fn fit(calls: &[Call]) -> (f64, f64) {
 /// table to `md` and their figures to `reference` as `<planner>-searched`.
 fn searched_section(md: &mut String, reference: &mut Reference, recording: &Path, dir: &Path) {
     let found = searched_scenes();
+    writeln!(
+        md,
+        "\n## The searched scenes\n\nThe scenes `cargo bench --bench search` found costliest \
+         (`benches/search-worst.json`, found for ROCMPC f64), each called once with the planner \
+         in the state its closed loop left it in (the scenario's recorded steps before the scene \
+         replayed first, uncounted), as the search costed them. f32 is called on the same \
+         scenes, cast.\n\n| planner | scenes | median | max | most changes in a call |\n\
+         |---|---|---|---|---|"
+    )
+    .unwrap();
     let mut counted = Vec::new();
     for planner in ["rocmpc-f64", "rocmpc-f32"] {
         eprintln!("counting {planner} on the searched scenes under callgrind");
@@ -525,17 +534,7 @@ fn searched_section(md: &mut String, reference: &mut Reference, recording: &Path
         let f = figures(&calls);
         writeln!(
             md,
-            "{}| {planner} | {} | {} | {} | {} |",
-            if counted.is_empty() {
-                "\n## The searched scenes\n\nThe scenes `cargo bench --bench search` found \
-                 costliest (`benches/search-worst.json`, found for ROCMPC f64), each called \
-                 once with the planner in the state its closed loop left it in (the \
-                 scenario's recorded steps before the scene replayed first, uncounted), as the \
-                 search costed them. f32 is called on the same scenes, cast.\n\n\
-                 | planner | scenes | median | max | most changes in a call |\n|---|---|---|---|---|\n"
-            } else {
-                ""
-            },
+            "| {planner} | {} | {} | {} | {} |",
             f.calls,
             f.median,
             f.max,
