@@ -777,24 +777,33 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
     }
 
     /// False when even the hardest braking the longitudinal QP allows (its physical floor,
-    /// [`reach`] from the host's state, the QP's rate and speed limits) leaves the host past
+    /// rate rows and speed floor, [`Engine::hardest_braking`]) leaves the host past
     /// the box's upper bound `s_hi` at some step by more than the QP's verification
-    /// tolerance there: the QP is infeasible at either floor, said in O(N) where the solver
-    /// takes an active-set change per row it tries before it proves it (17 to 28 changes per
-    /// QP, up to three QPs, in the costliest scenes `cargo bench --bench search` finds). The
-    /// hardest braking's positions lie below every sequence's, so the test is sound; a box
-    /// that does not cut into the comfortable reach, which lies above them, passes without
-    /// the rollout.
+    /// tolerance there: the QP is infeasible at either floor, said in O(N) (O(N^2) where the
+    /// speed nears its floor) where the solver takes an active-set change per row it tries
+    /// before it proves it (17 to 30 changes per QP, up to three QPs, in the costliest scenes
+    /// `cargo bench --bench search` finds). The hardest braking's positions lie below every
+    /// sequence's, so the test is sound; a box that does not cut into the comfortable reach,
+    /// where that reach is a sequence the QP allows, passes without the rollout.
     fn stops_within(&self, f: &Frame<'_, T, N, M>, s_hi: &[T; N]) -> bool {
         let comfortable = &f.boxing.reach_s.0;
-        let mut cuts_in = false;
+        let ts = self.settings.ts;
+        // [`reach`]'s envelope holds the speed floor by releasing the brake in one step, which
+        // the rate rows need not allow; once it has stopped (its last step moves little more
+        // than the floor speed), it is no sequence of the QP and may lie below the hardest
+        // braking (staggered-parked-vans step 24: the box on it, 1.057 m, the hardest
+        // braking 1.100 m).
+        let v_min = self.settings.longitudinal_limits.v_min;
+        let mut cuts_in = comfortable
+            .windows(2)
+            .last()
+            .is_none_or(|w| w[1] - w[0] <= ts * (v_min + T::lit(0.01)));
         for (hi, r) in s_hi.iter().zip(comfortable) {
             cuts_in |= hi < r;
         }
         if !cuts_in {
             return true;
         }
-        let ts = self.settings.ts;
         let hardest = self.hardest_braking(f);
         // The QP's row is the position less the free response, which a solved point meets
         // to `verify_tol` relative to max(1, |bound|); four times that leaves rounding of the
@@ -809,22 +818,70 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         within
     }
 
-    /// The host's positions under the hardest braking the longitudinal QP allows: [`reach`]
-    /// at the physical floor, with the QP's rate and speed limits. Below every sequence's.
-    /// O(N).
+    /// The host's positions under the hardest braking the longitudinal QP allows, at or
+    /// below every sequence's: the physical floor `a_min`, the QP's rate rows (`du0` on the
+    /// first step), and the speed floor `v_min` kept at every step with the brake released
+    /// no faster than the jerk limit. [`reach`]'s lower envelope releases the brake in one
+    /// step where the speed would cross its floor, so a box the host can only keep by
+    /// stopping sooner than jerk allows passed, and the solver took 30 active-set changes
+    /// to prove each of two longitudinal QPs infeasible (staggered-parked-vans step 24, the
+    /// costliest scene `cargo bench --bench search` finds: stopping from 4 m/s within
+    /// 1.06 m). O(N^2) at worst, O(N) while the speed is far from its floor.
+    ///
+    /// Each step takes the lowest input whose state can still keep the floor. With input `a`
+    /// now from speed `v`, then released at the full rate `du`, the speed `n` steps later is
+    /// `v + ts ((n + 1) a + du n (n + 1) / 2)`, lowest where the inputs turn positive or the
+    /// horizon ends; so the state is viable iff `a >= a_n = g / (n + 1) - du n / 2` for
+    /// every `n` up to the steps left, with `g = (v_min - v) / ts`. `a_n` is concave in `n`,
+    /// so the scan stops at its peak. Braking harder now only lowers every later speed as
+    /// long as the state stays viable, so these speeds, and the positions they sum to, are
+    /// pointwise the lowest. The test
+    /// `a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp` cuts each step
+    /// below them and the QP proves it infeasible, and puts the box on them and the QP
+    /// solves. The caps `a_max` and `v_max` are left out: fewer rows, lower positions, still
+    /// sound. The floor is lowered by the solver's primal tolerance on its speed rows, so a
+    /// point the solver would accept is never refused.
     fn hardest_braking(&self, f: &Frame<'_, T, N, M>) -> [T; N] {
         let lim = &self.settings.longitudinal_limits;
-        let du = lim.jerk * self.settings.ts;
-        reach(
-            f.ego.s,
-            f.a_prev.a_s,
-            (&[lim.a_min; N], &[lim.a_max; N]),
-            du * f.rate_fraction,
-            du,
-            (lim.v_min, lim.v_max),
-            self.settings.ts,
-        )
-        .0
+        let ts = self.settings.ts;
+        let du = lim.jerk * ts;
+        let half_du = T::lit(0.5) * du;
+        // The QP's speed rows bound the speed less its free response (`z0.v` at every
+        // step), and a solved point misses a row by at most `primal_tol` relative to
+        // max(1, |bound|).
+        let slack =
+            self.settings.solver.primal_tol * T::one().at_least((lim.v_min - f.ego.s.v).abs());
+        let v_floor = lim.v_min - slack;
+        let mut positions = [T::zero(); N];
+        let mut z = f.ego.s;
+        let mut a = f.a_prev.a_s;
+        for k in 0..N {
+            let du_k = if k == 0 { du * f.rate_fraction } else { du };
+            let lo = (a - du_k).at_least(lim.a_min);
+            let left = N - 1 - k;
+            // Braking at `lo` (or coasting, if it is not braking) to the horizon's end keeps
+            // the floor: every `a_n` is below `lo`, nothing to release.
+            let mut least = lo;
+            if z.v + ts * lo.at_most(T::zero()) * T::from_int(left as u32 + 1) < v_floor {
+                let g = (v_floor - z.v) / ts;
+                let mut peak = g;
+                // At most `left` terms, and the scan stops at the peak.
+                for n in 1..=left {
+                    let a_n = g / T::from_int(n as u32 + 1) - half_du * T::from_int(n as u32);
+                    if a_n <= peak {
+                        break;
+                    }
+                    peak = a_n;
+                }
+                // A state that is not viable has no feasible sequence at all: the rate cap
+                // then only keeps the rollout a rollout.
+                least = lo.at_least(peak.at_most(a + du_k));
+            }
+            a = least;
+            z = z.step(a, ts);
+            positions[k] = z.p;
+        }
+        positions
     }
 
     /// The longitudinal problem (state, speed reference, box, limits) for box `bx`. O(N).

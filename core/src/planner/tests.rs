@@ -1653,29 +1653,42 @@ fn a_curve_ahead_is_entered_at_its_speed() {
 }
 
 /// The longitudinal QP is said infeasible without being solved (`Engine::stops_within`) only
-/// where it is, in f64 and f32: a box whose upper bound is cut below the hardest braking's
-/// positions at one step (f64: by 0.1 mm to 1 m; f32: by 1 to 3 m, beyond what its
-/// verification tolerance lets a solved point miss by) is refused with the lateral QP alone solved, and
-/// the longitudinal QP, solved cold with ten times the cap, proves it infeasible too; a box
-/// that keeps above the hardest braking everywhere (though below the comfortable braking's
-/// positions) passes.
+/// where it is, in f64 and f32, from speeds of 0.5 to 35 m/s and a control in force of
+/// -8 to +2 m/s^2 (many stop within the horizon, so the brake's release is jerk-limited):
+/// - a box whose upper bound is cut below the hardest braking's positions at one step (f64:
+///   by 0.1 mm to 1 m; f32: by 1 to 3 m, beyond what its verification tolerance lets a solved
+///   point miss by) is refused with the lateral QP alone solved, and the longitudinal QP at
+///   the physical floor, solved cold with ten times the cap, proves it infeasible too;
+/// - a box on the hardest braking's positions (1 mm above them in f64, 1 cm in f32) passes,
+///   and that QP is solved: the hardest braking is a sequence the QP allows, so the test is
+///   as tight as it can be;
+/// - a box that keeps above the hardest braking everywhere (halfway to the comfortable
+///   braking's positions) passes;
+/// - in f64, a box cut halfway between the hardest braking and [`reach`]'s lower envelope,
+///   which releases the brake in one step, is refused and proved infeasible: the release's
+///   jerk limit is what refuses it (staggered-parked-vans step 24 is such a box).
 #[test]
 fn a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp() {
-    assert_eq!(
-        refuses_what_hardest_braking_cannot_keep::<f64>((-4.0, 0.0)),
-        (100, 100)
-    );
-    assert_eq!(
-        refuses_what_hardest_braking_cannot_keep::<f32>((0.0, 0.5)),
-        (100, 100)
-    );
+    let f64_cases = refuses_what_hardest_braking_cannot_keep::<f64>((-4.0, 0.0), 1e-3);
+    assert_eq!(f64_cases.0 + f64_cases.1, 240);
+    assert_eq!(f64_cases.0, 120);
+    // The release is only jerk-limited for the cases that stop within the horizon: at least
+    // a third of the 60 that try it.
+    assert!(f64_cases.2 >= 20, "{f64_cases:?}");
+    let f32_cases = refuses_what_hardest_braking_cannot_keep::<f32>((0.0, 0.5), 1e-2);
+    assert_eq!(f32_cases, (120, 120, 0));
 }
 
-/// 200 cases of `a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp`, cuts from
-/// `10^cuts.0` m to `10^cuts.1` m: (refused, passed).
-fn refuses_what_hardest_braking_cannot_keep<T: Real>(cuts: (f64, f64)) -> (usize, usize) {
+/// 240 cases of `a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp`, cuts from
+/// `10^cuts.0` m to `10^cuts.1` m, the box `on` m above the hardest braking: (refused, passed,
+/// refused between the hardest braking and [`reach`]'s envelope). The last kind is tried in
+/// f64 alone, where the two differ by more than 1 cm.
+fn refuses_what_hardest_braking_cannot_keep<T: Real>(
+    cuts: (f64, f64),
+    on: f64,
+) -> (usize, usize, usize) {
     let set: Settings<T> = Settings::<f64>::paper().cast();
-    let engine = Engine::<T, N, M>::new(set).unwrap();
+    let lim = set.longitudinal_limits;
     let mut seed = 0x2545_F491_4F6C_DD1Du64;
     let mut unit = || {
         seed ^= seed << 13;
@@ -1683,9 +1696,20 @@ fn refuses_what_hardest_braking_cannot_keep<T: Real>(cuts: (f64, f64)) -> (usize
         seed ^= seed << 17;
         (seed >> 11) as f64 / (1u64 << 53) as f64
     };
-    let (mut refused, mut passed) = (0, 0);
-    for case in 0..200 {
-        let e: EgoState<T> = ego(5.0 + 30.0 * unit()).cast();
+    let (mut refused, mut passed, mut between) = (0, 0, 0);
+    let f64_only = core::mem::size_of::<T>() == 8;
+    for case in 0..240 {
+        let mut engine = Engine::<T, N, M>::new(set).unwrap();
+        let speed = 0.5 + 34.5 * unit() * unit();
+        // Braking harder than the jerk lets it release from before stopping leaves no
+        // feasible sequence at all: below 3 m/s, no harder than -5 m/s^2.
+        let floor = if speed < 3.0 { -5.0 } else { -8.0 };
+        let a_prev = floor + (2.0 - floor) * unit();
+        engine.memory.last = Control {
+            a_s: T::lit(a_prev),
+            a_d: T::zero(),
+        };
+        let e: EgoState<T> = ego(speed).cast();
         let mut tubes = [None; M];
         let f = engine.frame(&scene_at(0, e, &[]), &mut tubes).unwrap();
         let hardest = engine.hardest_braking(&f);
@@ -1699,32 +1723,79 @@ fn refuses_what_hardest_braking_cannot_keep<T: Real>(cuts: (f64, f64)) -> (usize
             d: [T::lit(1.5); N],
             v: [e.s.v; N],
         };
-        if case % 2 == 0 {
-            let k = ((unit() * N as f64) as usize).min(N - 1);
-            bx.s_hi[k] -= T::lit(10f64.powf(cuts.0 + (cuts.1 - cuts.0) * unit()));
+        let mut cold = set.solver;
+        cold.max_iterations *= 10;
+        let lon_at_floor = |bx: &OutputBox<T, N>| {
+            let mut lon = engine.lon_step(&f, bx, &refs);
+            lon.a_lo = [lim.a_min; N];
+            engine
+                .lon
+                .solve(&engine.lon.data(&lon), &mut WorkingSet::default(), &cold)
+                .status
+        };
+        let refuses = |bx: &OutputBox<T, N>| {
             assert!(!engine.stops_within(&f, &bx.s_hi), "case {case}");
             let mut stats = PlanStats::default();
-            let out = engine.solve(&f, &bx, &refs, &mut WarmStart::default(), &mut stats);
+            let out = engine.solve(&f, bx, &refs, &mut WarmStart::default(), &mut stats);
             assert!(
                 matches!(out, Err(FallbackReason::Infeasible)),
                 "case {case}"
             );
             assert_eq!(stats.qps, 1, "case {case}: only the lateral QP");
-            let lon = engine.lon_step(&f, &bx, &refs);
-            let mut cold = set.solver;
-            cold.max_iterations *= 10;
-            let sol = engine
-                .lon
-                .solve(&engine.lon.data(&lon), &mut WorkingSet::default(), &cold);
-            assert_eq!(sol.status, SolveStatus::Infeasible, "case {case}");
-            refused += 1;
-        } else {
-            for (hi, r) in bx.s_hi.iter_mut().zip(&f.boxing.reach_s.0) {
-                *hi += T::lit(0.5) * (*r - *hi);
+            assert_eq!(lon_at_floor(bx), SolveStatus::Infeasible, "case {case}");
+        };
+        match case % 4 {
+            0 => {
+                let k = ((unit() * N as f64) as usize).min(N - 1);
+                bx.s_hi[k] -= T::lit(10f64.powf(cuts.0 + (cuts.1 - cuts.0) * unit()));
+                refuses(&bx);
+                refused += 1;
             }
-            assert!(engine.stops_within(&f, &bx.s_hi), "case {case}");
-            passed += 1;
+            1 => {
+                for hi in &mut bx.s_hi {
+                    *hi += T::lit(on);
+                }
+                assert!(engine.stops_within(&f, &bx.s_hi), "case {case}");
+                assert_eq!(lon_at_floor(&bx), SolveStatus::Solved, "case {case}");
+                passed += 1;
+            }
+            2 => {
+                for (hi, r) in bx.s_hi.iter_mut().zip(&f.boxing.reach_s.0) {
+                    *hi += T::lit(0.5) * (*r - *hi);
+                }
+                assert!(engine.stops_within(&f, &bx.s_hi), "case {case}");
+                passed += 1;
+            }
+            _ => {
+                let du = lim.jerk * set.ts;
+                let (released, _) = reach(
+                    f.ego.s,
+                    f.a_prev.a_s,
+                    (&[lim.a_min; N], &[lim.a_max; N]),
+                    du * f.rate_fraction,
+                    du,
+                    (lim.v_min, lim.v_max),
+                    set.ts,
+                );
+                let k = (0..N)
+                    .max_by(|&i, &j| {
+                        let gap = |k: usize| (hardest[k] - released[k]).to_f64();
+                        gap(i).total_cmp(&gap(j))
+                    })
+                    .unwrap_or(0);
+                if f64_only && (hardest[k] - released[k]).to_f64() > 1e-2 {
+                    bx.s_hi[k] = T::lit(0.5) * (hardest[k] + released[k]);
+                    refuses(&bx);
+                    refused += 1;
+                    between += 1;
+                } else {
+                    let k = ((unit() * N as f64) as usize).min(N - 1);
+                    bx.s_hi[k] -= T::lit(10f64.powf(cuts.0 + (cuts.1 - cuts.0) * unit()));
+                    refuses(&bx);
+                    refused += 1;
+                }
+            }
         }
     }
-    (refused, passed)
+    (refused, passed, between)
 }
