@@ -1655,9 +1655,9 @@ fn a_curve_ahead_is_entered_at_its_speed() {
 /// The longitudinal QP is said infeasible without being solved (`Engine::stops_within`) only
 /// where it is, in f64 and f32, from speeds of 0.5 to 35 m/s and a control in force of
 /// -8 to +2 m/s^2 (many stop within the horizon, so the brake's release is jerk-limited):
-/// - a box whose upper bound is cut below the hardest braking's positions at one step (f64:
-///   by 0.1 mm to 1 m; f32: by 1 to 3 m, beyond what its verification tolerance lets a solved
-///   point miss by) is refused with the lateral QP alone solved, and the longitudinal QP at
+/// - a box whose upper bound is cut below the hardest braking's positions at one step, each
+///   step in turn (f64: by 0.1 mm to 1 m; f32: at one step, by 1 to 3 m, beyond what its
+///   verification tolerance lets a solved point miss by), is refused with the lateral QP alone solved, and the longitudinal QP at
 ///   the physical floor, solved cold with ten times the cap, proves it infeasible too;
 /// - a box on the hardest braking's positions (1 mm above them in f64, 1 cm in f32) passes,
 ///   and that QP is solved: the hardest braking is a sequence the QP allows, so the test is
@@ -1670,8 +1670,8 @@ fn a_curve_ahead_is_entered_at_its_speed() {
 #[test]
 fn a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp() {
     let f64_cases = refuses_what_hardest_braking_cannot_keep::<f64>((-4.0, 0.0), 1e-3);
-    assert_eq!(f64_cases.0 + f64_cases.1, 240);
-    assert_eq!(f64_cases.0, 120);
+    assert_eq!(f64_cases.0, 60 * N + 60);
+    assert_eq!(f64_cases.1, 120);
     // The release is only jerk-limited for the cases that stop within the horizon: at least
     // a third of the 60 that try it.
     assert!(f64_cases.2 >= 20, "{f64_cases:?}");
@@ -1679,7 +1679,7 @@ fn a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp() {
     assert_eq!(f32_cases, (120, 120, 0));
 }
 
-/// 240 cases of `a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp`, cuts from
+/// 240 states of `a_box_the_hardest_braking_cannot_keep_is_refused_without_its_qp`, cuts from
 /// `10^cuts.0` m to `10^cuts.1` m, the box `on` m above the hardest braking: (refused, passed,
 /// refused between the hardest braking and [`reach`]'s envelope). The last kind is tried in
 /// f64 alone, where the two differ by more than 1 cm.
@@ -1746,10 +1746,17 @@ fn refuses_what_hardest_braking_cannot_keep<T: Real>(
         };
         match case % 4 {
             0 => {
-                let k = ((unit() * N as f64) as usize).min(N - 1);
-                bx.s_hi[k] -= T::lit(10f64.powf(cuts.0 + (cuts.1 - cuts.0) * unit()));
-                refuses(&bx);
-                refused += 1;
+                // In f64 every step in turn: the rollout is the lowest at each of them. In f32
+                // one step: a box on the rollout at every other step is degenerate enough
+                // that the solver can run out of its cap before it proves it.
+                let one = ((unit() * N as f64) as usize).min(N - 1);
+                let steps = if f64_only { 0..N } else { one..one + 1 };
+                for k in steps {
+                    let mut cut = bx;
+                    cut.s_hi[k] -= T::lit(10f64.powf(cuts.0 + (cuts.1 - cuts.0) * unit()));
+                    refuses(&cut);
+                    refused += 1;
+                }
             }
             1 => {
                 for hi in &mut bx.s_hi {
