@@ -115,15 +115,7 @@ fn level() -> (&'static str, &'static str) {
 }
 
 fn record() -> Recording {
-    let shipped = scenario::shipped().expect("shipped scenarios");
-    let runs = sim::closed_loop_scenes(
-        shipped
-            .into_iter()
-            .map(|(_, sc)| sc)
-            .filter(|sc| sc.horizon() == N)
-            .collect(),
-    )
-    .expect("simulates");
+    let runs = sim::shipped_closed_loops(N).expect("simulates");
     let scenarios = runs
         .into_iter()
         .map(|(sc, scenes)| {

@@ -15,7 +15,7 @@
 
 use rocmpc_core::{Obstacle, Plan, PlanStatus, Planner, Rocmpc, Scene};
 use rocmpc_host::crosscheck::Rng;
-use rocmpc_host::scenario::{self, CAPACITY};
+use rocmpc_host::scenario::CAPACITY;
 use rocmpc_host::sim;
 use rocmpc_host::traffic::obstacle_record;
 use searched_scene::SearchedScene;
@@ -109,15 +109,7 @@ fn perturb(
 
 fn main() {
     let started = Instant::now();
-    let shipped = scenario::shipped().expect("shipped scenarios");
-    let runs = sim::closed_loop_scenes(
-        shipped
-            .into_iter()
-            .map(|(_, sc)| sc)
-            .filter(|sc| sc.horizon() == N)
-            .collect(),
-    )
-    .expect("simulates");
+    let runs = sim::shipped_closed_loops(N).expect("simulates");
     // Every recorded step, costed with the planner in its closed-loop state.
     let mut seeds: Vec<(usize, Found)> = Vec::new();
     for (i, (sc, scenes)) in runs.iter().enumerate() {

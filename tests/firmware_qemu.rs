@@ -12,11 +12,19 @@
 
 use object::{Object, ObjectSymbol};
 use rocmpc_core::{
-    AxisState, EgoState, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene, Settings, Target,
-    VehicleClass,
+    AxisState, Cast, EgoState, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene, Settings,
+    Target, VehicleClass,
 };
+use rocmpc_host::traffic::{obstacle_from_record, obstacle_record, ObstacleRecord};
+use rocmpc_host::{scenario, sim};
 use std::path::Path;
 use std::process::Command;
+
+#[path = "firmware/src/frame.rs"]
+mod frame;
+#[path = "../benches/searched_scene.rs"]
+mod searched_scene;
+use frame::{Group, CAPACITY, RECORD};
 
 /// Bounds the test holds the firmware to.
 const MAX_STACK_BYTES: usize = 20 * 1024;
@@ -74,15 +82,22 @@ fn is_double_helper(name: &str) -> bool {
 /// when the median or the maximum grows by more than [`COUNT_TOLERANCE`]. QEMU's `-icount`
 /// makes them deterministic, so they hold on a loaded machine; a new compiler may move them
 /// (then update them with the commit that says so).
-const REFERENCE_MEDIAN: u64 = 28_320;
-const REFERENCE_MAX: u64 = 39_480;
+const REFERENCE_MEDIAN: u64 = 28_240;
+const REFERENCE_MAX: u64 = 40_720;
 const COUNT_TOLERANCE: f64 = 0.05;
+/// The same over the replayed closed loops of the shipped scenarios (the counts harness's
+/// recorded calls, f32, capacity 8) and over the searched scenes of `benches/search-worst.json`.
+const REFERENCE_RECORDED_MEDIAN: u64 = 28_760;
+const REFERENCE_RECORDED_MAX: u64 = 209_000;
+const REFERENCE_SEARCHED_MEDIAN: u64 = 369_120;
+const REFERENCE_SEARCHED_MAX: u64 = 715_360;
 /// The Cortex-M4F's clock on the parts this is for (STM32F4), Hz.
 const CLOCK_HZ: f64 = 168e6;
 
-/// The calibration line gives instructions per SysTick tick; turn the per-call ticks into
-/// instructions, report them with what they are at 168 MHz, and hold them to the reference.
-fn instructions_per_call(text: &str, ticks: &[u64]) {
+/// The calibration line gives instructions per SysTick tick; turn the per-call ticks of
+/// `what` into instructions, report them with what they are at 168 MHz, and hold their
+/// median and maximum to `reference`.
+fn instructions_per_call(text: &str, ticks: &[u64], what: &str, reference: (u64, u64)) {
     let cal = text
         .lines()
         .find_map(|l| l.strip_prefix("calibration "))
@@ -97,38 +112,148 @@ fn instructions_per_call(text: &str, ticks: &[u64]) {
         (per_tick - per_tick.round()).abs() < 1e-3,
         "{per_tick} instructions per tick: QEMU's -icount is not in effect"
     );
+    assert!(!ticks.is_empty(), "{what}: no calls");
     let mut n: Vec<u64> = ticks.iter().map(|t| t * per_tick.round() as u64).collect();
     n.sort_unstable();
     let at = |q: f64| n[((n.len() - 1) as f64 * q).round() as usize];
     let (median, p99, max) = (at(0.5), at(0.99), n[n.len() - 1]);
     let us = |i: u64, cpi: f64| i as f64 * cpi / CLOCK_HZ * 1e6;
     println!(
-        "firmware: instructions per planning call (QEMU -icount, {} calls, resolution {per_tick:.0}): median {median}, p99 {p99}, max {max}",
+        "firmware: {what}: instructions per planning call (QEMU -icount, {} calls, resolution {per_tick:.0}): median {median}, p99 {p99}, max {max}",
         n.len()
     );
     println!(
-        "firmware: at 168 MHz and 1.0 to 2.0 cycles per instruction: median {:.0}-{:.0} us, max {:.0}-{:.0} us",
+        "firmware: {what}: at 168 MHz and 1.0 to 2.0 cycles per instruction: median {:.0}-{:.0} us, max {:.0}-{:.0} us",
         us(median, 1.0),
         us(median, 2.0),
         us(max, 1.0),
         us(max, 2.0)
     );
-    for (what, was, now) in [
-        ("median", REFERENCE_MEDIAN, median),
-        ("max", REFERENCE_MAX, max),
-    ] {
+    for (figure, was, now) in [("median", reference.0, median), ("max", reference.1, max)] {
         let growth = now as f64 / was as f64 - 1.0;
         println!(
-            "firmware: {what} {was} -> {now} instructions ({:+.1} %)",
+            "firmware: {what}: {figure} {was} -> {now} instructions ({:+.1} %)",
             100.0 * growth
         );
         assert!(
             growth <= COUNT_TOLERANCE,
-            "{what} instructions per call grew {was} -> {now} ({:+.1} %, tolerance {:.0} %)",
+            "{what}: {figure} instructions per call grew {was} -> {now} ({:+.1} %, tolerance {:.0} %)",
             100.0 * growth,
             100.0 * COUNT_TOLERANCE
         );
     }
+}
+
+/// The records of the replay: every step of every shipped scenario's closed loop (ROCMPC
+/// f64 on the linear plant, as `cargo bench --bench counts` records them, a fresh planner per
+/// scenario), then each searched scene after its scenario's steps before it, all cast to
+/// f32 as the counts harness casts them; with each record's scenario and step.
+fn replay_records() -> (Vec<[u8; RECORD]>, Vec<String>) {
+    const N: usize = 20;
+    let runs = sim::shipped_closed_loops(N).expect("simulates");
+    let record = |fresh: bool,
+                  group: Group,
+                  sc: &scenario::Scenario,
+                  t: f64,
+                  e: &[f64; 4],
+                  obs: &[ObstacleRecord]| {
+        let (road, target) = sim::road_and_target(sc, e[0]);
+        let (road, target): (Road<f32>, Target<f32>) = (road.cast(), target.cast());
+        let ego = EgoState {
+            s: AxisState { p: e[0], v: e[1] },
+            d: AxisState { p: e[2], v: e[3] },
+        };
+        let obstacles: Vec<Obstacle<f32>> =
+            obs.iter().map(|o| obstacle_from_record(o).cast()).collect();
+        assert!(
+            obstacles.len() <= CAPACITY,
+            "{}: {} obstacles",
+            sc.name,
+            obstacles.len()
+        );
+        frame::encode(
+            fresh,
+            group,
+            &Scene {
+                time_ns: rocmpc_core::nanoseconds(t),
+                ego: ego.cast(),
+                road,
+                target,
+                obstacles: &obstacles,
+            },
+        )
+    };
+    let steps_of = |seen: &[sim::Seen]| -> Vec<(f64, [f64; 4], Vec<ObstacleRecord>)> {
+        seen.iter()
+            .map(|(t, e, obs)| {
+                (
+                    *t,
+                    [e.s.p, e.s.v, e.d.p, e.d.v],
+                    obs.iter().map(obstacle_record).collect(),
+                )
+            })
+            .collect()
+    };
+    let (mut records, mut labels) = (Vec::new(), Vec::new());
+    for (sc, seen) in &runs {
+        for (k, (t, e, obs)) in steps_of(seen).iter().enumerate() {
+            records.push(record(k == 0, Group::Recorded, sc, *t, e, obs));
+            labels.push(format!("{} step {k}", sc.name));
+        }
+    }
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/search-worst.json");
+    let found: Vec<searched_scene::SearchedScene> =
+        serde_json::from_str(&std::fs::read_to_string(&path).expect("search-worst.json"))
+            .expect("search-worst.json parses");
+    for s in &found {
+        let (sc, seen) = runs
+            .iter()
+            .find(|(sc, _)| sc.name == s.scenario)
+            .unwrap_or_else(|| panic!("no shipped scenario {}", s.scenario));
+        let steps = steps_of(seen);
+        for (k, (t, e, obs)) in steps[..s.step].iter().enumerate() {
+            records.push(record(k == 0, Group::Prefix, sc, *t, e, obs));
+            labels.push(format!("{} step {k}", sc.name));
+        }
+        records.push(record(
+            s.step == 0,
+            Group::Searched,
+            sc,
+            s.time_s,
+            &s.ego,
+            &s.obstacles,
+        ));
+        labels.push(format!("{} step {} (searched)", sc.name, s.step));
+    }
+    (records, labels)
+}
+
+/// The line the image must print for each record: the host's f32 planner (capacity 8) on
+/// the decoded record, a fresh one where the record says so.
+fn replay_expected(records: &[[u8; RECORD]]) -> Vec<String> {
+    let mut planner: Option<Rocmpc<f32, 20, CAPACITY>> = None;
+    let mut obstacles = [Obstacle::default(); CAPACITY];
+    records
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let d = frame::decode(r, &mut obstacles).expect("a record the test wrote");
+            if d.fresh || planner.is_none() {
+                planner = Some(Rocmpc::new(Settings::paper()).unwrap());
+            }
+            let p = planner.as_mut().unwrap();
+            let g = d.group.letter();
+            match p.plan(&d.scene(&obstacles)) {
+                Ok(plan) => format!(
+                    "replay {g} {i} {:08x} {:08x} {}",
+                    plan.control.a_s.to_bits(),
+                    plan.control.a_d.to_bits(),
+                    u8::from(plan.status != PlanStatus::Solved)
+                ),
+                Err(_) => format!("replay {g} {i} error"),
+            }
+        })
+        .collect()
 }
 
 #[test]
@@ -203,6 +328,12 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
         "the f32 firmware links software double precision: {doubles:?}"
     );
     println!("firmware: no software double-precision routine linked (f32 planning path)");
+    // The scenes to replay, in a file the image reads through semihosting from QEMU's
+    // working directory.
+    let (records, labels) = replay_records();
+    let work = std::env::temp_dir().join(format!("rocmpc-firmware-{}", std::process::id()));
+    std::fs::create_dir_all(&work).expect("a scratch directory");
+    std::fs::write(work.join("frames.bin"), records.concat()).expect("frames.bin written");
     let out = Command::new("timeout")
         .arg("120")
         .arg("qemu-system-arm")
@@ -222,8 +353,10 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
             "-kernel",
         ])
         .arg(&elf)
+        .current_dir(&work)
         .output()
         .expect("qemu runs");
+    let _ = std::fs::remove_dir_all(&work);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -294,7 +427,53 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
         steered > 10,
         "the canned scenario must make the planner work"
     );
-    instructions_per_call(&text, &ticks);
+    instructions_per_call(
+        &text,
+        &ticks,
+        "canned closed loop",
+        (REFERENCE_MEDIAN, REFERENCE_MAX),
+    );
+
+    // The replay: every line as the host's f32 planner plans it, bit for bit.
+    let expected = replay_expected(&records);
+    let replayed: Vec<&str> = text.lines().filter(|l| l.starts_with("replay ")).collect();
+    assert_eq!(replayed.len(), records.len(), "replayed calls");
+    let (mut recorded, mut searched) = (Vec::new(), Vec::new());
+    let mut costliest = [(0u64, ""); 2];
+    for ((line, want), label) in replayed.iter().zip(&expected).zip(&labels) {
+        let (line, took) = line
+            .split_once(" ticks ")
+            .expect("a replay line ends in its ticks");
+        assert_eq!(line, want, "firmware vs host ({label})");
+        let took = took.parse::<u64>().expect("ticks");
+        let (group, slot) = match line.as_bytes().get(7) {
+            Some(b'r') => (&mut recorded, 0),
+            Some(b's') => (&mut searched, 1),
+            _ => continue,
+        };
+        group.push(took);
+        if took > costliest[slot].0 {
+            costliest[slot] = (took, label);
+        }
+    }
+    println!(
+        "firmware: {} replayed calls planned as the host's f32 planner plans them, bit for bit; the costliest recorded call is {}, the costliest searched {}",
+        replayed.len(),
+        costliest[0].1,
+        costliest[1].1
+    );
+    instructions_per_call(
+        &text,
+        &recorded,
+        "shipped scenarios' closed loops",
+        (REFERENCE_RECORDED_MEDIAN, REFERENCE_RECORDED_MAX),
+    );
+    instructions_per_call(
+        &text,
+        &searched,
+        "searched scenes",
+        (REFERENCE_SEARCHED_MEDIAN, REFERENCE_SEARCHED_MAX),
+    );
 
     let value = |key: &str| -> usize {
         text.lines()

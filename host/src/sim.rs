@@ -283,6 +283,9 @@ pub struct Options {
 /// Errors of a run.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
+    /// A shipped scenario file did not parse ([`shipped_closed_loops`]).
+    #[error("shipped scenarios: {0}")]
+    Shipped(#[from] crate::scenario::ScenarioError),
     /// The planner refused its settings.
     #[error("scenario {scenario}: planner settings: {error}")]
     Settings {
@@ -367,6 +370,23 @@ pub fn closed_loop_scenes(
             Ok((sc, scenes))
         })
         .collect()
+}
+
+/// [`closed_loop_scenes`] of every shipped scenario planned over `horizon` steps: the
+/// recorded calls that the counts harness counts, the search perturbs and the firmware test
+/// replays on the Cortex-M4 image.
+///
+/// # Errors
+/// [`SimError::Shipped`], or the first scenario's [`SimError`].
+pub fn shipped_closed_loops(horizon: usize) -> Result<Vec<(Scenario, Vec<Seen>)>, SimError> {
+    let shipped = crate::scenario::shipped()?;
+    closed_loop_scenes(
+        shipped
+            .into_iter()
+            .map(|(_, sc)| sc)
+            .filter(|sc| sc.horizon() == horizon)
+            .collect(),
+    )
 }
 
 /// The f32 planner set-up for a scenario: [`settings`], every field cast.

@@ -5,6 +5,12 @@
 //! use of one planning call, measured by painting the stack. Its panic handler is
 //! `panic-never`: the image links only because no panic is reachable.
 //!
+//! Then it replays the scenes of `frames.bin` in QEMU's working directory, if there is one
+//! (semihosting file reads, one fixed-size record per scene, `frame.rs`): the shipped
+//! scenarios' closed loops and the searched scenes, written by `tests/firmware_qemu.rs`,
+//! each planned by an f32 planner of the counts harness's capacity (8 obstacles), a fresh
+//! one where the record says so.
+//!
 //! Each plan line also carries the SysTick ticks the call took. Under QEMU's `-icount`
 //! virtual time advances by a fixed amount per instruction, so ticks are instructions times
 //! a constant, which the image measures first on `cortex_m::asm::delay` (a loop of known
@@ -14,12 +20,14 @@
 
 use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
-use cortex_m_semihosting::{debug, hprintln};
+use cortex_m_semihosting::{debug, hprintln, nr, syscall};
 use panic_never as _;
 use rocmpc_core::{
     AxisState, EgoState, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene, Settings, Target,
     VehicleClass,
 };
+
+mod frame;
 
 const STEPS: usize = 120;
 const PAINT: u32 = 0xDEAD_BEEF;
@@ -36,16 +44,82 @@ fn ticks(from: u32, to: u32) -> u32 {
 }
 
 static mut PLANNER: Option<Rocmpc<f32, 20, 4>> = None;
+static mut REPLAY: Option<Rocmpc<f32, 20, { frame::CAPACITY }>> = None;
 
 /// One planning call, never inlined into `main`: inlined, the planner's locals sat in
 /// `main`'s frame, above the stack pointer the measurement starts from, and were not counted
 /// (the planning call measured 7756 B while its own frame alone was 7.6 kB).
 #[inline(never)]
-fn plan_once(
-    planner: &mut Rocmpc<f32, 20, 4>,
+fn plan_once<const M: usize>(
+    planner: &mut Rocmpc<f32, 20, M>,
     scene: &Scene<'_, f32>,
-) -> Result<rocmpc_core::Plan<f32, 20, 4>, rocmpc_core::planner::InputError> {
+) -> Result<rocmpc_core::Plan<f32, 20, M>, rocmpc_core::planner::InputError> {
     planner.plan(scene)
+}
+
+/// Plan every record of `frames.bin`, printing `replay <group> <index> <a_s bits> <a_d
+/// bits> <status> ticks <ticks>` per call (`error` for a refused scene). False when a
+/// record cannot be read or decoded; `replay none` when there is no file.
+fn replay() -> bool {
+    let name = b"frames.bin\0";
+    // SAFETY: semihosting OPEN reads the NUL-terminated name and its length.
+    let fd = unsafe { syscall!(OPEN, name.as_ptr(), nr::open::R_BINARY, name.len() - 1) };
+    if fd as isize == -1 {
+        hprintln!("replay none");
+        return true;
+    }
+    // SAFETY: single-threaded, no interrupts use it.
+    let slot = unsafe { &mut *core::ptr::addr_of_mut!(REPLAY) };
+    let mut record = [0u8; frame::RECORD];
+    let mut obstacles = [Obstacle::default(); frame::CAPACITY];
+    let mut index = 0u32;
+    let ok = loop {
+        // SAFETY: semihosting READ writes at most `RECORD` bytes into `record`, and returns
+        // how many it did not.
+        let left = unsafe { syscall!(READ, fd, record.as_mut_ptr(), frame::RECORD) };
+        if left == frame::RECORD {
+            break true;
+        }
+        let Some(d) = (left == 0)
+            .then(|| frame::decode(&record, &mut obstacles))
+            .flatten()
+        else {
+            hprintln!("replay bad record {}", index);
+            break false;
+        };
+        let Some(planner) = slot.as_mut() else {
+            hprintln!("settings refused");
+            break false;
+        };
+        // `reset`, not a new planner: the test's host planner is a new one at these records,
+        // so the bit-for-bit comparison holds `reset` to starting afresh. (A new planner
+        // from settings not known at compile time links libm's `tanf`, which computes in
+        // double precision, for the heading limit.)
+        if d.fresh {
+            planner.reset();
+        }
+        let scene = d.scene(&obstacles);
+        let t0 = SYST::get_current();
+        let plan = plan_once(planner, &scene);
+        let took = ticks(t0, SYST::get_current());
+        let g = d.group.letter();
+        match plan {
+            Ok(plan) => hprintln!(
+                "replay {} {} {:08x} {:08x} {} ticks {}",
+                g,
+                index,
+                plan.control.a_s.to_bits(),
+                plan.control.a_d.to_bits(),
+                u8::from(plan.status != PlanStatus::Solved),
+                took
+            ),
+            Err(_) => hprintln!("replay {} {} error ticks {}", g, index, took),
+        }
+        index += 1;
+    };
+    // SAFETY: closes the handle OPEN returned.
+    unsafe { syscall!(CLOSE, fd) };
+    ok
 }
 
 #[inline(never)]
@@ -90,6 +164,8 @@ fn main() -> ! {
             }
         }
     };
+    // SAFETY: as above.
+    unsafe { *core::ptr::addr_of_mut!(REPLAY) = Rocmpc::new(settings).ok() };
     hprintln!(
         "state f32 N20 M4 {}",
         core::mem::size_of::<Rocmpc<f32, 20, 4>>()
@@ -204,6 +280,9 @@ fn main() -> ! {
         }
     }
     hprintln!("stack {} bytes", deepest);
+    if !replay() {
+        debug::exit(debug::EXIT_FAILURE);
+    }
     hprintln!("done");
     debug::exit(debug::EXIT_SUCCESS);
     loop {
