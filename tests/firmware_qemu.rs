@@ -94,10 +94,8 @@ const REFERENCE_SEARCHED_MAX: u64 = 715_360;
 /// The Cortex-M4F's clock on the parts this is for (STM32F4), Hz.
 const CLOCK_HZ: f64 = 168e6;
 
-/// The calibration line gives instructions per SysTick tick; turn the per-call ticks of
-/// `what` into instructions, report them with what they are at 168 MHz, and hold their
-/// median and maximum to `reference`.
-fn instructions_per_call(text: &str, ticks: &[u64], what: &str, reference: (u64, u64)) {
+/// Instructions per SysTick tick, from the image's calibration line.
+fn instructions_per_tick(text: &str) -> u64 {
     let cal = text
         .lines()
         .find_map(|l| l.strip_prefix("calibration "))
@@ -112,14 +110,22 @@ fn instructions_per_call(text: &str, ticks: &[u64], what: &str, reference: (u64,
         (per_tick - per_tick.round()).abs() < 1e-3,
         "{per_tick} instructions per tick: QEMU's -icount is not in effect"
     );
+    per_tick.round() as u64
+}
+
+/// The calibration line gives instructions per SysTick tick; turn the per-call ticks of
+/// `what` into instructions, report them with what they are at 168 MHz, and hold their
+/// median and maximum to `reference`.
+fn instructions_per_call(text: &str, ticks: &[u64], what: &str, reference: (u64, u64)) {
+    let per_tick = instructions_per_tick(text);
     assert!(!ticks.is_empty(), "{what}: no calls");
-    let mut n: Vec<u64> = ticks.iter().map(|t| t * per_tick.round() as u64).collect();
+    let mut n: Vec<u64> = ticks.iter().map(|t| t * per_tick).collect();
     n.sort_unstable();
     let at = |q: f64| n[((n.len() - 1) as f64 * q).round() as usize];
     let (median, p99, max) = (at(0.5), at(0.99), n[n.len() - 1]);
     let us = |i: u64, cpi: f64| i as f64 * cpi / CLOCK_HZ * 1e6;
     println!(
-        "firmware: {what}: instructions per planning call (QEMU -icount, {} calls, resolution {per_tick:.0}): median {median}, p99 {p99}, max {max}",
+        "firmware: {what}: instructions per planning call (QEMU -icount, {} calls, resolution {per_tick}): median {median}, p99 {p99}, max {max}",
         n.len()
     );
     println!(
@@ -439,7 +445,7 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
     let replayed: Vec<&str> = text.lines().filter(|l| l.starts_with("replay ")).collect();
     assert_eq!(replayed.len(), records.len(), "replayed calls");
     let (mut recorded, mut searched) = (Vec::new(), Vec::new());
-    let mut costliest = [(0u64, ""); 2];
+    let mut costliest: [Vec<(u64, &str)>; 2] = [Vec::new(), Vec::new()];
     for ((line, want), label) in replayed.iter().zip(&expected).zip(&labels) {
         let (line, took) = line
             .split_once(" ticks ")
@@ -452,16 +458,22 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
             _ => continue,
         };
         group.push(took);
-        if took > costliest[slot].0 {
-            costliest[slot] = (took, label);
-        }
+        costliest[slot].push((took, label));
     }
     println!(
-        "firmware: {} replayed calls planned as the host's f32 planner plans them, bit for bit; the costliest recorded call is {}, the costliest searched {}",
-        replayed.len(),
-        costliest[0].1,
-        costliest[1].1
+        "firmware: {} replayed calls planned as the host's f32 planner plans them, bit for bit",
+        replayed.len()
     );
+    let per_tick = instructions_per_tick(&text);
+    for (what, mut calls) in ["recorded", "searched"].into_iter().zip(costliest) {
+        calls.sort_by(|a, b| b.0.cmp(&a.0));
+        let top: Vec<String> = calls
+            .iter()
+            .take(5)
+            .map(|(t, label)| format!("{label} {}", t * per_tick))
+            .collect();
+        println!("firmware: the costliest {what} calls: {}", top.join(", "));
+    }
     instructions_per_call(
         &text,
         &recorded,
