@@ -466,7 +466,7 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
     );
     let per_tick = instructions_per_tick(&text);
     for (what, mut calls) in ["recorded", "searched"].into_iter().zip(costliest) {
-        calls.sort_by(|a, b| b.0.cmp(&a.0));
+        calls.sort_by_key(|c| std::cmp::Reverse(c.0));
         let top: Vec<String> = calls
             .iter()
             .take(5)
