@@ -15,7 +15,7 @@ use rocmpc_core::{
     AxisState, Cast, EgoState, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene, Settings,
     Target, VehicleClass,
 };
-use rocmpc_host::traffic::{obstacle_from_record, obstacle_record, ObstacleRecord};
+use rocmpc_host::traffic::obstacle_from_record;
 use rocmpc_host::{scenario, sim};
 use std::path::Path;
 use std::process::Command;
@@ -88,7 +88,7 @@ const COUNT_TOLERANCE: f64 = 0.05;
 /// The same over the replayed closed loops of the shipped scenarios (the counts harness's
 /// recorded calls, f32, capacity 8) and over the searched scenes of `benches/search-worst.json`.
 const REFERENCE_RECORDED_MEDIAN: u64 = 28_760;
-const REFERENCE_RECORDED_MAX: u64 = 209_000;
+const REFERENCE_RECORDED_MAX: u64 = 209_040;
 const REFERENCE_SEARCHED_MEDIAN: u64 = 369_120;
 const REFERENCE_SEARCHED_MAX: u64 = 715_360;
 /// The Cortex-M4F's clock on the parts this is for (STM32F4), Hz.
@@ -157,53 +157,44 @@ fn instructions_per_call(text: &str, ticks: &[u64], what: &str, reference: (u64,
 fn replay_records() -> (Vec<[u8; RECORD]>, Vec<String>) {
     const N: usize = 20;
     let runs = sim::shipped_closed_loops(N).expect("simulates");
-    let record = |fresh: bool,
-                  group: Group,
-                  sc: &scenario::Scenario,
-                  t: f64,
-                  e: &[f64; 4],
-                  obs: &[ObstacleRecord]| {
-        let (road, target) = sim::road_and_target(sc, e[0]);
+    let record = |fresh: bool, group: Group, sc: &scenario::Scenario, seen: &sim::Seen| {
+        let (t, ego, obstacles) = seen;
+        let (road, target) = sim::road_and_target(sc, ego.s.p);
         let (road, target): (Road<f32>, Target<f32>) = (road.cast(), target.cast());
-        let ego = EgoState {
-            s: AxisState { p: e[0], v: e[1] },
-            d: AxisState { p: e[2], v: e[3] },
-        };
-        let obstacles: Vec<Obstacle<f32>> =
-            obs.iter().map(|o| obstacle_from_record(o).cast()).collect();
+        let obstacles: Vec<Obstacle<f32>> = obstacles.iter().map(|o| o.cast()).collect();
         assert!(
             obstacles.len() <= CAPACITY,
             "{}: {} obstacles",
             sc.name,
             obstacles.len()
         );
-        frame::encode(
+        let settings = sim::settings_f32(sc);
+        let r = frame::encode(
             fresh,
             group,
             &Scene {
-                time_ns: rocmpc_core::nanoseconds(t),
+                time_ns: rocmpc_core::nanoseconds(*t),
                 ego: ego.cast(),
                 road,
                 target,
                 obstacles: &obstacles,
             },
-        )
-    };
-    let steps_of = |seen: &[sim::Seen]| -> Vec<(f64, [f64; 4], Vec<ObstacleRecord>)> {
-        seen.iter()
-            .map(|(t, e, obs)| {
-                (
-                    *t,
-                    [e.s.p, e.s.v, e.d.p, e.d.v],
-                    obs.iter().map(obstacle_record).collect(),
-                )
-            })
-            .collect()
+            &settings,
+        );
+        // The record carries only the fields a scenario may change: the image must plan with
+        // exactly the settings the counts harness plans this scenario with.
+        let decoded = frame::decode(&r, &mut [Obstacle::default(); CAPACITY]).expect("decodes");
+        assert_eq!(
+            decoded.settings, settings,
+            "{}: settings the record cannot carry",
+            sc.name
+        );
+        r
     };
     let (mut records, mut labels) = (Vec::new(), Vec::new());
     for (sc, seen) in &runs {
-        for (k, (t, e, obs)) in steps_of(seen).iter().enumerate() {
-            records.push(record(k == 0, Group::Recorded, sc, *t, e, obs));
+        for (k, step) in seen.iter().enumerate() {
+            records.push(record(k == 0, Group::Recorded, sc, step));
             labels.push(format!("{} step {k}", sc.name));
         }
     }
@@ -216,19 +207,20 @@ fn replay_records() -> (Vec<[u8; RECORD]>, Vec<String>) {
             .iter()
             .find(|(sc, _)| sc.name == s.scenario)
             .unwrap_or_else(|| panic!("no shipped scenario {}", s.scenario));
-        let steps = steps_of(seen);
-        for (k, (t, e, obs)) in steps[..s.step].iter().enumerate() {
-            records.push(record(k == 0, Group::Prefix, sc, *t, e, obs));
+        for (k, step) in seen[..s.step].iter().enumerate() {
+            records.push(record(k == 0, Group::Prefix, sc, step));
             labels.push(format!("{} step {k}", sc.name));
         }
-        records.push(record(
-            s.step == 0,
-            Group::Searched,
-            sc,
+        let [sp, sv, dp, dv] = s.ego;
+        let scene = (
             s.time_s,
-            &s.ego,
-            &s.obstacles,
-        ));
+            EgoState {
+                s: AxisState { p: sp, v: sv },
+                d: AxisState { p: dp, v: dv },
+            },
+            s.obstacles.iter().map(obstacle_from_record).collect(),
+        );
+        records.push(record(s.step == 0, Group::Searched, sc, &scene));
         labels.push(format!("{} step {} (searched)", sc.name, s.step));
     }
     (records, labels)
@@ -245,7 +237,7 @@ fn replay_expected(records: &[[u8; RECORD]]) -> Vec<String> {
         .map(|(i, r)| {
             let d = frame::decode(r, &mut obstacles).expect("a record the test wrote");
             if d.fresh || planner.is_none() {
-                planner = Some(Rocmpc::new(Settings::paper()).unwrap());
+                planner = Some(Rocmpc::new(d.settings).unwrap());
             }
             let p = planner.as_mut().unwrap();
             let g = d.group.letter();

@@ -7,18 +7,21 @@
 //! Layout: `flags` u8 (bit 0: a fresh planner before this scene; bits 4..: the [`Group`]),
 //! obstacles u8, lanes u8, target lane u8, curvature points u8, 3 bytes of padding, time ns
 //! u64, ego `(s, v_s, d, v_d)`, lane width, curvature, target speed, the profile's distances
-//! and curvatures ([`CURVATURE_POINTS`] each), then [`CAPACITY`] obstacles of `id` u32,
-//! length, width, `(s, v_s, d, v_d)`.
+//! and curvatures ([`CURVATURE_POINTS`] each), the scenario's settings ([`SETTINGS`]: `ts`,
+//! the host's length and width, the lateral `a_min` and `a_max`, the TTC and overlap
+//! thresholds), then [`CAPACITY`] obstacles of `id` u32, length, width, `(s, v_s, d, v_d)`.
 
 use rocmpc_core::{
-    AxisState, CurvatureProfile, Dimensions, EgoState, Obstacle, Road, Scene, Target,
+    AxisState, CurvatureProfile, Dimensions, EgoState, Obstacle, Road, Scene, Settings, Target,
     CURVATURE_POINTS,
 };
 
 /// Obstacles a record holds: the counts harness's capacity.
 pub const CAPACITY: usize = 8;
 const OBSTACLE: usize = 4 + 6 * 4;
-const HEAD: usize = 8 + 8 + 4 * 4 + 3 * 4 + 2 * 4 * CURVATURE_POINTS;
+/// Offset of the settings fields.
+const SETTINGS: usize = 8 + 8 + 4 * 4 + 3 * 4 + 2 * 4 * CURVATURE_POINTS;
+const HEAD: usize = SETTINGS + 7 * 4;
 /// Bytes per record.
 pub const RECORD: usize = HEAD + CAPACITY * OBSTACLE;
 
@@ -58,6 +61,8 @@ pub struct Decoded {
     pub ego: EgoState<f32>,
     pub road: Road<f32>,
     pub target: Target<f32>,
+    /// The planner settings of the scene's scenario.
+    pub settings: Settings<f32>,
 }
 
 impl Decoded {
@@ -90,6 +95,23 @@ fn axis(b: &[u8; RECORD], at: usize) -> AxisState<f32> {
         p: f32_at(b, at),
         v: f32_at(b, at + 4),
     }
+}
+
+/// The paper's settings with the fields a scenario may change (`host::sim::settings`)
+/// read from the record. The rest, `heading_limit` among them, stay the paper's constants,
+/// so the image's `tan(heading_limit)` folds at compile time and links no libm `tanf`.
+fn settings(b: &[u8; RECORD]) -> Settings<f32> {
+    let mut s = Settings::paper();
+    s.ts = f32_at(b, SETTINGS);
+    s.host = Dimensions {
+        length: f32_at(b, SETTINGS + 4),
+        width: f32_at(b, SETTINGS + 8),
+    };
+    s.lateral_limits.a_min = f32_at(b, SETTINGS + 12);
+    s.lateral_limits.a_max = f32_at(b, SETTINGS + 16);
+    s.decision.ttc_threshold = f32_at(b, SETTINGS + 20);
+    s.decision.overlap_threshold = f32_at(b, SETTINGS + 24);
+    s
 }
 
 /// The record `b`, its obstacles written to `obstacles`; `None` for an unknown group or more
@@ -146,12 +168,19 @@ pub fn decode(b: &[u8; RECORD], obstacles: &mut [Obstacle<f32>; CAPACITY]) -> Op
             lane: b[3],
             speed: f32_at(b, 40),
         },
+        settings: settings(b),
     })
 }
 
-/// The record of `scene` (at most [`CAPACITY`] obstacles), the inverse of [`decode`].
+/// The record of `scene` (at most [`CAPACITY`] obstacles) planned with `settings`, the
+/// inverse of [`decode`] for settings that differ from the paper's only where a scenario may.
 #[allow(dead_code)] // the image only reads
-pub fn encode(fresh: bool, group: Group, scene: &Scene<'_, f32>) -> [u8; RECORD] {
+pub fn encode(
+    fresh: bool,
+    group: Group,
+    scene: &Scene<'_, f32>,
+    settings: &Settings<f32>,
+) -> [u8; RECORD] {
     fn put_u32(b: &mut [u8; RECORD], at: usize, x: u32) {
         b[at..at + 4].copy_from_slice(&x.to_le_bytes());
     }
@@ -170,6 +199,20 @@ pub fn encode(fresh: bool, group: Group, scene: &Scene<'_, f32>) -> [u8; RECORD]
     for i in 0..CURVATURE_POINTS {
         put(&mut b, 44 + 4 * i, ahead.distance[i]);
         put(&mut b, 44 + 4 * (CURVATURE_POINTS + i), ahead.curvature[i]);
+    }
+    for (i, x) in [
+        settings.ts,
+        settings.host.length,
+        settings.host.width,
+        settings.lateral_limits.a_min,
+        settings.lateral_limits.a_max,
+        settings.decision.ttc_threshold,
+        settings.decision.overlap_threshold,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        put(&mut b, SETTINGS + 4 * i, x);
     }
     for (j, o) in scene.obstacles.iter().take(CAPACITY).enumerate() {
         let at = HEAD + j * OBSTACLE;

@@ -87,17 +87,15 @@ fn replay() -> bool {
             hprintln!("replay bad record {}", index);
             break false;
         };
+        // A fresh planner from the record's settings where a scenario starts, as the counts
+        // harness builds one per scenario; the test's host planner is built alike.
+        if d.fresh || slot.is_none() {
+            *slot = Rocmpc::new(d.settings).ok();
+        }
         let Some(planner) = slot.as_mut() else {
-            hprintln!("settings refused");
+            hprintln!("replay settings refused {}", index);
             break false;
         };
-        // `reset`, not a new planner: the test's host planner is a new one at these records,
-        // so the bit-for-bit comparison holds `reset` to starting afresh. (A new planner
-        // from settings not known at compile time links libm's `tanf`, which computes in
-        // double precision, for the heading limit.)
-        if d.fresh {
-            planner.reset();
-        }
         let scene = d.scene(&obstacles);
         let t0 = SYST::get_current();
         let plan = plan_once(planner, &scene);
@@ -164,8 +162,6 @@ fn main() -> ! {
             }
         }
     };
-    // SAFETY: as above.
-    unsafe { *core::ptr::addr_of_mut!(REPLAY) = Rocmpc::new(settings).ok() };
     hprintln!(
         "state f32 N20 M4 {}",
         core::mem::size_of::<Rocmpc<f32, 20, 4>>()
