@@ -1025,24 +1025,7 @@ mod tests {
                 continue;
             }
             let sol = qp.solve(&qp.data(&st), &mut WorkingSet::default(), &set);
-            let ok = crate::output_box::settles(
-                st.z0,
-                &st.p_lo,
-                &st.p_hi,
-                (st.a_lo[0], st.a_hi[0]),
-                0.25,
-            );
-            // The f32 planner tests the same box in f32.
-            let ok32 = crate::output_box::settles::<f32, N>(
-                AxisState {
-                    p: st.z0.p as f32,
-                    v: st.z0.v as f32,
-                },
-                &st.p_lo.map(|x| x as f32),
-                &st.p_hi.map(|x| x as f32),
-                (st.a_lo[0] as f32, st.a_hi[0] as f32),
-                0.25,
-            );
+            let (ok, ok32) = settles_both(&st);
             match sol.status {
                 SolveStatus::Solved => {
                     assert!(ok && ok32, "case {case}: refused a solved box {st:?}")
@@ -1094,13 +1077,227 @@ mod tests {
             &SolverSettings::default(),
         );
         assert_eq!(sol.status, SolveStatus::Infeasible);
-        assert!(!crate::output_box::settles(
+        assert!(!settles_both(&st).0);
+    }
+
+    /// [`crate::output_box::settles`] on step `st` of [`lateral_qp`] (jerk 4 m/s^3), in f64
+    /// and, as the f32 planner tests it, in f32.
+    fn settles_both(st: &AxisStep<f64, N>) -> (bool, bool) {
+        let rate = crate::output_box::InputRate {
+            a_prev: st.a_prev,
+            first: st.first_rate,
+            step: 1.0,
+        };
+        let ok = crate::output_box::settles(
             st.z0,
             &st.p_lo,
             &st.p_hi,
             (st.a_lo[0], st.a_hi[0]),
-            0.25
-        ));
+            rate,
+            0.25,
+        );
+        let ok32 = crate::output_box::settles::<f32, N>(
+            AxisState {
+                p: st.z0.p as f32,
+                v: st.z0.v as f32,
+            },
+            &st.p_lo.map(|x| x as f32),
+            &st.p_hi.map(|x| x as f32),
+            (st.a_lo[0] as f32, st.a_hi[0] as f32),
+            crate::output_box::InputRate {
+                a_prev: rate.a_prev as f32,
+                first: rate.first as f32,
+                step: 1.0,
+            },
+            0.25,
+        );
+        (ok, ok32)
+    }
+
+    /// The fastest rise the rate rows allow from `st`: each input the previous one plus the
+    /// rate, capped at `a_hi`; its positions.
+    fn fastest_rise(st: &AxisStep<f64, N>) -> [f64; N] {
+        let (mut z, mut a) = (st.z0, st.a_prev + st.first_rate - 1.0);
+        core::array::from_fn(|k| {
+            a = (a + 1.0).min(st.a_hi[k]);
+            z = z.step(a, 0.25);
+            z.p
+        })
+    }
+
+    /// The lateral boxes of every recorded call (the counts harness's closed loops, f32)
+    /// whose first lateral QP the solver proved infeasible after the test without rates had
+    /// passed it: the box on the edge of reach at the first step that must rise (or fall),
+    /// then too little room to stop rising with the brake applied no faster than the jerk
+    /// limit allows. Each QP is infeasible, and `settles` now says so without a solve; with
+    /// a rate of 1000 m/s^2 per step (no jerk limit to speak of) it passes, so the jerk is
+    /// what proves them.
+    #[test]
+    fn a_box_the_host_cannot_settle_in_under_the_jerk_limit_is_refused_before_a_solve() {
+        let qp = lateral_qp::<f64, N>();
+        let falling_floor = |top: f64, floor: f64| -> [f64; N] {
+            core::array::from_fn(|k| match k {
+                0..=7 | 19 => 1.135,
+                8..=13 => top - 0.196_35 * (k - 8) as f64,
+                _ => floor,
+            })
+        };
+        let with = |z: (f64, f64, f64), lo: [f64; N], hi: [f64; N]| {
+            let mut st = lane_step(AxisState { p: z.0, v: z.1 }, z.2);
+            (st.p_lo, st.p_hi) = (lo, hi);
+            st
+        };
+        let first = |x: f64, rest: f64| -> [f64; N] {
+            core::array::from_fn(|k| if k == 0 { x } else { rest })
+        };
+        let cases = [
+            // multi-s3 step 6: 3.1 m to the left within 2.25 s, then under 4.865.
+            (
+                "multi-s3 6",
+                with(
+                    (1.5, 0.0, 0.0),
+                    falling_floor(4.619_392, 3.5875),
+                    [4.865; N],
+                ),
+            ),
+            // multi-s2 step 147: moving right at 1.54 m/s, under 2.59 next step, then
+            // above 1.135.
+            (
+                "multi-s2 147",
+                with(
+                    (3.021_874_4, -1.540_481_6, -0.474_217_3),
+                    [1.135; N],
+                    first(2.590_684_7, 2.285),
+                ),
+            ),
+            // multi-s2 step 121: moving left at 1.79 m/s, above 3.18 next step, then
+            // under 4.865.
+            (
+                "multi-s2 121",
+                with(
+                    (2.684_182_4, 1.787_272_8, 0.716_720_6),
+                    first(3.184_648, 3.5425),
+                    [4.865; N],
+                ),
+            ),
+            // braking-60 step 5: the same, one lane width wider.
+            (
+                "braking-60 5",
+                with(
+                    (2.697_647_6, 1.840_733_8, 0.822_040_1),
+                    first(3.214_769_6, 3.5875),
+                    [4.865; N],
+                ),
+            ),
+        ];
+        for (name, st) in cases {
+            let sol = qp.solve(
+                &qp.data(&st),
+                &mut WorkingSet::default(),
+                &SolverSettings::default(),
+            );
+            assert_eq!(sol.status, SolveStatus::Infeasible, "{name}");
+            assert!(sol.iterations >= 5, "{name}: {} changes", sol.iterations);
+            assert_eq!(settles_both(&st), (false, false), "{name}");
+            let unlimited = crate::output_box::InputRate {
+                a_prev: st.a_prev,
+                first: 1e3,
+                step: 1e3,
+            };
+            assert!(
+                crate::output_box::settles(
+                    st.z0,
+                    &st.p_lo,
+                    &st.p_hi,
+                    (-1.98, 1.98),
+                    unlimited,
+                    0.25
+                ),
+                "{name}: refused without the jerk limit"
+            );
+        }
+    }
+
+    /// `settles` with the rate rows is still only a proof of infeasibility, on the boxes
+    /// where they matter: a floor at a random step between where coasting and the fastest
+    /// rise put the host (often on that rise's very edge), then a ceiling a little above it
+    /// and a floor that falls away, from random lateral states with a random input in force
+    /// and a random first rate; every other box mirrored, so the host must fall to it. It never refuses a box the solver solves, in f64 or f32, and
+    /// it refuses more of the infeasible ones than the test without rates did.
+    #[test]
+    fn settles_with_the_jerk_limit_refuses_no_feasible_box() {
+        let qp = lateral_qp::<f64, N>();
+        let set = SolverSettings::default();
+        let mut rng = Rng(41);
+        let (mut infeasible, mut refused, mut refused_without) = (0, 0, 0);
+        for case in 0..4000 {
+            let z0 = AxisState {
+                p: rng.range(1.0, 3.0),
+                v: rng.range(-1.0, 2.0),
+            };
+            let mut st = lane_step(z0, rng.range(-1.98, 1.98));
+            st.first_rate = if case % 3 == 0 {
+                rng.range(0.0, 1.0)
+            } else {
+                1.0
+            };
+            let rise = fastest_rise(&st);
+            let k = (rng.next() * 12.0) as usize;
+            let coast = z0.p + z0.v * 0.25 * (k + 1) as f64;
+            // A third of the floors on the fastest rise's edge.
+            let share = if case % 3 == 1 { 1.0 } else { rng.next() };
+            let floor = coast + share * (rise[k] - coast).max(0.0);
+            let room = rng.range(0.02, 1.5);
+            let fall = rng.range(0.0, 0.3);
+            for j in k..N {
+                st.p_lo[j] = st.p_lo[j].max(floor - fall * (j - k) as f64);
+                st.p_hi[j] = floor + room;
+            }
+            if (0..N).any(|j| st.p_lo[j] > st.p_hi[j]) || floor < 0.9 || floor + room > 5.1 {
+                continue;
+            }
+            if case % 2 == 1 {
+                // The mirror image about the road's middle: a box the host must fall to,
+                // the other half of `settles`.
+                st.z0 = AxisState {
+                    p: 6.0 - st.z0.p,
+                    v: -st.z0.v,
+                };
+                st.a_prev = -st.a_prev;
+                (st.p_lo, st.p_hi) = (st.p_hi.map(|x| 6.0 - x), st.p_lo.map(|x| 6.0 - x));
+                st.p_ref = st.p_ref.map(|x| 6.0 - x);
+            }
+            let sol = qp.solve(&qp.data(&st), &mut WorkingSet::default(), &set);
+            let (ok, ok32) = settles_both(&st);
+            let without = crate::output_box::settles(
+                st.z0,
+                &st.p_lo,
+                &st.p_hi,
+                (-1.98, 1.98),
+                crate::output_box::InputRate {
+                    a_prev: st.a_prev,
+                    first: 1e3,
+                    step: 1e3,
+                },
+                0.25,
+            );
+            match sol.status {
+                SolveStatus::Solved => {
+                    assert!(ok && ok32, "case {case}: refused a solved box {st:?}")
+                }
+                SolveStatus::Infeasible => {
+                    infeasible += 1;
+                    refused += usize::from(!ok);
+                    refused_without += usize::from(!without);
+                }
+                other => panic!("case {case}: {other:?}"),
+            }
+        }
+        assert!(infeasible > 500, "{infeasible} infeasible boxes");
+        assert!(
+            refused > refused_without + infeasible / 10,
+            "refused {refused} of {infeasible} infeasible, {refused_without} without rates"
+        );
     }
 
     /// The end of a pass coming one step closer each cycle, in closed loop: the plan rests on

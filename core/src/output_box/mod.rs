@@ -500,6 +500,17 @@ pub fn traversable<T: Real, const N: usize>(
 /// The slack of [`settles`], m: rule 5 puts bounds on the very edge of reach.
 const SETTLE_TOL: f64 = 1e-3;
 
+/// How fast an axis' input may change: its QP's rate rows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputRate<T> {
+    /// The input in force before the first step.
+    pub a_prev: T,
+    /// Largest change of the first input from `a_prev`.
+    pub first: T,
+    /// Largest change from one input to the next (jerk times `ts`).
+    pub step: T,
+}
+
 /// True unless a box bound that the host must rise to at some step comes so close under the
 /// bounds that follow that it could only arrive too fast to stay under them (or the mirror
 /// case, falling): the per-step reach ([`reach`]) grants each step its extreme position
@@ -512,15 +523,17 @@ const SETTLE_TOL: f64 = 1e-3;
 /// zero-order hold), so `v_k` must be at most `min_j (hi[k+j] - lo[k] - a.0 tau_j^2 / 2) /
 /// tau_j`. The highest position at step `k` whose speed is below that cap puts `a.1` on
 /// the earliest inputs and `a.0` on the rest (the earliest move the position most): a
-/// fractional knapsack in closed form. Speed bounds, jerk and the input in force are left
-/// out, so `false` proves the QP infeasible and `true` proves nothing. O(N^2) in the
-/// steps that must rise above where the present speed carries the host, with a millimetre
-/// of slack for rule 5's bounds on the edge of reach.
+/// fractional knapsack in closed form. The first step that must rise is then tested again
+/// with the input's rate limits ([`arrives_and_settles`]). Speed bounds are left out, so
+/// `false` proves the QP infeasible and `true` proves nothing. O(N^2) in the steps that
+/// must rise above where the present speed carries the host, with a millimetre of slack
+/// for rule 5's bounds on the edge of reach.
 pub fn settles<T: Real, const N: usize>(
     z0: AxisState<T>,
     lo: &[T; N],
     hi: &[T; N],
     a: (T, T),
+    rate: InputRate<T>,
     ts: T,
 ) -> bool {
     // Most boxes ask no step to rise above, or fall below, where the present speed carries
@@ -534,13 +547,17 @@ pub fn settles<T: Real, const N: usize>(
         rises |= (lo[k] > coast + tol) & lo[k].is_finite();
         falls |= (hi[k] < coast - tol) & hi[k].is_finite();
     }
-    (!rises || rises_and_settles(z0, lo, hi, a, ts))
+    (!rises || rises_and_settles(z0, lo, hi, a, rate, ts))
         && (!falls
             || rises_and_settles(
                 AxisState { p: -z0.p, v: -z0.v },
                 &hi.map(|x| -x),
                 &lo.map(|x| -x),
                 (-a.1, -a.0),
+                InputRate {
+                    a_prev: -rate.a_prev,
+                    ..rate
+                },
                 ts,
             ))
 }
@@ -551,17 +568,20 @@ fn rises_and_settles<T: Real, const N: usize>(
     lo: &[T; N],
     hi: &[T; N],
     a: (T, T),
+    rate: InputRate<T>,
     ts: T,
 ) -> bool {
     let tol = T::lit(SETTLE_TOL);
     let (a_lo, a_hi) = a;
     let half = T::lit(0.5);
+    let mut first_rise = None;
     for k in 0..N {
         let t_k = ts * T::from_int(k as u32 + 1);
         // Coasting already gets there: the host need not arrive fast.
         if lo[k] <= z0.p + z0.v * t_k + tol || !lo[k].is_finite() {
             continue;
         }
+        first_rise = first_rise.or(Some(k));
         let mut cap = None;
         for (j, h) in hi.iter().enumerate().skip(k + 1) {
             if !h.is_finite() {
@@ -596,6 +616,104 @@ fn rises_and_settles<T: Real, const N: usize>(
             + z0.v * t_k
             + ts * ts * (a_lo * half * T::from_int((steps * steps) as u32) + raise);
         if best + tol < lo[k] {
+            return false;
+        }
+    }
+    first_rise.is_none_or(|k| arrives_and_settles(z0, lo, hi, a, rate, ts, k))
+}
+
+/// [`rises_and_settles`]' test of step `k` with the input's rate limits: the host must
+/// arrive at `lo[k]` and then stop rising under the bounds that follow, and the jerk
+/// limit slows both the rise and the braking after it. Every recorded call in which the
+/// lateral QP was proved infeasible had passed the test without rates (the box on the edge
+/// of reach at the first step, then the host too fast to settle: 8 active-set changes in
+/// multi-s2 steps 121 and 147 and braking-60 step 5, 13 in multi-s3 step 6).
+///
+/// The inputs `0..=k` lie in `X`: `a.0 <= a_i <= up_i`, with `up_i` the fastest rise from
+/// `a_prev` capped at `a.1`, and `a_i >= a_{i-1} - rate.step`. In `X` the sequences
+/// `a_i(c) = min(up_i, max(a.0, c - i rate.step))` have, for their sum, the largest prefix
+/// sums, and so the highest position at step `k`; and, for their last input, the highest
+/// position too. So the least `c` that reaches `lo[k]` gives the least speed `v*` and the
+/// least last input `b` of any sequence that gets there. From then on the inputs are at
+/// least `max(a.0, b - j rate.step)`, and the positions at least those of that braking from
+/// `lo[k]` at `v*`: one over a later `hi` proves the QP infeasible. `P(c)` is piecewise
+/// linear and rises between the breakpoints `a.0 + i rate.step` (input `i` leaves the
+/// floor) and `up_i + i rate.step` (it meets `up_i`), which are walked in order. O(N).
+fn arrives_and_settles<T: Real, const N: usize>(
+    z0: AxisState<T>,
+    lo: &[T; N],
+    hi: &[T; N],
+    a: (T, T),
+    rate: InputRate<T>,
+    ts: T,
+    k: usize,
+) -> bool {
+    let tol = T::lit(SETTLE_TOL);
+    let (a_lo, a_hi) = a;
+    let du = rate.step;
+    let half = T::lit(0.5);
+    let n = (k + 1).min(N);
+    let mut up = [a_lo; N];
+    for (i, u) in up.iter_mut().enumerate().take(n) {
+        // Clamped to the floor: a larger `X`, still sound, and `h_i >= f_i` below.
+        *u = (rate.a_prev + rate.first + du * T::from_int(i as u32))
+            .at_most(a_hi)
+            .at_least(a_lo);
+    }
+    // Indexed without a panic path: the firmware links `panic-never`.
+    let Some(&lo_k) = lo.get(k) else {
+        return true;
+    };
+    let weight = |i: usize| ts * ts * (T::from_int(k as u32) - T::from_int(i as u32) + half);
+    let need = lo_k - tol - (z0.p + z0.v * ts * T::from_int(n as u32));
+    // All inputs on the floor, c = a.0: the position's slope in c is 0.
+    let mut reached = a_lo * (0..n).fold(T::zero(), |s, i| s + weight(i));
+    let mut c = a_lo;
+    if reached < need {
+        let (mut slope, mut next_floor, mut next_cap) = (T::zero(), 0, 0);
+        // At most 2 n breakpoints, each input leaving the floor before it meets its cap.
+        loop {
+            let leaves = (next_floor < n).then(|| a_lo + du * T::from_int(next_floor as u32));
+            let meets = up
+                .get(next_cap)
+                .filter(|_| next_cap < n)
+                .map(|u| *u + du * T::from_int(next_cap as u32));
+            let (x, leaving) = match (leaves, meets) {
+                (Some(f), Some(h)) if f <= h => (f, true),
+                (_, Some(h)) => (h, false),
+                (Some(f), None) => (f, true),
+                // Every input at its cap: even the fastest rise falls short.
+                (None, None) => return false,
+            };
+            let at_x = reached + slope * (x - c);
+            if at_x >= need {
+                if slope > T::zero() {
+                    c += (need - reached) / slope;
+                }
+                break;
+            }
+            (reached, c) = (at_x, x);
+            if leaving {
+                slope += weight(next_floor);
+                next_floor += 1;
+            } else {
+                slope -= weight(next_cap);
+                next_cap += 1;
+            }
+        }
+    }
+    let (mut v, mut last) = (z0.v, a_lo);
+    for (i, u) in up.iter().enumerate().take(n) {
+        last = (c - du * T::from_int(i as u32)).at_least(a_lo).at_most(*u);
+        v += ts * last;
+    }
+    let mut p = lo_k - tol;
+    let mut braking = last;
+    for h in hi.iter().skip(n) {
+        braking = (braking - du).at_least(a_lo);
+        p += ts * v + half * ts * ts * braking;
+        v += ts * braking;
+        if p > *h + tol {
             return false;
         }
     }

@@ -46,7 +46,8 @@ use crate::model::{
     VehicleClass,
 };
 use crate::output_box::{
-    assemble, longitudinal_box, queue_limit, reach, settles, BoxInputs, Cuts, Sides, Tube,
+    assemble, longitudinal_box, queue_limit, reach, settles, BoxInputs, Cuts, InputRate, Sides,
+    Tube,
 };
 use crate::qp::{AxisQp, AxisStep};
 use crate::real::{seconds_between, Real};
@@ -722,11 +723,18 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         // in O(N) for most boxes, where the QP would take an active-set change per row it
         // must try before it proves it (two lateral QPs of 11-12 changes each, in the cut-in
         // steps that fall to the braking second chance).
+        let lat = &self.settings.lateral_limits;
+        let rate = InputRate {
+            a_prev: f.a_prev.a_d,
+            first: lat.jerk * self.settings.ts * f.rate_fraction,
+            step: lat.jerk * self.settings.ts,
+        };
         if !settles(
             f.ego.d,
             &bx.d_lo,
             &bx.d_hi,
             hull(&f.curve.a_lo, &f.curve.a_hi),
+            rate,
             self.settings.ts,
         ) {
             warm.lat.clear();
