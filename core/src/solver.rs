@@ -452,8 +452,9 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         let mut z_valid = 0;
         // The row the last dependent entry dropped (see below).
         let mut dropped_dependent: Option<RowId> = None;
-        // Bound: every pass either returns or makes one active-set change, and
-        // `iterations` counts the changes up to the cap.
+        // Bound: every pass either returns or makes at least one active-set change, and
+        // `iterations` counts the changes (each input row that enters beside another, too)
+        // up to the cap.
         while iterations < settings.max_iterations {
             // Multipliers of the equality-constrained problem on W.
             let lam_star = ws.solve_gram(|k| rhs(ws, &mv, k), &mut z, &mut z_valid);
@@ -653,6 +654,39 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 break;
             }
             iterations = iterations.saturating_add(1);
+            // The other input rows that miss their bound at this point enter with it, at
+            // multiplier 0, each a change of its own: rows at a zero multiplier keep the
+            // dual point feasible, and one whose multiplier on the new set would be negative
+            // blocks the next step at once and leaves (also counted). Input rows are
+            // columns of the identity, so only rows already in `W` can make one dependent.
+            // Where a box forces the floor at every step (staggered-parked-vans step 3: the
+            // longitudinal QP brakes at its floor throughout), each floor row took a pass of
+            // its own, its point, Gram solve and scan of every row: 20 passes, now 7.
+            if id.block == 0 {
+                for i in 0..N {
+                    if iterations >= settings.max_iterations || ws.len >= N {
+                        break;
+                    }
+                    let norm = self.norm2[0][i].sqrt();
+                    let upper = ax[0][i] - hi[0][i] > miss(hi[0][i], norm);
+                    if !upper && lo[0][i] - ax[0][i] <= miss(lo[0][i], norm) {
+                        continue;
+                    }
+                    let other = RowId {
+                        block: 0,
+                        row: i as u8,
+                    };
+                    if ws.contains(other) {
+                        continue;
+                    }
+                    let n2 = self.norm2[0][i];
+                    let (l_new, d_new) = ws.border(|k| self.gram(ws, k, other, upper), n2);
+                    if d_new > settings.pivot_tol * n2 {
+                        ws.push(other, upper, l_new, d_new, T::zero());
+                        iterations = iterations.saturating_add(1);
+                    }
+                }
+            }
         }
 
         out.status = status;
