@@ -88,9 +88,9 @@ const COUNT_TOLERANCE: f64 = 0.05;
 /// The same over the replayed closed loops of the shipped scenarios (the counts harness's
 /// recorded calls, f32, capacity 8) and over the searched scenes of `benches/search-worst.json`.
 const REFERENCE_RECORDED_MEDIAN: u64 = 28_800;
-const REFERENCE_RECORDED_MAX: u64 = 181_920;
-const REFERENCE_SEARCHED_MEDIAN: u64 = 456_200;
-const REFERENCE_SEARCHED_MAX: u64 = 730_440;
+const REFERENCE_RECORDED_MAX: u64 = 166_720;
+const REFERENCE_SEARCHED_MEDIAN: u64 = 422_240;
+const REFERENCE_SEARCHED_MAX: u64 = 796_800;
 /// The Cortex-M4F's clock on the parts this is for (STM32F4), Hz.
 const CLOCK_HZ: f64 = 168e6;
 
