@@ -1125,9 +1125,10 @@ mod tests {
         })
     }
 
-    /// The lateral boxes of every recorded call (the counts harness's closed loops, f32)
-    /// whose first lateral QP the solver proved infeasible after the test without rates had
-    /// passed it: the box on the edge of reach at the first step that must rise (or fall),
+    /// Four of the recorded calls (the counts harness's closed loops, f32) whose first
+    /// lateral QP the solver proved infeasible after the test without rates had passed it,
+    /// as the planner saw them: the box on the edge of reach at the first step that must
+    /// rise (or fall),
     /// then too little room to stop rising with the brake applied no faster than the jerk
     /// limit allows. Each QP is infeasible, and `settles` now says so without a solve; with
     /// a rate of 1000 m/s^2 per step (no jerk limit to speak of) it passes, so the jerk is

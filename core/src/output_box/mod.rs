@@ -624,10 +624,13 @@ fn rises_and_settles<T: Real, const N: usize>(
 
 /// [`rises_and_settles`]' test of step `k` with the input's rate limits: the host must
 /// arrive at `lo[k]` and then stop rising under the bounds that follow, and the jerk
-/// limit slows both the rise and the braking after it. Every recorded call in which the
-/// lateral QP was proved infeasible had passed the test without rates (the box on the edge
-/// of reach at the first step, then the host too fast to settle: 8 active-set changes in
-/// multi-s2 steps 121 and 147 and braking-60 step 5, 13 in multi-s3 step 6).
+/// limit slows both the rise and the braking after it. Each of the six recorded calls in
+/// which a lateral QP was proved infeasible had passed the test without rates (the box on
+/// the edge of reach, then the host too fast to settle). This one refuses five (8
+/// active-set changes each in multi-s2 steps 121 and 147 and braking-60 step 5, 13 in
+/// multi-s3 and s3-cutin-car-50 step 6), not s3-cutin-sedan-50 step 6 (15): there the floor
+/// falls away after the rise, and the slowest braking assumed here falls below it, which a
+/// real sequence may not.
 ///
 /// The inputs `0..=k` lie in `X`: `a.0 <= a_i <= up_i`, with `up_i` the fastest rise from
 /// `a_prev` capped at `a.1`, and `a_i >= a_{i-1} - rate.step`. In `X` the sequences
