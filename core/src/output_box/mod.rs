@@ -524,7 +524,7 @@ pub struct InputRate<T> {
 /// tau_j`. The highest position at step `k` whose speed is below that cap puts `a.1` on
 /// the earliest inputs and `a.0` on the rest (the earliest move the position most): a
 /// fractional knapsack in closed form. The first step that must rise is then tested again
-/// with the input's rate limits ([`arrives_and_settles`]). Speed bounds are left out, so
+/// with the input's rate limits (`arrives_and_settles`). Speed bounds are left out, so
 /// `false` proves the QP infeasible and `true` proves nothing. O(N^2) in the steps that
 /// must rise above where the present speed carries the host, with a millimetre of slack
 /// for rule 5's bounds on the edge of reach.
