@@ -6,8 +6,9 @@
 //! the least-distance problem `min 1/2 |u|^2  s.t.  lo + Mv <= M u <= hi + Mv`, `v = R^-T f`.
 //! Its dual is solved by adding the most violated row (with it, when it is an input row, the
 //! other input rows that miss their bounds) and dropping rows whose multiplier would turn
-//! negative, keeping an `L D L'` factor of the Gram matrix `M_W M_W'` of the working set `W`. `H` and `A` are constant (QP-STRUCTURE.md), so what the method needs of them is
-//! computed once in [`Ldp::new`]: the rows `m_i` of `M` for the Gram matrix, and
+//! negative, keeping an `L D L'` factor of the Gram matrix `M_W M_W'` of the working set `W`.
+//! `H` and `A` are constant (QP-STRUCTURE.md), so what the method needs of them is computed
+//! once in [`Ldp::new`]: the rows `m_i` of `M` for the Gram matrix, and
 //! `q_i = H^-1 a_i = R^-1 m_i` for the point, `a = R^-1 u - H^-1 f = sum_W w_k q_k - H^-1 f`,
 //! which then needs no product with `R^-1`. Because the rows never change, the factor left by
 //! one solve is exact for the next, which makes a warm start on the same rows free; one whose
