@@ -1301,6 +1301,71 @@ mod tests {
         );
     }
 
+    /// A QP pinned to its input floor at every step (the reference runs away faster than
+    /// the floor allows, as `staggered-parked-vans` step 3 brakes at its floor throughout),
+    /// and one that climbs from the floor to the ceiling through the rate rows. Cold, the
+    /// point at which the first row enters misses every other input row, so `Ldp::solve`
+    /// enters them with it at multiplier 0. Each QP ends at its solution with the KKT
+    /// conditions met, the pinned one with one change per active row, every one at its
+    /// lower bound. A row entered at the wrong bound breaks this (seen failing: with every
+    /// joined row at its lower bound, this test and four others fail). The multiplier the
+    /// rows enter at is not pinned: at 1 instead of 0 every test passes, since the dual
+    /// step recovers it; it costs passes, which the count references hold.
+    #[test]
+    fn input_rows_pinned_at_their_bounds_enter_together_and_the_kkt_holds() {
+        let base = speed_only_qp();
+        let limits = AxisLimits {
+            v_min: -1e3,
+            v_max: 1e3,
+            ..base.limits
+        };
+        let qp = AxisQp::<f64, N>::new(base.ts, base.weights, limits).expect("positive definite");
+        let set = SolverSettings::default();
+        let mut st = lane_step::<f64, N>(AxisState { p: 0.0, v: 0.0 }, -1.98);
+        st.p_lo = [f64::NEG_INFINITY; N];
+        st.p_hi = [f64::INFINITY; N];
+        st.v_lo = -1e3;
+        st.v_hi = 1e3;
+        st.v_ref = [-100.0; N];
+        let check = |st: &AxisStep<f64, N>| {
+            let data = qp.data(st);
+            let mut ws = WorkingSet::default();
+            let sol = qp.solve(&data, &mut ws, &set);
+            assert_eq!(sol.status, SolveStatus::Solved);
+            let k = qp.kkt(&data, &sol.x, &ws);
+            assert!(k.stationarity < 1e-8, "stationarity {k:?}");
+            assert!(k.primal < 1e-8, "primal {k:?}");
+            assert!(k.dual <= 0.0, "dual {k:?}");
+            assert!(k.complementarity < 1e-8, "complementarity {k:?}");
+            (sol, ws)
+        };
+        let (sol, ws) = check(&st);
+        let floors = ws
+            .active()
+            .filter(|(id, upper, _)| id.block == 0 && !upper)
+            .count();
+        assert_eq!((floors, ws.len()), (N, N), "{:?}", sol.x);
+        assert_eq!(usize::from(sol.iterations), N, "one change per floor row");
+        for x in sol.x {
+            assert!((x + 1.98).abs() < 1e-12, "{:?}", sol.x);
+        }
+        // From the floor to the ceiling: the first steps climb at the rate bound (jerk
+        // 4 m/s^3, 1 m/s^2 a step), the rest stay at the ceiling.
+        st.v_ref = [100.0; N];
+        let (sol, ws) = check(&st);
+        for (k, x) in sol.x.iter().enumerate() {
+            let expected = (-0.98 + k as f64).min(1.98);
+            assert!((x - expected).abs() < 1e-9, "step {k}: {:?}", sol.x);
+        }
+        for k in 0..3 {
+            let rate = crate::solver::RowId { block: 1, row: k };
+            assert!(
+                ws.active().any(|(id, upper, _)| id == rate && upper),
+                "rate row {k}"
+            );
+        }
+    }
+
     /// The end of a pass coming one step closer each cycle, in closed loop: the plan rests on
     /// the box edge until the end, then heads for the lane centre. Each cycle's problem is
     /// the last one moved a step along the horizon, so the last working set, moved with it
