@@ -83,12 +83,12 @@ fn is_double_helper(name: &str) -> bool {
 /// makes them deterministic, so they hold on a loaded machine; a new compiler may move them
 /// (then update them with the commit that says so).
 const REFERENCE_MEDIAN: u64 = 28_240;
-const REFERENCE_MAX: u64 = 41_760;
+const REFERENCE_MAX: u64 = 41_800;
 const COUNT_TOLERANCE: f64 = 0.05;
 /// The same over the replayed closed loops of the shipped scenarios (the counts harness's
 /// recorded calls, f32, capacity 8) and over the searched scenes of `benches/search-worst.json`.
 const REFERENCE_RECORDED_MEDIAN: u64 = 28_800;
-const REFERENCE_RECORDED_MAX: u64 = 166_720;
+const REFERENCE_RECORDED_MAX: u64 = 131_920;
 const REFERENCE_SEARCHED_MEDIAN: u64 = 422_240;
 const REFERENCE_SEARCHED_MAX: u64 = 796_800;
 /// The Cortex-M4F's clock on the parts this is for (STM32F4), Hz.

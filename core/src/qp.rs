@@ -1125,7 +1125,7 @@ mod tests {
         })
     }
 
-    /// Four of the recorded calls (the counts harness's closed loops, f32) whose first
+    /// Five of the recorded calls (the counts harness's closed loops, f32) whose first
     /// lateral QP the solver proved infeasible after the test without rates had passed it,
     /// as the planner saw them: the box on the edge of reach at the first step that must
     /// rise (or fall),
@@ -1158,6 +1158,16 @@ mod tests {
                 with(
                     (1.5, 0.0, 0.0),
                     falling_floor(4.619_392, 3.5875),
+                    [4.865; N],
+                ),
+            ),
+            // s3-cutin-sedan-50 step 6: 3.07 m to the left within 2.25 s; the fastest way
+            // there that then brakes at the jerk limit tops out 0.8 mm over 4.865.
+            (
+                "s3-cutin-sedan-50 6",
+                with(
+                    (1.5, 0.0, 0.0),
+                    falling_floor(4.574_392_2, 3.5425),
                     [4.865; N],
                 ),
             ),

@@ -626,11 +626,19 @@ fn rises_and_settles<T: Real, const N: usize>(
 /// arrive at `lo[k]` and then stop rising under the bounds that follow, and the jerk
 /// limit slows both the rise and the braking after it. Each of the six recorded calls in
 /// which a lateral QP was proved infeasible had passed the test without rates (the box on
-/// the edge of reach, then the host too fast to settle). This one refuses five (8
+/// the edge of reach, then the host too fast to settle). This one refuses all six (8
 /// active-set changes each in multi-s2 steps 121 and 147 and braking-60 step 5, 13 in
-/// multi-s3 and s3-cutin-car-50 step 6), not s3-cutin-sedan-50 step 6 (15): there the floor
-/// falls away after the rise, and the slowest braking assumed here falls below it, which a
-/// real sequence may not.
+/// multi-s3 and s3-cutin-car-50 step 6, 15 in s3-cutin-sedan-50 step 6).
+///
+/// Its slack is the solver's, `5 PRIMAL_TOL` (f64 5 nm, f32 0.25 mm), at the arrival and
+/// at the ceiling, not [`settles`]' millimetre: s3-cutin-sedan-50 step 6 tops out 0.8 mm
+/// over its ceiling, which the millimetre at both ends let through, and the solver then
+/// took 15 changes to prove it (the costliest recorded call, on the host and on the
+/// Cortex-M4). The bounds on the edge of reach that the millimetre is for are the per-step
+/// reach's, which [`reach`] computes with these rate limits; f32 rounding moved them by at
+/// most 4e-6 m against f64 (100000 random lateral states), a sixtieth of this slack. The
+/// random test of the rate rows (qp.rs) saw no box the solver solves refused, in 4000 cases
+/// and in 600000 (four seeds, run once).
 ///
 /// The inputs `0..=k` lie in `X`: `a.0 <= a_i <= up_i`, with `up_i` the fastest rise from
 /// `a_prev` capped at `a.1`, and `a_i >= a_{i-1} - rate.step`. In `X` the sequences
@@ -651,7 +659,7 @@ fn arrives_and_settles<T: Real, const N: usize>(
     ts: T,
     k: usize,
 ) -> bool {
-    let tol = T::lit(SETTLE_TOL);
+    let tol = T::PRIMAL_TOL * T::lit(5.0);
     let (a_lo, a_hi) = a;
     let du = rate.step;
     let half = T::lit(0.5);
