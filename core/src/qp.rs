@@ -1083,19 +1083,18 @@ mod tests {
     /// [`crate::output_box::settles`] on step `st` of [`lateral_qp`] (jerk 4 m/s^3), in f64
     /// and, as the f32 planner tests it, in f32.
     fn settles_both(st: &AxisStep<f64, N>) -> (bool, bool) {
+        settles_both_with(st, (st.a_lo[0], st.a_hi[0]), 1.0)
+    }
+
+    /// `settles` of `st` with input bounds `a` and rate `step` after the first, in f64 and
+    /// in f32.
+    fn settles_both_with(st: &AxisStep<f64, N>, a: (f64, f64), step: f64) -> (bool, bool) {
         let rate = crate::output_box::InputRate {
             a_prev: st.a_prev,
             first: st.first_rate,
-            step: 1.0,
+            step,
         };
-        let ok = crate::output_box::settles(
-            st.z0,
-            &st.p_lo,
-            &st.p_hi,
-            (st.a_lo[0], st.a_hi[0]),
-            rate,
-            0.25,
-        );
+        let ok = crate::output_box::settles(st.z0, &st.p_lo, &st.p_hi, a, rate, 0.25);
         let ok32 = crate::output_box::settles::<f32, N>(
             AxisState {
                 p: st.z0.p as f32,
@@ -1103,11 +1102,11 @@ mod tests {
             },
             &st.p_lo.map(|x| x as f32),
             &st.p_hi.map(|x| x as f32),
-            (st.a_lo[0] as f32, st.a_hi[0] as f32),
+            (a.0 as f32, a.1 as f32),
             crate::output_box::InputRate {
                 a_prev: rate.a_prev as f32,
                 first: rate.first as f32,
-                step: 1.0,
+                step: step as f32,
             },
             0.25,
         );
@@ -1374,6 +1373,179 @@ mod tests {
                 "rate row {k}"
             );
         }
+    }
+
+    /// The longitudinal axis' QP of the paper's settings (`Settings::paper`: -8 to 2 m/s^2,
+    /// 20 m/s^3, 0 to 45 m/s).
+    fn longitudinal_qp() -> AxisQp<f64, N> {
+        AxisQp::new(
+            0.25,
+            AxisWeights {
+                q: 0.0,
+                q_v: 0.5,
+                r: 1.0,
+                s: 2.0,
+            },
+            AxisLimits {
+                a_min: -8.0,
+                a_max: 2.0,
+                jerk: 20.0,
+                v_min: 0.0,
+                v_max: 45.0,
+            },
+        )
+        .expect("positive definite")
+    }
+
+    /// `settles` of a longitudinal step (its limits from `longitudinal_qp`), f64 and f32.
+    fn lon_settles(st: &AxisStep<f64, N>) -> (bool, bool) {
+        settles_both_with(st, (-8.0, 2.0), 5.0)
+    }
+
+    /// A longitudinal step from `v0` with `a_prev` in force, tracking `v0`, with no box.
+    fn road_step(v0: f64, a_prev: f64) -> AxisStep<f64, N> {
+        AxisStep {
+            z0: AxisState { p: 0.0, v: v0 },
+            a_prev,
+            p_ref: [0.0; N],
+            v_ref: [v0; N],
+            p_lo: [f64::NEG_INFINITY; N],
+            p_hi: [f64::INFINITY; N],
+            a_lo: [-8.0; N],
+            a_hi: [2.0; N],
+            v_lo: 0.0,
+            v_hi: 45.0,
+            first_rate: 5.0,
+        }
+    }
+
+    /// The searched multi-s2 step 117 as the planner saw it: held behind one vehicle to step
+    /// 4 (12.99 m ahead at most), then ahead of another from step 5 (15.18 m at least), from
+    /// 14.25 m/s. Slowing under the first leaves too little speed to clear the second: the
+    /// QP is infeasible, proved in 28 active-set changes, twice a call (the plan and the
+    /// retry). `settles` says so without a solve, in f64 and f32.
+    #[test]
+    fn a_gap_the_host_cannot_slow_for_and_then_clear_is_refused_before_a_solve() {
+        let qp = longitudinal_qp();
+        let mut st = road_step(14.251_125_691_899_553, 1.121_383_958_555_754_6);
+        st.v_ref = [27.777_777_777_777_78; N];
+        st.p_lo = [
+            -12.201_699_699_063_251,
+            -9.353_399_398_126_504,
+            -6.505_099_097_189_756,
+            -3.656_798_796_253_008_6,
+            -0.808_498_495_316_262_8,
+            15.175_644_179_648_634,
+            18.481_783_933_076_25,
+            20.039_208_037_020_703,
+            21.325_410_015_358_976,
+            22.340_389_868_091_07,
+            23.084_147_595_216_983,
+            23.556_683_196_736_717,
+            23.757_996_672_650_272,
+            23.790_847_879_205_504,
+            23.790_847_879_205_504,
+            23.790_847_879_205_504,
+            23.790_847_879_205_504,
+            23.790_847_879_205_504,
+            23.790_847_879_205_504,
+            23.790_847_879_205_504,
+        ];
+        st.p_hi = [
+            3.441_574_671_679_755_5,
+            6.626_331_529_261_288_5,
+            9.190_676_025_529_354,
+            11.217_779_090_608_422,
+            12.994_882_155_687_49,
+            30.225_644_179_648_633,
+            34.165_718_976_613_356,
+            38.130_712_764_726_72,
+            42.117_071_370_980_646,
+            46.122_644_880_681_51,
+            50.146_558_238_209_33,
+            54.189_155_775_384_07,
+            58.252_018_886_784_775,
+            62.338_053_006_598_35,
+            66.451_632_026_687_24,
+            70.598_762_984_307_34,
+            74.787_162_338_951_84,
+            79.025_944_675_337,
+            83.324_130_256_796_4,
+            87.654_112_579_594_8,
+        ];
+        let sol = qp.solve(
+            &qp.data(&st),
+            &mut WorkingSet::default(),
+            &SolverSettings::default(),
+        );
+        assert_eq!(sol.status, SolveStatus::Infeasible);
+        assert!(sol.iterations >= 20, "{} changes", sol.iterations);
+        assert_eq!(lon_settles(&st), (false, false));
+    }
+
+    /// `settles` on longitudinal boxes of the merging kind, on the very edge of feasibility
+    /// and at the distances along the road where f32 rounding is largest: held back under a
+    /// bound that may cut into the coasting path until a random step, then ahead of a floor
+    /// that jumps up there, from random speeds with a random input in force. How far ahead
+    /// the floor may be is bisected with the solver to 1e-9 m; on the feasible side the
+    /// test never refuses, in f64 or f32, and 1 cm past it on the other it refuses most.
+    #[test]
+    fn settles_refuses_no_feasible_gap_along_the_road() {
+        let qp = longitudinal_qp();
+        let set = SolverSettings::default();
+        let mut rng = Rng(53);
+        let (mut edges, mut refused) = (0, 0);
+        for _ in 0..400 {
+            let v0 = rng.range(3.0, 40.0);
+            let a_prev = rng.range(-3.0, 2.0);
+            let m = 1 + (rng.next() * 12.0) as usize;
+            let back = rng.range(-2.0, 6.0);
+            let room = rng.range(2.0, 40.0);
+            let gap = |ahead: f64| {
+                let mut st = road_step(v0, a_prev);
+                for k in 0..N {
+                    let coast = v0 * 0.25 * (k + 1) as f64;
+                    if k < m {
+                        st.p_hi[k] = coast - back * ((k + 1) as f64 / m as f64).powi(2);
+                        st.p_lo[k] = coast - 40.0;
+                    } else {
+                        st.p_lo[k] = coast + ahead;
+                        st.p_hi[k] = coast + room;
+                    }
+                }
+                st
+            };
+            let solves = |st: &AxisStep<f64, N>| {
+                qp.solve(&qp.data(st), &mut WorkingSet::default(), &set)
+                    .status
+                    == SolveStatus::Solved
+            };
+            let (mut lo, mut hi) = (-40.0, room);
+            if !solves(&gap(lo)) || solves(&gap(hi)) {
+                continue;
+            }
+            while hi - lo > 1e-9 {
+                let mid = 0.5 * (lo + hi);
+                if solves(&gap(mid)) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            edges += 1;
+            let st = gap(lo);
+            assert_eq!(
+                lon_settles(&st),
+                (true, true),
+                "refused a solved box {st:?}"
+            );
+            refused += usize::from(!lon_settles(&gap(lo + 0.1)).0);
+        }
+        assert!(edges > 200, "{edges} edges");
+        assert!(
+            2 * refused > edges,
+            "refused {refused} of {edges} 10 cm past the edge"
+        );
     }
 
     /// The end of a pass coming one step closer each cycle, in closed loop: the plan rests on

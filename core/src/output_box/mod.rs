@@ -631,14 +631,15 @@ fn rises_and_settles<T: Real, const N: usize>(
 /// multi-s3 and s3-cutin-car-50 step 6, 15 in s3-cutin-sedan-50 step 6).
 ///
 /// Its slack is the solver's, `5 PRIMAL_TOL` (f64 5 nm, f32 0.25 mm), at the arrival and
-/// at the ceiling, not [`settles`]' millimetre: s3-cutin-sedan-50 step 6 tops out 0.8 mm
-/// over its ceiling, which the millimetre at both ends let through, and the solver then
-/// took 15 changes to prove it (the costliest recorded call, on the host and on the
-/// Cortex-M4). The bounds on the edge of reach that the millimetre is for are the per-step
-/// reach's, which [`reach`] computes with these rate limits; f32 rounding moved them by at
-/// most 4e-6 m against f64 (100000 random lateral states), a sixtieth of this slack. The
-/// random test of the rate rows (qp.rs) saw no box the solver solves refused, in 4000 cases
-/// and in 600000 (four seeds, run once).
+/// at the ceiling, with 64 ulps of the position compared for rounding (in f32 0.06 mm at
+/// 8 m across the road, 1.5 mm at 200 m along it), not [`settles`]' millimetre:
+/// s3-cutin-sedan-50 step 6 tops out 0.8 mm over its ceiling, which the millimetre at both
+/// ends let through, and the solver then took 15 changes to prove it (the costliest
+/// recorded call, on the host and on the Cortex-M4). The bounds on the edge of reach that
+/// the millimetre is for are the per-step reach's, which [`reach`] computes with these rate
+/// limits; f32 rounding moved them by at most 4e-6 m against f64 (100000 random lateral
+/// states), a sixtieth of this slack. The random tests of the rate rows (qp.rs) saw no box
+/// the solver solves refused, in 4000 lateral cases and in 600000 (four seeds, run once).
 ///
 /// The inputs `0..=k` lie in `X`: `a.0 <= a_i <= up_i`, with `up_i` the fastest rise from
 /// `a_prev` capped at `a.1`, and `a_i >= a_{i-1} - rate.step`. In `X` the sequences
@@ -660,6 +661,10 @@ fn arrives_and_settles<T: Real, const N: usize>(
     k: usize,
 ) -> bool {
     let tol = T::PRIMAL_TOL * T::lit(5.0);
+    // Rounding grows with the positions compared (to 200 m along the road). The edge tests
+    // in qp.rs pass without this term too; it covers an accumulation of 20 steps' rounding
+    // that they do not reach.
+    let ulps = T::EPSILON * T::lit(64.0);
     let (a_lo, a_hi) = a;
     let du = rate.step;
     let half = T::lit(0.5);
@@ -676,7 +681,7 @@ fn arrives_and_settles<T: Real, const N: usize>(
         return true;
     };
     let weight = |i: usize| ts * ts * (T::from_int(k as u32) - T::from_int(i as u32) + half);
-    let need = lo_k - tol - (z0.p + z0.v * ts * T::from_int(n as u32));
+    let need = lo_k - tol - ulps * lo_k.abs() - (z0.p + z0.v * ts * T::from_int(n as u32));
     // All inputs on the floor, c = a.0: the position's slope in c is 0.
     let mut reached = a_lo * (0..n).fold(T::zero(), |s, i| s + weight(i));
     let mut c = a_lo;
@@ -718,13 +723,13 @@ fn arrives_and_settles<T: Real, const N: usize>(
         last = (c - du * T::from_int(i as u32)).at_least(a_lo).at_most(*u);
         v += ts * last;
     }
-    let mut p = lo_k - tol;
+    let mut p = lo_k - tol - ulps * lo_k.abs();
     let mut braking = last;
     for h in hi.iter().skip(n) {
         braking = (braking - du).at_least(a_lo);
         p += ts * v + half * ts * ts * braking;
         v += ts * braking;
-        if p > *h + tol {
+        if p > *h + tol + ulps * h.abs() {
             return false;
         }
     }

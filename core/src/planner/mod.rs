@@ -752,7 +752,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             .solve(&lat_qp, &mut warm.lat, &self.settings.solver);
         count(stats, &lat_sol);
         check(lat_sol.status)?;
-        if !self.stops_within(f, &bx.s_hi) {
+        if !self.stops_within(f, &bx.s_hi) || !self.lon_settles(f, bx) {
             warm.lon.clear();
             return Err(FallbackReason::Infeasible);
         }
@@ -782,6 +782,43 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             lat: lat_sol,
             cost,
         })
+    }
+
+    /// [`settles`] on the longitudinal box: false proves its QP infeasible at either floor
+    /// (the test takes the physical one). It runs only where the floor jumps ahead between
+    /// two steps by more than the host covers in one at its top speed: a cut, "ahead of that
+    /// vehicle from this step on", not a vehicle's path. That is the box that asks the host
+    /// to slow under one bound and then be ahead of another soon after (a gap to merge into:
+    /// the searched multi-s2 step 117, whose longitudinal QPs each took 28 active-set changes
+    /// to prove infeasible; every longitudinal QP the searched scenes prove infeasible that
+    /// this refuses has a jump of 15 m or more). A floor that follows a vehicle behind, the
+    /// common one, rises with it and is not tested: run on every box, the test cost the mean
+    /// recorded call 2.7 % (callgrind), and it refused none of them. Skipping is sound: only a
+    /// refusal is a claim. O(N) without a cut.
+    fn lon_settles(&self, f: &Frame<'_, T, N, M>, bx: &OutputBox<T, N>) -> bool {
+        let lim = &self.settings.longitudinal_limits;
+        let ts = self.settings.ts;
+        let step = lim.v_max * ts;
+        let mut cut = false;
+        for w in bx.s_lo.windows(2) {
+            cut |= w[1] - w[0] > step;
+        }
+        if !cut {
+            return true;
+        }
+        let rate = InputRate {
+            a_prev: f.a_prev.a_s,
+            first: lim.jerk * ts * f.rate_fraction,
+            step: lim.jerk * ts,
+        };
+        settles(
+            f.ego.s,
+            &bx.s_lo,
+            &bx.s_hi,
+            (lim.a_min, lim.a_max),
+            rate,
+            ts,
+        )
     }
 
     /// False when even the hardest braking the longitudinal QP allows (its physical floor,
