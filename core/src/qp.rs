@@ -1124,8 +1124,9 @@ mod tests {
         })
     }
 
-    /// Five of the recorded calls (the counts harness's closed loops, f32) whose first
-    /// lateral QP the solver proved infeasible after the test without rates had passed it,
+    /// Five of the recorded calls (the counts harness's closed loops, f32), and one searched
+    /// scene, whose first lateral QP the solver proved infeasible after the test without
+    /// rates had passed it,
     /// as the planner saw them: the box on the edge of reach at the first step that must
     /// rise (or fall),
     /// then too little room to stop rising with the brake applied no faster than the jerk
@@ -1168,6 +1169,33 @@ mod tests {
                     (1.5, 0.0, 0.0),
                     falling_floor(4.574_392_2, 3.5425),
                     [4.865; N],
+                ),
+            ),
+            // The searched s3-cutin-sedan-50 step 12: moving left at 2.69 m/s, back under a
+            // ceiling that comes down over four steps to 4.865 and stays, above 3.54. The
+            // first step that must fall (4) proves nothing; the steepest (10) does.
+            (
+                "searched s3-cutin-sedan-50 12",
+                with(
+                    (
+                        2.011_691_445_675_195,
+                        2.690_838_254_513_603_4,
+                        1.693_573_641_093_949_7,
+                    ),
+                    core::array::from_fn(|k| match k {
+                        3..=16 => 3.5425,
+                        _ => 1.135,
+                    }),
+                    core::array::from_fn(|k| match k {
+                        4 => 5.051_646_965_785_104,
+                        5 => 5.357_526_587_118_621,
+                        6 => 5.539_656_208_452_138,
+                        7 => 5.598_035_829_785_655,
+                        8 => 5.532_665_451_119_171,
+                        9 => 5.343_545_072_452_688,
+                        10 => 5.030_674_693_786_205,
+                        _ => 4.865,
+                    }),
                 ),
             ),
             // multi-s2 step 147: moving right at 1.54 m/s, under 2.59 next step, then

@@ -523,8 +523,14 @@ pub struct InputRate<T> {
 /// zero-order hold), so `v_k` must be at most `min_j (hi[k+j] - lo[k] - a.0 tau_j^2 / 2) /
 /// tau_j`. The highest position at step `k` whose speed is below that cap puts `a.1` on
 /// the earliest inputs and `a.0` on the rest (the earliest move the position most): a
-/// fractional knapsack in closed form. The first step that must rise is then tested again
-/// with the input's rate limits (`arrives_and_settles`). Speed bounds are left out, so
+/// fractional knapsack in closed form. One step that must rise is then tested again with
+/// the input's rate limits (`arrives_and_settles`): the one whose floor rose most from the
+/// step before. In the recorded calls that was the first such step each time the test
+/// refused; in the searched scenes, whose floors climb over several steps, the test at the
+/// first step refused none of the seven lateral QPs the solver proved infeasible, and the
+/// steepest step five; with the longitudinal gaps it also refuses, the searched f64 sum fell
+/// 20 % and the max 21 %, the recorded mean moved +0.1 % (testing both steps cost the mean
+/// 0.6 %, testing every step 8 %). Speed bounds are left out, so
 /// `false` proves the QP infeasible and `true` proves nothing. O(N^2) in the steps that
 /// must rise above where the present speed carries the host, with a millimetre of slack
 /// for rule 5's bounds on the edge of reach.
@@ -574,14 +580,21 @@ fn rises_and_settles<T: Real, const N: usize>(
     let tol = T::lit(SETTLE_TOL);
     let (a_lo, a_hi) = a;
     let half = T::lit(0.5);
-    let mut first_rise = None;
+    // The rising step whose floor rose most from the step before (from the present position
+    // at step 0), and by how much.
+    let mut steepest: Option<(usize, T)> = None;
+    let mut before = z0.p;
     for k in 0..N {
         let t_k = ts * T::from_int(k as u32 + 1);
+        let jump = lo[k] - before;
+        before = lo[k];
         // Coasting already gets there: the host need not arrive fast.
         if lo[k] <= z0.p + z0.v * t_k + tol || !lo[k].is_finite() {
             continue;
         }
-        first_rise = first_rise.or(Some(k));
+        if steepest.is_none_or(|(_, most)| jump > most) {
+            steepest = Some((k, jump));
+        }
         let mut cap = None;
         for (j, h) in hi.iter().enumerate().skip(k + 1) {
             if !h.is_finite() {
@@ -619,7 +632,7 @@ fn rises_and_settles<T: Real, const N: usize>(
             return false;
         }
     }
-    first_rise.is_none_or(|k| arrives_and_settles(z0, lo, hi, a, rate, ts, k))
+    steepest.is_none_or(|(k, _)| arrives_and_settles(z0, lo, hi, a, rate, ts, k))
 }
 
 /// [`rises_and_settles`]' test of step `k` with the input's rate limits: the host must
