@@ -89,8 +89,8 @@ const COUNT_TOLERANCE: f64 = 0.05;
 /// recorded calls, f32, capacity 8) and over the searched scenes of `benches/search-worst.json`.
 const REFERENCE_RECORDED_MEDIAN: u64 = 28_880;
 const REFERENCE_RECORDED_MAX: u64 = 137_840;
-const REFERENCE_SEARCHED_MEDIAN: u64 = 225_240;
-const REFERENCE_SEARCHED_MAX: u64 = 504_880;
+const REFERENCE_SEARCHED_MEDIAN: u64 = 279_600;
+const REFERENCE_SEARCHED_MAX: u64 = 494_080;
 /// The Cortex-M4F's clock on the parts this is for (STM32F4), Hz.
 const CLOCK_HZ: f64 = 168e6;
 
