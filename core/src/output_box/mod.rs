@@ -526,21 +526,22 @@ pub struct InputRate<T> {
 /// zero-order hold), so `v_k` must be at most `min_j (hi[k+j] - lo[k] - a.0 tau_j^2 / 2) /
 /// tau_j`. The highest position at step `k` whose speed is below that cap puts `a.1` on
 /// the earliest inputs and `a.0` on the rest (the earliest move the position most): a
-/// fractional knapsack in closed form. One step that must rise is then tested again with
-/// the input's rate limits (`arrives_and_settles`): the one whose floor rose most from the
-/// step before. In the recorded calls that was the first such step each time the test
-/// refused; in the searched scenes, whose floors climb over several steps, the test at the
-/// first step refused none of the seven lateral QPs the solver proved infeasible, and the
-/// steepest step five; with the longitudinal gaps it also refuses, the searched f64 sum fell
-/// 20 % and the max 21 %, the recorded mean moved +0.1 % (testing both steps cost the mean
-/// 0.6 %, testing every step 8 %). Speed bounds are left out, so
-/// `false` proves the QP infeasible and `true` proves nothing. The speed cap takes the
-/// next four steps' bounds only (`SETTLE_STEPS`): a weaker cap, still sound, and O(N) where
-/// the full minimum was O(N^2). Over the whole horizon it cost the costliest recorded call
-/// (multi-s2 step 147, a longitudinal gap the QP then solves) 4062 instructions more (f64,
-/// x86-64) and refused nothing more: not one recorded or searched plan moved, and the
-/// lateral random test (qp.rs) refused the same 789 boxes. A millimetre of slack for rule
-/// 5's bounds on the edge of reach.
+/// fractional knapsack in closed form. Speed bounds are left out, so `false` proves the QP
+/// infeasible and `true` proves nothing. A millimetre of slack covers rule 5's bounds on
+/// the edge of reach.
+///
+/// One step that must rise is then tested again with the input's rate limits
+/// (`arrives_and_settles`): the one whose floor rose most from the step before. In the
+/// recorded calls that was the first such step each time the test refused. In the searched
+/// scenes, whose floors climb over several steps, the first step refused none of the seven
+/// lateral QPs the solver proved infeasible and the steepest five (the searched f64 sum
+/// -20 %, the recorded mean +0.1 %; testing both steps cost the mean 0.6 %, every step 8 %).
+///
+/// The speed cap takes the next four steps' bounds only (`SETTLE_STEPS`): weaker, still
+/// sound, and O(N) where the whole horizon was O(N^2). The whole horizon cost the costliest
+/// recorded call (multi-s2 step 147, a longitudinal gap the QP then solves) 4062
+/// instructions more (f64, x86-64) and refused nothing more: no recorded or searched plan
+/// moved, and the lateral random test (qp.rs) refused the same 789 boxes.
 pub fn settles<T: Real, const N: usize>(
     z0: AxisState<T>,
     lo: &[T; N],
