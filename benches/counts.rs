@@ -48,8 +48,9 @@ const N: usize = 20;
 /// Growth of a median or a maximum, against the reference, that fails `--check`.
 const TOLERANCE: f64 = 0.05;
 /// The most axis QPs one ROCMPC call solves: the plan, the retry with whole margins and the
-/// braking second chance (`core/src/planner/rocmpc.rs`), two axes each.
-const QPS_PER_CALL: f64 = 6.0;
+/// braking second chance (`core/src/planner/rocmpc.rs`), each a lateral QP and one or two
+/// longitudinal ones (the second at the physical floor, `Engine::solve`).
+const QPS_PER_CALL: f64 = 9.0;
 
 /// One recorded step: time, ego `(s, v_s, d, v_d)`, obstacles.
 type Step = (f64, [f64; 4], Vec<ObstacleRecord>);
@@ -705,7 +706,10 @@ fn main() {
          active-set iteration costs.\n\n| scalar | QPs | median | max | fixed part | per iteration | most iterations |\n|---|---|---|---|---|---|---|"
     )
     .unwrap();
-    let cap = f64::from(rocmpc_core::Settings::<f64>::paper().solver.max_iterations);
+    let paper = rocmpc_core::Settings::<f64>::paper();
+    let cap = f64::from(paper.solver.max_iterations);
+    // The call's changes: its budget, or every QP at its cap if that is less.
+    let changes = f64::from(paper.max_call_iterations).min(QPS_PER_CALL * cap);
     let mut bounds = String::new();
     for planner in ["rocmpc-f64", "rocmpc-f32"] {
         eprintln!("counting {planner} axis solves under callgrind");
@@ -725,19 +729,24 @@ fn main() {
         let worst_call = reference.planners.get(planner).map_or(0, |p| p.max);
         writeln!(
             bounds,
-            "- {planner}: {a:.0} + {cap:.0} x {b:.0} = {:.0} instructions per QP, {:.0} per call, \
-             against the costliest call counted above, {worst_call}.",
+            "- {planner}: {a:.0} + {cap:.0} x {b:.0} = {:.0} instructions per QP; per call \
+             {QPS_PER_CALL:.0} x {a:.0} + {changes:.0} x {b:.0} = {:.0} (every QP at its cap: \
+             {:.0}), against the costliest call counted above, {worst_call}.",
             a + cap * b,
+            QPS_PER_CALL * a + changes * b,
             QPS_PER_CALL * (a + cap * b)
         )
         .unwrap();
     }
     writeln!(
         md,
-        "\nThe fit taken to the iteration cap ({cap:.0} per QP) and to the most QPs a ROCMPC call \
-         can solve ({QPS_PER_CALL:.0}: the plan, the retry with whole margins and the braking \
-         second chance, two axes each): an extrapolation of the fit, not a proof (an iteration \
-         costs more with a larger working set).\n\n{bounds}"
+        "\nThe fit taken to the most QPs a ROCMPC call can solve ({QPS_PER_CALL:.0}: the plan, \
+         the retry with whole margins and the braking second chance, each a lateral QP and one \
+         or two longitudinal ones), each with its fixed part, and to the most active-set \
+         changes the call may take: its budget (`max_call_iterations`, {changes:.0} over all its \
+         QPs), where each QP at its cap ({cap:.0}) would allow {:.0}. An extrapolation of the \
+         fit, not a proof (an iteration costs more with a larger working set).\n\n{bounds}",
+        QPS_PER_CALL * cap
     )
     .unwrap();
     // `--check` only compares: it leaves the committed figures alone.

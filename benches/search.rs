@@ -157,6 +157,7 @@ fn main() {
     }
     seeds.sort_by_key(|s| std::cmp::Reverse(s.1.worst));
     let cap = rocmpc_core::solver::SolverSettings::<f64>::default().max_iterations;
+    let budget = rocmpc_core::Settings::<f64>::paper().max_call_iterations;
 
     let mut md = String::new();
     writeln!(
@@ -217,7 +218,7 @@ fn main() {
         .unwrap_or_default();
     writeln!(
         md,
-        "\nMost changes in one QP found: {} of the cap of {cap} per QP; most in one call: {} over {} QPs (at most 6 QPs per call: the plan, the retry with whole margins, the braking second chance). The scenes are in `benches/search-worst.json`, planner state aside (each was searched from the state its closed loop left), so a replay on a fresh planner is a cold start.\n\nSearch time: {:.0} s.",
+        "\nMost changes in one QP found: {} of the cap of {cap} per QP; most in one call: {} over {} QPs, of the budget of {budget} per call (`max_call_iterations`; at most 9 QPs per call: the plan, the retry with whole margins and the braking second chance, each a lateral QP and one or two longitudinal ones). The scenes are in `benches/search-worst.json`, planner state aside (each was searched from the state its closed loop left), so a replay on a fresh planner is a cold start.\n\nSearch time: {:.0} s.",
         most_in_one_qp,
         worst.iterations,
         worst.qps,

@@ -321,23 +321,38 @@ impl<T: Real, const N: usize> AxisQp<T, N> {
         ws: &mut WorkingSet<T, N>,
         settings: &SolverSettings<T>,
     ) -> Solution<T, N> {
+        self.solve_within(qp, ws, settings, settings.max_iterations)
+    }
+
+    /// [`AxisQp::solve`] in at most `budget` active-set changes, warm start and cold restart
+    /// together (what is left of a planning call's budget). The warm start's half is still
+    /// half the cap, so a budget that does not run out changes nothing: a solve that would
+    /// take more than `budget` changes stops at `IterationLimit`.
+    #[inline(always)]
+    pub fn solve_within(
+        &self,
+        qp: &QpData<T, N>,
+        ws: &mut WorkingSet<T, N>,
+        settings: &SolverSettings<T>,
+        budget: u16,
+    ) -> Solution<T, N> {
+        let cap = settings.max_iterations.min(budget);
         let warm = !ws.is_empty();
-        let half = SolverSettings {
-            max_iterations: settings.max_iterations / 2,
+        let first = SolverSettings {
+            max_iterations: if warm {
+                (settings.max_iterations / 2).min(cap)
+            } else {
+                cap
+            },
             ..*settings
         };
-        let mut sol = self.ldp.solve(
-            &self.rows,
-            &qp.f,
-            &qp.lo,
-            &qp.hi,
-            ws,
-            if warm { &half } else { settings },
-        );
+        let mut sol = self
+            .ldp
+            .solve(&self.rows, &qp.f, &qp.lo, &qp.hi, ws, &first);
         if warm && sol.status == SolveStatus::IterationLimit {
             ws.clear();
             let rest = SolverSettings {
-                max_iterations: settings.max_iterations.saturating_sub(sol.iterations),
+                max_iterations: cap.saturating_sub(sol.iterations),
                 ..*settings
             };
             let spent = sol.iterations;
@@ -993,6 +1008,67 @@ mod tests {
             "same problem, same set: no change needed"
         );
         assert_eq!(cold.x, warm.x);
+    }
+
+    /// The cap counts changes, not passes: a QP that needs `k` changes is solved with a cap
+    /// of `k`, at the same point, and stops at `IterationLimit` with `k - 1`, having taken
+    /// `k - 1`. A budget (`solve_within`) above what a warm start takes changes nothing,
+    /// and one below it is what the warm start and the cold restart take together.
+    #[test]
+    fn a_qp_that_needs_the_whole_cap_is_solved_and_a_budget_bounds_warm_and_cold() {
+        let qp = lateral_qp::<f64, N>();
+        let mut rng = Rng(5);
+        let mut tested = 0;
+        for _ in 0..400 {
+            let st = random_step(&mut rng);
+            let data = qp.data(&st);
+            let free = SolverSettings::default();
+            let sol = qp.solve(&data, &mut WorkingSet::default(), &free);
+            if sol.status != SolveStatus::Solved || sol.iterations < 3 {
+                continue;
+            }
+            tested += 1;
+            let k = sol.iterations;
+            let at = |cap: u16| {
+                let set = SolverSettings {
+                    max_iterations: cap,
+                    ..free
+                };
+                qp.solve(&data, &mut WorkingSet::default(), &set)
+            };
+            let exact = at(k);
+            assert_eq!(
+                (exact.status, exact.iterations, exact.x),
+                (sol.status, k, sol.x)
+            );
+            let short = at(k - 1);
+            assert_eq!(
+                (short.status, short.iterations),
+                (SolveStatus::IterationLimit, k - 1)
+            );
+            // Warm from a neighbouring step's set: the budget is the whole solve's.
+            let mut seed = WorkingSet::default();
+            qp.solve(&qp.data(&random_step(&mut rng)), &mut seed, &free);
+            let mut ws = seed.clone();
+            let warm = qp.solve(&data, &mut ws, &free);
+            for budget in 1..=warm.iterations + 1 {
+                let mut ws = seed.clone();
+                let b = qp.solve_within(&data, &mut ws, &free, budget);
+                assert!(b.iterations <= budget, "budget {budget}: {}", b.iterations);
+                if budget >= warm.iterations {
+                    assert_eq!(
+                        (b.status, b.iterations, b.x),
+                        (warm.status, warm.iterations, warm.x)
+                    );
+                } else {
+                    assert_eq!(
+                        (b.status, b.iterations),
+                        (SolveStatus::IterationLimit, budget)
+                    );
+                }
+            }
+        }
+        assert!(tested >= 50, "{tested} QPs of 3 changes or more");
     }
 
     /// `settles` is a proof of infeasibility: on random boxes of the planner's kind (bands

@@ -453,10 +453,13 @@ impl<T: Real, const N: usize> Ldp<T, N> {
         let mut z_valid = 0;
         // The row the last dependent entry dropped (see below).
         let mut dropped_dependent: Option<RowId> = None;
-        // Bound: every pass either returns or makes at least one active-set change, and
-        // `iterations` counts the changes (each input row that enters beside another, too)
-        // up to the cap.
-        while iterations < settings.max_iterations {
+        // Bound: every pass either ends the solve or makes at least one active-set change,
+        // and `iterations` counts the changes (each input row that enters beside another,
+        // too) up to the cap: at most `max_iterations + 1` passes. The cap is tested before a
+        // change, not before a pass, so a QP that needs exactly `max_iterations` changes is
+        // solved: its last pass only verifies the point (tested before a pass, such a solve
+        // stopped at `IterationLimit` with its point found).
+        loop {
             // Multipliers of the equality-constrained problem on W.
             let lam_star = ws.solve_gram(|k| rhs(ws, &mv, k), &mut z, &mut z_valid);
 
@@ -474,6 +477,9 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 }
             }
             if let Some(kb) = blocking {
+                if iterations >= settings.max_iterations {
+                    break;
+                }
                 for k in 0..ws.n() {
                     ws.lambda[k] += t * (lam_star[k] - ws.lambda[k]);
                 }
@@ -607,6 +613,9 @@ impl<T: Real, const N: usize> Ldp<T, N> {
                 break;
             }
             dropped_dependent = None;
+            if iterations >= settings.max_iterations {
+                break;
+            }
 
             // Add it; when it depends on W, first move along the dual null-space direction
             // until a row of W leaves (or prove infeasibility: DAQP, Algorithm 1).

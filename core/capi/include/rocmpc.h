@@ -30,13 +30,13 @@
 #if defined(ROCMPC_POINTER_64)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 35240
+#define ROCMPC_PLANNER_BYTES 35248
 #endif
 
 #if defined(ROCMPC_POINTER_32)
 // Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 // width).
-#define ROCMPC_PLANNER_BYTES 35216
+#define ROCMPC_PLANNER_BYTES 35224
 #endif
 
 // Result codes. Zero is success.

@@ -37,11 +37,11 @@ type Inner = Rocmpc<f32, ROCMPC_HORIZON, ROCMPC_MAX_OBSTACLES>;
 /// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 /// width).
 #[cfg(target_pointer_width = "64")]
-pub const ROCMPC_PLANNER_BYTES: usize = 35240;
+pub const ROCMPC_PLANNER_BYTES: usize = 35248;
 /// Bytes of planner state (its layout holds `usize` fields, so it depends on the pointer
 /// width).
 #[cfg(target_pointer_width = "32")]
-pub const ROCMPC_PLANNER_BYTES: usize = 35216;
+pub const ROCMPC_PLANNER_BYTES: usize = 35224;
 
 const _: () = assert!(
     size_of::<Inner>() <= ROCMPC_PLANNER_BYTES,

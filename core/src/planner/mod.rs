@@ -6,9 +6,12 @@
 //!
 //! # Worst case of one call
 //! Validation O(M); tubes O(M N); ROCMPC's side choice at most `M + 1` passes over `M`
-//! obstacles at O(N) each; then at most two pairs of axis QPs (the plan, and the braking
-//! second chance if the plan fails), each capped at `solver.max_iterations`. Enumerated MPC
-//! solves up to `2^M` pairs plus the second chance.
+//! obstacles at O(N) each; then at most three attempts (the plan, the retry with whole
+//! margins and the braking second chance, each only if the one before failed), each a
+//! lateral QP and one or two longitudinal ones (the second at the physical floor): nine axis
+//! QPs, each capped at `solver.max_iterations` active-set changes and all of them together
+//! at `max_call_iterations`. Enumerated MPC solves up to `2^M` pairs plus the second chance,
+//! under the same budget of changes.
 
 mod curve;
 mod enumerated;
@@ -747,9 +750,12 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         // costliest call of the counts harness: a longitudinal QP of 12 active-set changes
         // solved, then a lateral one proved infeasible in 7, then both solved again).
         let lat_qp = self.lat.data(&lat_step);
-        let lat_sol = self
-            .lat
-            .solve(&lat_qp, &mut warm.lat, &self.settings.solver);
+        let lat_sol = self.lat.solve_within(
+            &lat_qp,
+            &mut warm.lat,
+            &self.settings.solver,
+            self.left(stats)?,
+        );
         count(stats, &lat_sol);
         check(lat_sol.status)?;
         if !self.stops_within(f, &bx.s_hi) || !self.lon_settles(f, bx) {
@@ -758,9 +764,12 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         }
         let mut lon_step = self.lon_step(f, bx, refs);
         let mut lon_qp = self.lon.data(&lon_step);
-        let mut lon_sol = self
-            .lon
-            .solve(&lon_qp, &mut warm.lon, &self.settings.solver);
+        let mut lon_sol = self.lon.solve_within(
+            &lon_qp,
+            &mut warm.lon,
+            &self.settings.solver,
+            self.left(stats)?,
+        );
         count(stats, &lon_sol);
         let a_min = self.settings.longitudinal_limits.a_min;
         if lon_sol.status == SolveStatus::Infeasible && lon_step.a_lo[0] > a_min {
@@ -769,9 +778,12 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             // physical limit, once.
             lon_step.a_lo = [a_min; N];
             lon_qp = self.lon.data(&lon_step);
-            lon_sol = self
-                .lon
-                .solve(&lon_qp, &mut warm.lon, &self.settings.solver);
+            lon_sol = self.lon.solve_within(
+                &lon_qp,
+                &mut warm.lon,
+                &self.settings.solver,
+                self.left(stats)?,
+            );
             count(stats, &lon_sol);
         }
         check(lon_sol.status)?;
@@ -782,6 +794,20 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
             lat: lat_sol,
             cost,
         })
+    }
+
+    /// What is left of the call's budget of active-set changes
+    /// ([`Settings::max_call_iterations`]) for its next QP: with nothing left, the call has
+    /// hit its iteration limit before the QP starts. O(1).
+    fn left(&self, stats: &PlanStats) -> Result<u16, FallbackReason> {
+        match self
+            .settings
+            .max_call_iterations
+            .saturating_sub(stats.iterations)
+        {
+            0 => Err(FallbackReason::IterationLimit),
+            left => Ok(left),
+        }
     }
 
     /// [`settles`] on the longitudinal box: false proves its QP infeasible at either floor

@@ -42,6 +42,15 @@ pub struct Settings<T> {
     pub decision: DecisionSettings<T>,
     /// QP solver settings.
     pub solver: SolverSettings<T>,
+    /// Active-set changes one planning call may take over all its QPs (100), on top of
+    /// `solver.max_iterations` per QP. A call solves up to six axis QPs (the plan, the retry
+    /// with whole margins, the braking second chance), so the cap alone let one call take
+    /// 600 changes; this budget is what bounds the solver's work in a call, and so the
+    /// instructions of the call. A QP that would start with nothing left, or that uses up
+    /// what was left, ends the call in its fallback, marked
+    /// [`FallbackReason::IterationLimit`]. The default is the cap of one QP: the recorded
+    /// calls take at most 20 changes, the costliest scenes the search found 90.
+    pub max_call_iterations: u16,
 }
 
 /// Every field in the other precision: what an f32 ECU runs when configured like an f64
@@ -63,6 +72,7 @@ impl<T: Real, U: Real> Cast<Settings<U>> for Settings<T> {
             output_box: self.output_box.cast(),
             decision: self.decision.cast(),
             solver: self.solver.cast(),
+            max_call_iterations: self.max_call_iterations,
         }
     }
 }
@@ -119,6 +129,7 @@ impl<T: Real> Settings<T> {
                 overlap_threshold: l(0.5),
             },
             solver: SolverSettings::default(),
+            max_call_iterations: 100,
         }
     }
 }
@@ -180,6 +191,8 @@ pub enum SettingField {
     OverlapThreshold,
     /// `solver.max_iterations`.
     SolverMaxIterations,
+    /// [`Settings::max_call_iterations`].
+    MaxCallIterations,
 }
 
 /// A weight of [`AxisWeights`].
@@ -246,6 +259,7 @@ impl fmt::Display for SettingField {
             SettingField::TtcThreshold => f.write_str("decision.ttc_threshold"),
             SettingField::OverlapThreshold => f.write_str("decision.overlap_threshold"),
             SettingField::SolverMaxIterations => f.write_str("solver.max_iterations"),
+            SettingField::MaxCallIterations => f.write_str("max_call_iterations"),
         }
     }
 }
@@ -354,6 +368,12 @@ impl<T: Real> Settings<T> {
         if self.solver.max_iterations == 0 {
             return Err(SettingsError::Invalid {
                 field: F::SolverMaxIterations,
+                expected: ">= 1",
+            });
+        }
+        if self.max_call_iterations == 0 {
+            return Err(SettingsError::Invalid {
+                field: F::MaxCallIterations,
                 expected: ">= 1",
             });
         }

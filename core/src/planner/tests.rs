@@ -543,6 +543,20 @@ fn bad_settings_are_refused_by_name() {
             expected: "finite and >= 0"
         })
     );
+    let mut s = Settings::<f64>::paper();
+    s.max_call_iterations = 0;
+    let e = Rocmpc::<f64, N, M>::new(s).err();
+    assert_eq!(
+        e,
+        Some(SettingsError::Invalid {
+            field: SettingField::MaxCallIterations,
+            expected: ">= 1"
+        })
+    );
+    assert_eq!(
+        e.map(|e| e.to_string()).as_deref(),
+        Some("setting max_call_iterations: expected >= 1")
+    );
     assert_eq!(Settings::<f64>::paper().validate(), Ok(()));
 }
 
@@ -1805,4 +1819,88 @@ fn refuses_what_hardest_braking_cannot_keep<T: Real>(
         }
     }
     (refused, passed, between)
+}
+
+#[test]
+fn a_call_takes_no_more_active_set_changes_than_its_budget() {
+    // The scenes of a closed loop braking to a stop behind vans that block both lanes, each
+    // planned by a fresh planner (a cold start): the costliest call its first attempt solved.
+    let mut free = Settings::<f64>::paper();
+    free.max_call_iterations = u16::MAX;
+    let mut p = Rocmpc::<f64, N, M>::new(free).unwrap();
+    let mut o = [
+        obstacle(120.0, 0.0, VehicleClass::Van),
+        obstacle(120.0, 0.0, VehicleClass::Van),
+    ];
+    o[1].d.p = 4.5;
+    o[1].id = 8;
+    let mut z = ego(80.0 / 3.6);
+    let mut costliest: Option<(f64, EgoState<f64>, Plan<f64, N, M>)> = None;
+    for step in 0..120 {
+        let t = step as f64 * free.ts;
+        let plan = p.plan(&scene_with(t, z, &o)).unwrap();
+        let cold = Rocmpc::<f64, N, M>::new(free)
+            .unwrap()
+            .plan(&scene_with(t, z, &o))
+            .unwrap();
+        let first_attempt = cold.status == PlanStatus::Solved && cold.stats.qps <= 3;
+        if first_attempt
+            && costliest
+                .as_ref()
+                .is_none_or(|c| cold.stats.iterations > c.2.stats.iterations)
+        {
+            costliest = Some((t, z, cold));
+        }
+        z = z.step(plan.control, free.ts);
+    }
+    let (t, z, unbounded) = costliest.expect("a solved call");
+    let needed = unbounded.stats.iterations;
+    assert!(needed >= 6, "a call of {needed} changes tests little");
+    std::println!(
+        "costliest cold call: {needed} changes, {} QPs",
+        unbounded.stats.qps
+    );
+    for budget in 1..=needed + 2 {
+        let mut s = free;
+        s.max_call_iterations = budget;
+        let plan = Rocmpc::<f64, N, M>::new(s)
+            .unwrap()
+            .plan(&scene_with(t, z, &o))
+            .unwrap();
+        assert!(
+            plan.stats.iterations <= budget,
+            "budget {budget}: {:?}",
+            plan.stats
+        );
+        if budget >= needed {
+            // A budget that does not run out changes nothing, bit for bit.
+            assert_eq!(plan, unbounded, "budget {budget}");
+        } else {
+            // It runs out in the attempt that would have solved: no later attempt has a
+            // change left, and a fresh planner has no plan to continue.
+            assert_eq!(plan.stats.iterations, budget);
+            assert_eq!(
+                plan.status,
+                PlanStatus::Fallback(FallbackReason::IterationLimit),
+                "budget {budget}"
+            );
+        }
+    }
+    // Enumerated MPC spends the same budget over all its combinations.
+    let mpc = |budget: u16| {
+        let mut s = free;
+        s.max_call_iterations = budget;
+        EnumeratedMpc::<f64, N, M>::new(s)
+            .unwrap()
+            .plan(&scene_with(t, z, &o))
+            .unwrap()
+    };
+    let mpc_needed = mpc(u16::MAX).stats.iterations;
+    assert!(mpc_needed >= 6, "{mpc_needed}");
+    for budget in 1..=mpc_needed {
+        assert!(
+            mpc(budget).stats.iterations <= budget,
+            "mpc budget {budget}"
+        );
+    }
 }
