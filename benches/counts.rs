@@ -47,10 +47,6 @@ use searched_scene::SearchedScene;
 const N: usize = 20;
 /// Growth of a median or a maximum, against the reference, that fails `--check`.
 const TOLERANCE: f64 = 0.05;
-/// The most axis QPs one ROCMPC call solves: the plan, the retry with whole margins and the
-/// braking second chance (`core/src/planner/rocmpc.rs`), each a lateral QP and one or two
-/// longitudinal ones (the second at the physical floor, `Engine::solve`).
-const QPS_PER_CALL: f64 = 9.0;
 
 /// One recorded step: time, ego `(s, v_s, d, v_d)`, obstacles.
 type Step = (f64, [f64; 4], Vec<ObstacleRecord>);
@@ -487,6 +483,29 @@ fn figures(calls: &[Call]) -> Figures {
 }
 
 /// Least-squares fit `instructions = a + b iterations`: `(a, b)`.
+/// The envelope of the bound: the most a cold solve of `solves` took per active-set change
+/// beyond the costliest one that took none, the largest remainder of a call of `calls` after
+/// its changes at that cost, and the costliest call.
+fn envelope(solves: &[Call], calls: &[Call]) -> (f64, f64, u64) {
+    let none = solves
+        .iter()
+        .filter(|c| c.iterations == 0)
+        .map(|c| c.instructions)
+        .max()
+        .unwrap_or(0) as f64;
+    let per_change = solves
+        .iter()
+        .filter(|c| c.iterations > 0)
+        .map(|c| (c.instructions as f64 - none) / f64::from(c.iterations))
+        .fold(0.0, f64::max);
+    let rest = calls
+        .iter()
+        .map(|c| c.instructions as f64 - per_change * f64::from(c.changes))
+        .fold(0.0, f64::max);
+    let worst = calls.iter().map(|c| c.instructions).max().unwrap_or(0);
+    (per_change, rest, worst)
+}
+
 fn fit(calls: &[Call]) -> (f64, f64) {
     let n = calls.len() as f64;
     let (mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0);
@@ -503,7 +522,12 @@ fn fit(calls: &[Call]) -> (f64, f64) {
 
 /// Count ROCMPC's calls on the searched scenes (f64, and the same scenes in f32), write their
 /// table to `md` and their figures to `reference` as `<planner>-searched`.
-fn searched_section(md: &mut String, reference: &mut Reference, recording: &Path, dir: &Path) {
+fn searched_section(
+    md: &mut String,
+    reference: &mut Reference,
+    recording: &Path,
+    dir: &Path,
+) -> Vec<Vec<Call>> {
     let found = searched_scenes();
     writeln!(
         md,
@@ -573,6 +597,7 @@ fn searched_section(md: &mut String, reference: &mut Reference, recording: &Path
         )
         .unwrap();
     }
+    counted
 }
 
 fn main() {
@@ -631,9 +656,12 @@ fn main() {
         planners: BTreeMap::new(),
     };
     let mut slow_tables = String::new();
+    // Every counted call of each planner, recorded and searched: the envelope of the bound.
+    let mut counted: BTreeMap<&str, Vec<Call>> = BTreeMap::new();
     for planner in PLANNERS {
         eprintln!("counting {planner} under callgrind");
         let (calls, own) = count(planner, Mode::Plans, &recording, &dir);
+        counted.insert(planner, calls.clone());
         let f = figures(&calls);
         let max_it = calls.iter().map(|c| c.iterations).max().unwrap_or(0);
         writeln!(
@@ -698,7 +726,10 @@ fn main() {
         reference.planners.insert(planner.to_string(), f);
     }
     md.push_str(&slow_tables);
-    searched_section(&mut md, &mut reference, &recording, &dir);
+    let searched = searched_section(&mut md, &mut reference, &recording, &dir);
+    for (planner, calls) in ["rocmpc-f64", "rocmpc-f32"].into_iter().zip(searched) {
+        counted.entry(planner).or_default().extend(calls);
+    }
     writeln!(
         md,
         "\n## One axis QP, solved cold\n\nThe in-house solver on each step's first box (both \
@@ -707,16 +738,16 @@ fn main() {
     )
     .unwrap();
     let paper = rocmpc_core::Settings::<f64>::paper();
-    let cap = f64::from(paper.solver.max_iterations);
+    let cap = paper.solver.max_iterations;
     // The call's changes: its budget, or every QP at its cap if that is less.
-    let changes = f64::from(paper.max_call_iterations).min(QPS_PER_CALL * cap);
+    let changes = f64::from(paper.max_call_iterations.min(9 * cap));
     let mut bounds = String::new();
     for planner in ["rocmpc-f64", "rocmpc-f32"] {
         eprintln!("counting {planner} axis solves under callgrind");
-        let (calls, _) = count(planner, Mode::Solves, &recording, &dir);
-        let f = figures(&calls);
-        let (a, b) = fit(&calls);
-        let most = calls.iter().map(|c| c.iterations).max().unwrap_or(0);
+        let (solves, _) = count(planner, Mode::Solves, &recording, &dir);
+        let f = figures(&solves);
+        let (a, b) = fit(&solves);
+        let most = solves.iter().map(|c| c.iterations).max().unwrap_or(0);
         writeln!(
             md,
             "| {} | {} | {} | {} | {a:.0} | {b:.0} | {most} |",
@@ -726,27 +757,28 @@ fn main() {
             f.max
         )
         .unwrap();
-        let worst_call = reference.planners.get(planner).map_or(0, |p| p.max);
+        let (per_change, rest, worst) = envelope(&solves, &counted[planner]);
         writeln!(
             bounds,
-            "- {planner}: {a:.0} + {cap:.0} x {b:.0} = {:.0} instructions per QP; per call \
-             {QPS_PER_CALL:.0} x {a:.0} + {changes:.0} x {b:.0} = {:.0} (every QP at its cap: \
-             {:.0}), against the costliest call counted above, {worst_call}.",
-            a + cap * b,
-            QPS_PER_CALL * a + changes * b,
-            QPS_PER_CALL * (a + cap * b)
+            "- {planner}: a change costs at most {per_change:.0} instructions (of the fit's \
+             {b:.0}); every counted call is within {rest:.0} + {per_change:.0} x its changes; \
+             at the budget, {rest:.0} + {changes:.0} x {per_change:.0} = **{:.0}** \
+             instructions per call, against the costliest call counted, {worst}.",
+            rest + changes * per_change
         )
         .unwrap();
     }
     writeln!(
         md,
-        "\nThe fit taken to the most QPs a ROCMPC call can solve ({QPS_PER_CALL:.0}: the plan, \
-         the retry with whole margins and the braking second chance, each a lateral QP and one \
-         or two longitudinal ones), each with its fixed part, and to the most active-set \
-         changes the call may take: its budget (`max_call_iterations`, {changes:.0} over all its \
-         QPs), where each QP at its cap ({cap:.0}) would allow {:.0}. An extrapolation of the \
-         fit, not a proof (an iteration costs more with a larger working set).\n\n{bounds}",
-        QPS_PER_CALL * cap
+        "\nThe bound of a call. A change's cost is the most any cold solve above took per \
+         change beyond the costliest solve that took none (an iteration costs more with a \
+         larger working set, so the fit's mean would not bound it); the rest is the largest \
+         remainder of a counted call (recorded and searched, the non-solver work and the QPs' \
+         fixed parts) after its changes at that cost; and a call takes at most its budget of \
+         changes (`max_call_iterations`, {changes:.0} over all its QPs, where each of its up \
+         to nine QPs at its cap of {cap} would allow {}). An envelope of what was counted, not \
+         a proof: a call of more attempts than any counted one has more fixed work.\n\n{bounds}",
+        9 * cap
     )
     .unwrap();
     // `--check` only compares: it leaves the committed figures alone.
