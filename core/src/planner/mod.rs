@@ -726,12 +726,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         // in O(N) for most boxes, where the QP would take an active-set change per row it
         // must try before it proves it (two lateral QPs of 11-12 changes each, in the cut-in
         // steps that fall to the braking second chance).
-        let lat = &self.settings.lateral_limits;
-        let rate = InputRate {
-            a_prev: f.a_prev.a_d,
-            first: lat.jerk * self.settings.ts * f.rate_fraction,
-            step: lat.jerk * self.settings.ts,
-        };
+        let rate = self.input_rate(&self.settings.lateral_limits, f.a_prev.a_d, f);
         if !settles(
             f.ego.d,
             &bx.d_lo,
@@ -796,6 +791,18 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         })
     }
 
+    /// The rate rows of an axis whose input was `a_prev` (eq. 7): the jerk limit over a
+    /// step, the first step's scaled by the share of it left since the control was applied
+    /// (`Frame::rate_fraction`), as in the QP's own rows. O(1).
+    fn input_rate(&self, lim: &AxisLimits<T>, a_prev: T, f: &Frame<'_, T, N, M>) -> InputRate<T> {
+        let step = lim.jerk * self.settings.ts;
+        InputRate {
+            a_prev,
+            first: step * f.rate_fraction,
+            step,
+        }
+    }
+
     /// What is left of the call's budget of active-set changes
     /// ([`Settings::max_call_iterations`]) for its next QP: with nothing left, the call has
     /// hit its iteration limit before the QP starts. O(1).
@@ -832,11 +839,7 @@ impl<T: Real, const N: usize, const M: usize> Engine<T, N, M> {
         if !cut {
             return true;
         }
-        let rate = InputRate {
-            a_prev: f.a_prev.a_s,
-            first: lim.jerk * ts * f.rate_fraction,
-            step: lim.jerk * ts,
-        };
+        let rate = self.input_rate(lim, f.a_prev.a_s, f);
         settles(
             f.ego.s,
             &bx.s_lo,
