@@ -239,6 +239,7 @@ fn full_capacity_of_obstacles_is_planned_in_bounded_effort() {
         check_plan(&plan, &Settings::paper(), &road(2), 25.0);
         assert_eq!(plan.sides.len(), M);
         assert!(plan.stats.max_iterations <= cap);
+        assert!(plan.stats.iterations <= Settings::<f64>::paper().max_call_iterations);
         // ROCMPC: at most the plan and the braking second chance; MPC: 2^k paths plus one.
         assert!(plan.stats.qps as usize <= 2 * ((1 << M) + 1));
     }

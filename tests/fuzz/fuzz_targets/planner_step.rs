@@ -44,6 +44,11 @@ fn check<T: Real, const K: usize>(
     road: &Road<T>,
     v: T,
 ) {
+    // Whatever the scene, a call takes no more active-set changes than its budget.
+    assert!(
+        plan.stats.iterations <= s.max_call_iterations,
+        "over the call's budget"
+    );
     for (z, u) in plan.states.iter().zip(&plan.inputs) {
         for x in [z.s.p, z.s.v, z.d.p, z.d.v, u.a_s, u.a_d] {
             assert!(x.is_finite(), "non-finite output");
