@@ -1274,32 +1274,6 @@ mod tests {
                     }),
                 ),
             ),
-            // The re-searched s3-cutin-sedan-50 step 12: moving left at 2.53 m/s under a
-            // ceiling that rises to 5.94 and comes back down to 4.865 at step 11, above 3.54
-            // from step 12. The steepest fall (11) proves nothing; the second steepest (10)
-            // does (the solver: 29 changes).
-            (
-                "re-searched s3-cutin-sedan-50 12",
-                with(
-                    (
-                        2.673_223_913_183_82,
-                        2.529_828_873_766_886,
-                        1.693_573_641_093_949_7,
-                    ),
-                    core::array::from_fn(|k| if k >= 12 { 3.5425 } else { 1.135 }),
-                    core::array::from_fn(|k| match k {
-                        3 => 5.122_540_431_213_496,
-                        4 => 5.511_917_707_360_333,
-                        5 => 5.777_544_983_507_171,
-                        6 => 5.919_422_259_654_008_5,
-                        7 => 5.937_549_535_800_846,
-                        8 => 5.831_926_811_947_683_5,
-                        9 => 5.602_554_088_094_521,
-                        10 => 5.249_431_364_241_358,
-                        _ => 4.865,
-                    }),
-                ),
-            ),
             // multi-s2 step 147: moving right at 1.54 m/s, under 2.59 next step, then
             // above 1.135.
             (

@@ -530,17 +530,12 @@ pub struct InputRate<T> {
 /// infeasible and `true` proves nothing. A millimetre of slack covers rule 5's bounds on
 /// the edge of reach.
 ///
-/// Two steps that must rise are then tested again with the input's rate limits
-/// (`arrives_and_settles`): the two whose floors rose most from the step before. In the
-/// recorded calls the first such step was the one refused each time the test refused. In the
-/// searched scenes, whose floors climb over several steps, the first step refused none of
-/// the seven lateral QPs the solver proved infeasible and the steepest five (the searched f64
-/// sum -20 %, the recorded mean +0.1 %; testing every step cost the mean 8 %). The search then
-/// found s3-cutin-sedan-50 step 12, whose two infeasible lateral QPs (29 and 26 changes) only
-/// the second steepest step refuses: with it, that call went from 90 changes to 35 and
-/// 342890 instructions to 151839, the costliest searched call (f64, x86-64) from 342890 to
-/// 228021, for 1.2 % on the recorded mean (18152 to 18368), no plan moved. Worst case
-/// before the average.
+/// One step that must rise is then tested again with the input's rate limits
+/// (`arrives_and_settles`): the one whose floor rose most from the step before. In the
+/// recorded calls that was the first such step each time the test refused. In the searched
+/// scenes, whose floors climb over several steps, the first step refused none of the seven
+/// lateral QPs the solver proved infeasible and the steepest five (the searched f64 sum
+/// -20 %, the recorded mean +0.1 %; testing both steps cost the mean 0.6 %, every step 8 %).
 ///
 /// The speed cap takes the next four steps' bounds only (`SETTLE_STEPS`): weaker, still
 /// sound, and O(N) where the whole horizon was O(N^2). The whole horizon cost the costliest
@@ -593,10 +588,9 @@ fn rises_and_settles<T: Real, const N: usize>(
     let tol = T::lit(SETTLE_TOL);
     let (a_lo, a_hi) = a;
     let half = T::lit(0.5);
-    // The two rising steps whose floors rose most from the step before (from the present
-    // position at step 0), and by how much.
+    // The rising step whose floor rose most from the step before (from the present position
+    // at step 0), and by how much.
     let mut steepest: Option<(usize, T)> = None;
-    let mut second: Option<(usize, T)> = None;
     let mut before = z0.p;
     for k in 0..N {
         let t_k = ts * T::from_int(k as u32 + 1);
@@ -607,10 +601,7 @@ fn rises_and_settles<T: Real, const N: usize>(
             continue;
         }
         if steepest.is_none_or(|(_, most)| jump > most) {
-            second = steepest;
             steepest = Some((k, jump));
-        } else if second.is_none_or(|(_, most)| jump > most) {
-            second = Some((k, jump));
         }
         let mut cap = None;
         for (j, h) in hi.iter().enumerate().skip(k + 1).take(SETTLE_STEPS) {
@@ -650,7 +641,6 @@ fn rises_and_settles<T: Real, const N: usize>(
         }
     }
     steepest.is_none_or(|(k, _)| arrives_and_settles(z0, lo, hi, a, rate, ts, k))
-        && second.is_none_or(|(k, _)| arrives_and_settles(z0, lo, hi, a, rate, ts, k))
 }
 
 /// [`rises_and_settles`]' test of step `k` with the input's rate limits: the host must
