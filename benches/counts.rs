@@ -27,6 +27,7 @@
 //! arithmetic is bit for bit the same at both levels, and only the instructions differ.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // a harness that cannot run should stop
 
+use rocmpc_core::planner::QPS_PER_CALL;
 use rocmpc_core::solver::{SolverSettings, WorkingSet};
 use rocmpc_core::{
     AxisState, Cast, EgoState, EnumeratedMpc, Obstacle, Planner, Real, Road, Rocmpc, Scene, Target,
@@ -740,7 +741,7 @@ fn main() {
     let paper = rocmpc_core::Settings::<f64>::paper();
     let cap = paper.solver.max_iterations;
     // The call's changes: its budget, or every QP at its cap if that is less.
-    let changes = f64::from(paper.max_call_iterations.min(9 * cap));
+    let changes = f64::from(paper.max_call_iterations.min(QPS_PER_CALL * cap));
     let mut bounds = String::new();
     for planner in ["rocmpc-f64", "rocmpc-f32"] {
         eprintln!("counting {planner} axis solves under callgrind");
@@ -776,9 +777,9 @@ fn main() {
          remainder of a counted call (recorded and searched, the non-solver work and the QPs' \
          fixed parts) after its changes at that cost; and a call takes at most its budget of \
          changes (`max_call_iterations`, {changes:.0} over all its QPs, where each of its up \
-         to nine QPs at its cap of {cap} would allow {}). An envelope of what was counted, not \
+         to {QPS_PER_CALL} QPs at its cap of {cap} would allow {}). An envelope of what was counted, not \
          a proof: a call of more attempts than any counted one has more fixed work.\n\n{bounds}",
-        9 * cap
+        QPS_PER_CALL * cap
     )
     .unwrap();
     // `--check` only compares: it leaves the committed figures alone.

@@ -12,7 +12,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // a harness that cannot run should stop
 
 use plotters::prelude::*;
-use rocmpc_core::planner::Problems;
+use rocmpc_core::planner::{Problems, QPS_PER_CALL};
 use rocmpc_core::{
     nanoseconds, AxisState, Cast, EgoState, EnumeratedMpc, Obstacle, PlanStatus, Planner, Road,
     Rocmpc, Scene, Settings, Target,
@@ -923,11 +923,10 @@ fn main() {
                 (s.us, best, rec[s.scenario].sc.name.clone(), s.step)
             })
     };
-    // A call takes at most its budget of active-set changes over all its QPs (up to nine:
-    // the plan, the retry with whole margins and the braking second chance, each a lateral
-    // QP and one or two longitudinal ones), or every QP at its cap if that is less.
+    // A call takes at most its budget of active-set changes over all its QPs, or every QP
+    // at its cap if that is less.
     let budget = Settings::<f64>::paper().max_call_iterations;
-    let changes = budget.min(9 * cap);
+    let changes = budget.min(QPS_PER_CALL * cap);
     let bound = zero_iter_max + f64::from(changes) * per_iter;
 
     // Scaling.
@@ -1027,7 +1026,7 @@ fn main() {
     for (it, n) in &hist {
         writeln!(md, "| {it} | {n} |").unwrap();
     }
-    writeln!(md, "\nIteration cap per QP: {cap}. Largest per-step iteration count observed: {}. For the bound, each step's time is the fastest of its {reps} timed replays (a preemption lands in one replay, not all). Worst cost per iteration (step time over iterations, steps with >= 4): {per_iter:.3} us; slowest step with no iteration: {zero_iter_max:.2} us; at most {max_qps} QPs in a step seen, of 9 a call can solve; at most {changes} active-set changes in a call (`max_call_iterations`, its budget over all its QPs). Bound: {zero_iter_max:.2} + {changes} x {per_iter:.3} = **{bound:.0} us** per step, against the slowest step {fastest_max:.2} us (fastest of its replays) and the raw maximum of all timed calls {:.2} us.\n", hist.keys().max().copied().unwrap_or(0), all[0].max_us).unwrap();
+    writeln!(md, "\nIteration cap per QP: {cap}. Largest per-step iteration count observed: {}. For the bound, each step's time is the fastest of its {reps} timed replays (a preemption lands in one replay, not all). Worst cost per iteration (step time over iterations, steps with >= 4): {per_iter:.3} us; slowest step with no iteration: {zero_iter_max:.2} us; at most {max_qps} QPs in a step seen, of {QPS_PER_CALL} a call can solve; at most {changes} active-set changes in a call (`max_call_iterations`, its budget over all its QPs). Bound: {zero_iter_max:.2} + {changes} x {per_iter:.3} = **{bound:.0} us** per step, against the slowest step {fastest_max:.2} us (fastest of its replays) and the raw maximum of all timed calls {:.2} us.\n", hist.keys().max().copied().unwrap_or(0), all[0].max_us).unwrap();
     for (title, samples) in [
         ("ROCMPC f64", &roc64),
         ("ROCMPC f32", &roc32),

@@ -13,6 +13,7 @@
 //! times) and `benches/search-worst.json` (the scenes, for replay). ROCMPC f64, N = 20.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // a harness that cannot run should stop
 
+use rocmpc_core::planner::QPS_PER_CALL;
 use rocmpc_core::{Obstacle, Plan, PlanStatus, Planner, Rocmpc, Scene};
 use rocmpc_host::crosscheck::Rng;
 use rocmpc_host::scenario::CAPACITY;
@@ -218,7 +219,7 @@ fn main() {
         .unwrap_or_default();
     writeln!(
         md,
-        "\nMost changes in one QP found: {} of the cap of {cap} per QP; most in one call: {} over {} QPs, of the budget of {budget} per call (`max_call_iterations`; at most 9 QPs per call: the plan, the retry with whole margins and the braking second chance, each a lateral QP and one or two longitudinal ones). The scenes are in `benches/search-worst.json`, planner state aside (each was searched from the state its closed loop left), so a replay on a fresh planner is a cold start.\n\nSearch time: {:.0} s.",
+        "\nMost changes in one QP found: {} of the cap of {cap} per QP; most in one call: {} over {} QPs, of the budget of {budget} per call (`max_call_iterations`; at most {QPS_PER_CALL} QPs per call: the plan, the retry with whole margins and the braking second chance, each a lateral QP and one or two longitudinal ones). The scenes are in `benches/search-worst.json`, planner state aside (each was searched from the state its closed loop left), so a replay on a fresh planner is a cold start.\n\nSearch time: {:.0} s.",
         most_in_one_qp,
         worst.iterations,
         worst.qps,

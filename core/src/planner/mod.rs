@@ -9,7 +9,7 @@
 //! obstacles at O(N) each; then at most three attempts (the plan, the retry with whole
 //! margins and the braking second chance, each only if the one before failed), each a
 //! lateral QP and one or two longitudinal ones (the second at the physical floor): nine axis
-//! QPs, each capped at `solver.max_iterations` active-set changes and all of them together
+//! QPs ([`QPS_PER_CALL`]), each capped at `solver.max_iterations` active-set changes and all of them together
 //! at `max_call_iterations`. Enumerated MPC solves up to `2^M` pairs plus the second chance,
 //! under the same budget of changes.
 
@@ -30,7 +30,7 @@ pub use fallback::safe_stop;
 pub use memory::HOLD_STEPS;
 use memory::{Memory, Tracks};
 pub use plan::{FallbackReason, Plan, PlanStats, PlanStatus, Planner, Threat, CONTINUE_CYCLES};
-pub use rocmpc::{Problems, Rocmpc, BLOCKED_HOLD, FASTER_LANE, STEADY_GAP};
+pub use rocmpc::{Problems, Rocmpc, BLOCKED_HOLD, FASTER_LANE, QPS_PER_CALL, STEADY_GAP};
 pub use settings::{LimitTerm, SettingField, Settings, SettingsError, WeightTerm};
 
 pub use crate::decision::{Decision, DecisionSettings};

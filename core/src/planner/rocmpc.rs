@@ -17,6 +17,13 @@ use crate::real::{seconds_between, Real};
 /// swerving round the first only to stop behind the second).
 pub const FASTER_LANE: f64 = 1.0;
 
+/// The most axis QPs one ROCMPC call solves: three attempts (the plan, the retry with whole
+/// margins and the braking second chance, each only if the one before failed), each a
+/// lateral QP and one or two longitudinal ones (`Engine::solve`: the second at the physical
+/// floor). With the cap per QP it bounds a call's changes where
+/// [`Settings::max_call_iterations`] is larger.
+pub const QPS_PER_CALL: u16 = 9;
+
 /// How long, s, a pass given up because the lane it leads into is blocked stays given up while
 /// the two vehicles move apart or together (relative speed along the road above
 /// [`STEADY_GAP`]): then the gap between them has changed, and the pass is tried again.

@@ -43,13 +43,14 @@ pub struct Settings<T> {
     /// QP solver settings.
     pub solver: SolverSettings<T>,
     /// Active-set changes one planning call may take over all its QPs (100), on top of
-    /// `solver.max_iterations` per QP. A call solves up to nine axis QPs (the plan, the retry
-    /// with whole margins and the braking second chance, each a lateral QP and one or two
-    /// longitudinal ones), so the cap alone let one call take 900 changes; this budget is
-    /// what bounds the solver's work in a call, and so the instructions of the call. A QP that would start with nothing left, or that uses up
-    /// what was left, ends the call in its fallback, marked
-    /// [`FallbackReason::IterationLimit`]. The default is the cap of one QP: the recorded
-    /// calls take at most 20 changes, the costliest scenes the search found 90.
+    /// `solver.max_iterations` per QP. A call solves up to [`QPS_PER_CALL`] axis QPs (the
+    /// plan, the retry with whole margins and the braking second chance, each a lateral QP
+    /// and one or two longitudinal ones), so the cap alone let one call take 900 changes;
+    /// this budget is what bounds the solver's work in a call, and so the instructions of
+    /// the call. A QP that would start with nothing left, or that uses up what was left,
+    /// ends the call in its fallback, marked [`FallbackReason::IterationLimit`]. The default
+    /// is the cap of one QP: the recorded calls take at most 20 changes, the costliest
+    /// scenes the search found 90.
     pub max_call_iterations: u16,
 }
 
