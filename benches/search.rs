@@ -14,6 +14,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // a harness that cannot run should stop
 
 use rocmpc_core::planner::QPS_PER_CALL;
+use rocmpc_core::qp::AxisQp;
+use rocmpc_core::solver::{SolveStatus, WorkingSet};
 use rocmpc_core::{Obstacle, Plan, PlanStatus, Planner, Rocmpc, Scene};
 use rocmpc_host::crosscheck::Rng;
 use rocmpc_host::scenario::CAPACITY;
@@ -84,6 +86,42 @@ fn cost(plan: &Plan<f64, N, CAPACITY>) -> Cost {
         max_iterations: plan.stats.max_iterations,
         qps: plan.stats.qps,
     }
+}
+
+/// Rows active at the optima of the two QPs a call solves first ([`Rocmpc::problems`]), each
+/// solved from an empty working set, when both solve: `(lateral, longitudinal)`. A dual
+/// active-set solve from an empty set adds every one of them at least once, so a call that
+/// plans with these two QPs cannot take fewer changes cold. `None` for a call of more than
+/// two QPs, whose first QPs are not the ones it planned with, for one whose box is not the
+/// first QPs' box, and where a cold solve does not solve.
+fn active_at_optima(
+    p: &Rocmpc<f64, N, CAPACITY>,
+    sc: &rocmpc_host::scenario::Scenario,
+    seen: &(f64, Ego, Vec<Obstacle<f64>>),
+    plan: &Plan<f64, N, CAPACITY>,
+) -> Option<(u8, u8)> {
+    if plan.stats.qps != 2 || plan.status != PlanStatus::Solved {
+        return None;
+    }
+    let problems = p.problems(&scene_of(sc, seen)).ok()?;
+    // `problems` builds its frame from the scene as given, without the obstacles the
+    // planner's memory holds: where that changes the box, its QPs are not the call's. The
+    // plan's box is in the road frame, the QPs' in the host's (`s` from the host).
+    let mut own = problems.output_box;
+    for (lo, hi) in own.s_lo.iter_mut().zip(&mut own.s_hi) {
+        *lo += seen.1.s.p;
+        *hi += seen.1.s.p;
+    }
+    if own != plan.output_box {
+        return None;
+    }
+    let (lon, lat) = p.axes();
+    let settings = &p.settings().solver;
+    let cold = |axis: &AxisQp<f64, N>, qp| {
+        let sol = axis.solve(qp, &mut WorkingSet::default(), settings);
+        (sol.status == SolveStatus::Solved).then_some(sol.active)
+    };
+    Some((cold(lat, &problems.lat)?, cold(lon, &problems.lon)?))
 }
 
 fn perturb(
@@ -168,10 +206,12 @@ fn main() {
     .unwrap();
     writeln!(
         md,
-        "| scenario | step | recorded changes (largest QP) / QPs | found changes (largest QP) / QPs | status | fastest call [us] |\n|---|---|---|---|---|---|"
+        "| scenario | step | recorded changes (largest QP) / QPs | found changes (largest QP) / QPs | rows active at the optima (lateral + longitudinal) | status | fastest call [us] |\n|---|---|---|---|---|---|---|"
     )
     .unwrap();
     let mut saved = Vec::new();
+    // (rows active at the optima, changes found) of each call planned with its first QPs.
+    let mut optima: Vec<(u8, u16)> = Vec::new();
     for (i, f) in &seeds {
         let sc = &runs[*i].0;
         let plan = plan_of(&f.planner, sc, &f.scene_at).expect("kept scenes are valid");
@@ -183,13 +223,18 @@ fn main() {
             black_box(p.plan(black_box(&scene))).ok();
             fastest = fastest.min(t0.elapsed().as_secs_f64() * 1e6);
         }
+        let active = active_at_optima(&f.planner, sc, &f.scene_at, &plan);
+        if let Some((lat, lon)) = active {
+            optima.push((lat + lon, f.worst.iterations));
+        }
+        let active = active.map_or("-".to_string(), |(lat, lon)| format!("{lat} + {lon}"));
         let status = match plan.status {
             PlanStatus::Solved => "solved".to_string(),
             other => format!("{other:?}"),
         };
         writeln!(
             md,
-            "| {} | {} | {} ({}) / {} | {} ({}) / {} | {status} | {fastest:.2} |",
+            "| {} | {} | {} ({}) / {} | {} ({}) / {} | {active} | {status} | {fastest:.2} |",
             f.scenario,
             f.step,
             f.recorded.iterations,
@@ -210,6 +255,20 @@ fn main() {
             iterations: f.worst.iterations,
             qps: f.worst.qps,
         });
+    }
+    optima.sort();
+    if let (Some(least), Some(most)) = (optima.first(), optima.last()) {
+        write!(
+            md,
+            "\nRows active at the optima: of the {} found calls that planned with the two QPs they solved first, {} to {} (median {}). Each of them enters a solve from an empty working set at least once, whatever the rule that picks the entering row, so a cold call in such a scene takes at least that many changes; warm from the set the closed loop left, these calls took {} to {}.\n",
+            optima.len(),
+            least.0,
+            most.0,
+            optima[optima.len() / 2].0,
+            optima.iter().map(|o| o.1).min().unwrap_or_default(),
+            optima.iter().map(|o| o.1).max().unwrap_or_default(),
+        )
+        .unwrap();
     }
     let worst = seeds.first().map(|s| s.1.worst).unwrap_or_default();
     let most_in_one_qp = seeds
