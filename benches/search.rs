@@ -104,9 +104,9 @@ fn active_at_optima(
         return None;
     }
     let problems = p.problems(&scene_of(sc, seen)).ok()?;
-    // `problems` builds its frame from the scene as given, without the obstacles the
-    // planner's memory holds: where that changes the box, its QPs are not the call's. The
-    // plan's box is in the road frame, the QPs' in the host's (`s` from the host).
+    // A first box can be refused before its QPs (the O(N) tests of `Engine::solve`), and
+    // the call then plans both axes in the retry's box: its QPs are not the first ones.
+    // The plan's box is in the road frame, the QPs' in the host's (`s` from the host).
     let mut own = problems.output_box;
     for (lo, hi) in own.s_lo.iter_mut().zip(&mut own.s_hi) {
         *lo += seen.1.s.p;
