@@ -11,6 +11,7 @@
 #![allow(clippy::panic, clippy::unwrap_used, clippy::expect_used)] // a failing test panics
 
 use object::{Object, ObjectSymbol};
+use rocmpc_core::solver::{SolveStatus, WorkingSet};
 use rocmpc_core::{
     AxisState, Cast, EgoState, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene, Settings,
     Target, VehicleClass,
@@ -91,6 +92,10 @@ const REFERENCE_RECORDED_MEDIAN: u64 = 28_920;
 const REFERENCE_RECORDED_MAX: u64 = 132_280;
 const REFERENCE_SEARCHED_MEDIAN: u64 = 276_080;
 const REFERENCE_SEARCHED_MAX: u64 = 485_000;
+/// The envelope's cost of an active-set change on the image, and its bound of a call at the
+/// default budget of changes ([`envelope`]), held like the figures above.
+const REFERENCE_PER_CHANGE: u64 = 6_996;
+const REFERENCE_BOUND: u64 = 798_768;
 /// The Cortex-M4F's clock on the parts this is for (STM32F4), Hz.
 const CLOCK_HZ: f64 = 168e6;
 
@@ -135,19 +140,24 @@ fn instructions_per_call(text: &str, ticks: &[u64], what: &str, reference: (u64,
         us(max, 1.0),
         us(max, 2.0)
     );
-    for (figure, was, now) in [("median", reference.0, median), ("max", reference.1, max)] {
-        let growth = now as f64 / was as f64 - 1.0;
-        println!(
-            "firmware: {what}: {figure} {was} -> {now} instructions ({:+.1} %)",
-            100.0 * growth
-        );
-        assert!(
-            growth <= COUNT_TOLERANCE,
-            "{what}: {figure} instructions per call grew {was} -> {now} ({:+.1} %, tolerance {:.0} %)",
-            100.0 * growth,
-            100.0 * COUNT_TOLERANCE
-        );
-    }
+    held_to(&format!("{what}: median"), reference.0, median);
+    held_to(&format!("{what}: max"), reference.1, max);
+}
+
+/// Print `figure` (instructions) against its reference `was`, and fail when it grew by more
+/// than [`COUNT_TOLERANCE`].
+fn held_to(figure: &str, was: u64, now: u64) {
+    let growth = now as f64 / was as f64 - 1.0;
+    println!(
+        "firmware: {figure} {was} -> {now} instructions ({:+.1} %)",
+        100.0 * growth
+    );
+    assert!(
+        growth <= COUNT_TOLERANCE,
+        "{figure} grew {was} -> {now} instructions ({:+.1} %, tolerance {:.0} %)",
+        100.0 * growth,
+        100.0 * COUNT_TOLERANCE
+    );
 }
 
 /// The records of the replay: every step of every shipped scenario's closed loop (ROCMPC
@@ -226,9 +236,17 @@ fn replay_records() -> (Vec<[u8; RECORD]>, Vec<String>) {
     (records, labels)
 }
 
-/// The line the image must print for each record: the host's f32 planner (capacity 8) on
-/// the decoded record, a fresh one where the record says so.
-fn replay_expected(records: &[[u8; RECORD]]) -> Vec<String> {
+/// What the host's f32 planner (capacity 8) gives for one record, a fresh one where the
+/// record says so: the line the image must print for the call, the call's active-set
+/// changes, and the `solve` lines (without their ticks) of the cold solves of the two QPs
+/// it would solve first, as the image prints them for a record flagged [`frame::SOLVES`].
+struct Expected {
+    line: String,
+    changes: u16,
+    solves: Vec<String>,
+}
+
+fn replay_expected(records: &[[u8; RECORD]]) -> Vec<Expected> {
     let mut planner: Option<Rocmpc<f32, 20, CAPACITY>> = None;
     let mut obstacles = [Obstacle::default(); CAPACITY];
     records
@@ -241,17 +259,71 @@ fn replay_expected(records: &[[u8; RECORD]]) -> Vec<String> {
             }
             let p = planner.as_mut().unwrap();
             let g = d.group.letter();
-            match p.plan(&d.scene(&obstacles)) {
-                Ok(plan) => format!(
-                    "replay {g} {i} {:08x} {:08x} {}",
-                    plan.control.a_s.to_bits(),
-                    plan.control.a_d.to_bits(),
-                    u8::from(plan.status != PlanStatus::Solved)
+            let scene = d.scene(&obstacles);
+            let solves = match p.problems(&scene) {
+                Ok(problems) => {
+                    let (lon, lat) = p.axes();
+                    [("lat", lat, &problems.lat), ("lon", lon, &problems.lon)]
+                        .into_iter()
+                        .map(|(name, axis, qp)| {
+                            let sol =
+                                axis.solve(qp, &mut WorkingSet::default(), &p.settings().solver);
+                            format!(
+                                "solve {g} {i} {name} {} {}",
+                                sol.iterations,
+                                u8::from(sol.status == SolveStatus::Solved)
+                            )
+                        })
+                        .collect()
+                }
+                Err(_) => vec![format!("solve {g} {i} none")],
+            };
+            let (line, changes) = match p.plan(&scene) {
+                Ok(plan) => (
+                    format!(
+                        "replay {g} {i} {:08x} {:08x} {}",
+                        plan.control.a_s.to_bits(),
+                        plan.control.a_d.to_bits(),
+                        u8::from(plan.status != PlanStatus::Solved)
+                    ),
+                    plan.stats.iterations,
                 ),
-                Err(_) => format!("replay {g} {i} error"),
+                Err(_) => (format!("replay {g} {i} error"), 0),
+            };
+            Expected {
+                line,
+                changes,
+                solves,
             }
         })
         .collect()
+}
+
+/// Instructions of a planning call at `budget` active-set changes, as an envelope of what the
+/// image counted (the counts harness's on the host, `benches/counts.rs`): a change costs at
+/// most the most any cold solve took per change beyond the costliest cold solve that took
+/// none, and the rest of a call is the largest remainder of a counted call after its changes
+/// at that cost. `solves` and `calls` are `(changes, instructions)`. Returns `(rest, per
+/// change)`. Not a proof: a call unlike every counted one may cost more.
+fn envelope(solves: &[(u16, u64)], calls: &[(u16, u64)]) -> (u64, u64) {
+    let fixed = solves
+        .iter()
+        .filter(|s| s.0 == 0)
+        .map(|s| s.1)
+        .max()
+        .expect("a cold solve that took no change");
+    let per_change = solves
+        .iter()
+        .filter(|s| s.0 > 0)
+        .map(|&(changes, n)| n.saturating_sub(fixed).div_ceil(u64::from(changes)))
+        .max()
+        .expect("a cold solve that took a change");
+    let rest = calls
+        .iter()
+        .map(|&(changes, n)| n.saturating_sub(per_change * u64::from(changes)))
+        .max()
+        .expect("a counted call");
+    (rest, per_change)
 }
 
 #[test]
@@ -328,7 +400,21 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
     println!("firmware: no software double-precision routine linked (f32 planning path)");
     // The scenes to replay, in a file the image reads through semihosting from QEMU's
     // working directory.
-    let (records, labels) = replay_records();
+    let (mut records, labels) = replay_records();
+    // The calls that take a change get their first QPs solved cold on the image too: the
+    // cost of a change there.
+    let expected = replay_expected(&records);
+    for (r, e) in records.iter_mut().zip(&expected) {
+        let d = frame::decode(r, &mut [Obstacle::default(); CAPACITY]).expect("decodes");
+        if d.group != Group::Prefix && e.changes > 0 {
+            r[0] |= frame::SOLVES;
+        }
+    }
+    let flagged = |r: &[u8; RECORD]| {
+        frame::decode(r, &mut [Obstacle::default(); CAPACITY])
+            .expect("decodes")
+            .solves
+    };
     let work = std::env::temp_dir().join(format!("rocmpc-firmware-{}", std::process::id()));
     std::fs::create_dir_all(&work).expect("a scratch directory");
     std::fs::write(work.join("frames.bin"), records.concat()).expect("frames.bin written");
@@ -433,17 +519,22 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
     );
 
     // The replay: every line as the host's f32 planner plans it, bit for bit.
-    let expected = replay_expected(&records);
+    let per_tick = instructions_per_tick(&text);
     let replayed: Vec<&str> = text.lines().filter(|l| l.starts_with("replay ")).collect();
     assert_eq!(replayed.len(), records.len(), "replayed calls");
     let (mut recorded, mut searched) = (Vec::new(), Vec::new());
     let mut costliest: [Vec<(u64, &str)>; 2] = [Vec::new(), Vec::new()];
+    // (changes, instructions) of every counted call.
+    let mut calls: Vec<(u16, u64)> = Vec::new();
     for ((line, want), label) in replayed.iter().zip(&expected).zip(&labels) {
         let (line, took) = line
             .split_once(" ticks ")
             .expect("a replay line ends in its ticks");
-        assert_eq!(line, want, "firmware vs host ({label})");
+        assert_eq!(line, want.line, "firmware vs host ({label})");
         let took = took.parse::<u64>().expect("ticks");
+        if line.as_bytes().get(7) != Some(&b'p') {
+            calls.push((want.changes, took * per_tick));
+        }
         let (group, slot) = match line.as_bytes().get(7) {
             Some(b'r') => (&mut recorded, 0),
             Some(b's') => (&mut searched, 1),
@@ -456,7 +547,6 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
         "firmware: {} replayed calls planned as the host's f32 planner plans them, bit for bit",
         replayed.len()
     );
-    let per_tick = instructions_per_tick(&text);
     for (what, mut calls) in ["recorded", "searched"].into_iter().zip(costliest) {
         calls.sort_by_key(|c| std::cmp::Reverse(c.0));
         let top: Vec<String> = calls
@@ -478,6 +568,51 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
         "searched scenes",
         (REFERENCE_SEARCHED_MEDIAN, REFERENCE_SEARCHED_MAX),
     );
+
+    // The cold solves: the same changes and verdicts as on the host, and what a change costs.
+    let want: Vec<&String> = expected
+        .iter()
+        .zip(&records)
+        .filter(|(_, r)| flagged(r))
+        .flat_map(|(e, _)| &e.solves)
+        .collect();
+    let solved: Vec<&str> = text.lines().filter(|l| l.starts_with("solve ")).collect();
+    assert_eq!(solved.len(), want.len(), "cold solves on the image");
+    let mut solves: Vec<(u16, u64)> = Vec::new();
+    for (line, want) in solved.iter().zip(want) {
+        let (line, took) = line
+            .split_once(" ticks ")
+            .expect("a solve line ends in its ticks");
+        assert_eq!(line, want, "firmware vs host cold solve");
+        let changes = line.split_whitespace().nth(4).expect("changes");
+        solves.push((
+            changes.parse().expect("changes"),
+            took.parse::<u64>().expect("ticks") * per_tick,
+        ));
+    }
+    let (rest, per_change) = envelope(&solves, &calls);
+    let budget = Settings::<f32>::paper().max_call_iterations;
+    let bound = |budget: u16| rest + u64::from(budget) * per_change;
+    let ms = |i: u64, cpi: f64| i as f64 * cpi / CLOCK_HZ * 1e3;
+    println!(
+        "firmware: a call at its budget of {budget} active-set changes is within {rest} + {budget} x {per_change} = {} instructions ({:.2}-{:.2} ms at 168 MHz and 1.0 to 2.0 cycles per instruction): an envelope of the {} counted calls and the {} cold solves of the first QPs of the {} that took a change, not a proof",
+        bound(budget),
+        ms(bound(budget), 1.0),
+        ms(bound(budget), 2.0),
+        calls.len(),
+        solves.len(),
+        records.iter().filter(|r| flagged(r)).count()
+    );
+    let smaller: Vec<String> = [10u16, 20, 50]
+        .iter()
+        .map(|&b| format!("{b}: {} ({:.2} ms at 1.0)", bound(b), ms(bound(b), 1.0)))
+        .collect();
+    println!(
+        "firmware: the same envelope at smaller budgets (Settings::max_call_iterations): {}",
+        smaller.join(", ")
+    );
+    held_to("a change", REFERENCE_PER_CHANGE, per_change);
+    held_to("a call at the budget", REFERENCE_BOUND, bound(budget));
 
     let value = |key: &str| -> usize {
         text.lines()

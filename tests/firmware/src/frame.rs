@@ -4,7 +4,8 @@
 //! read back by the image and by the test's host planner alike (this one file, so the two
 //! cannot disagree on the layout).
 //!
-//! Layout: `flags` u8 (bit 0: a fresh planner before this scene; bits 4..: the [`Group`]),
+//! Layout: `flags` u8 (bit 0: a fresh planner before this scene; bit 1: [`SOLVES`]; bits
+//! 4..: the [`Group`]),
 //! obstacles u8, lanes u8, target lane u8, curvature points u8, 3 bytes of padding, time ns
 //! u64, ego `(s, v_s, d, v_d)`, lane width, curvature, target speed, the profile's distances
 //! and curvatures ([`CURVATURE_POINTS`] each), the scenario's settings ([`SETTINGS`]: `ts`,
@@ -24,6 +25,11 @@ const SETTINGS: usize = 8 + 8 + 4 * 4 + 3 * 4 + 2 * 4 * CURVATURE_POINTS;
 const HEAD: usize = SETTINGS + 7 * 4;
 /// Bytes per record.
 pub const RECORD: usize = HEAD + CAPACITY * OBSTACLE;
+
+/// Flag bit of a record whose scene's first two axis QPs the image also solves cold, each
+/// timed on its own, before it plans the scene: the per-change cost of a solve on the image.
+#[allow(dead_code)] // the image only reads it through `decode`
+pub const SOLVES: u8 = 2;
 
 /// What a replayed call is for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -54,6 +60,8 @@ pub struct Decoded {
     pub fresh: bool,
     /// What the call is for.
     pub group: Group,
+    /// Solve the scene's first QPs cold before planning it ([`SOLVES`]).
+    pub solves: bool,
     /// Obstacles in use.
     pub n: usize,
     /// The scene's fields.
@@ -152,6 +160,7 @@ pub fn decode(b: &[u8; RECORD], obstacles: &mut [Obstacle<f32>; CAPACITY]) -> Op
     Some(Decoded {
         fresh: b[0] & 1 == 1,
         group,
+        solves: b[0] & SOLVES != 0,
         n,
         time_ns: u64::from_le_bytes(time),
         ego: EgoState {

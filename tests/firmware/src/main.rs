@@ -11,6 +11,11 @@
 //! each planned by an f32 planner of the counts harness's capacity (8 obstacles), a fresh
 //! one where the record says so.
 //!
+//! A record flagged [`frame::SOLVES`] first has the two axis QPs its scene's call would solve
+//! first ([`Rocmpc::problems`]) solved from an empty working set, each timed: `solve <group>
+//! <index> <axis> <changes> <solved> ticks <ticks>`, so the host can tell the cost of an
+//! active-set change on the image from the rest of a call.
+//!
 //! Each plan line also carries the SysTick ticks the call took. Under QEMU's `-icount`
 //! virtual time advances by a fixed amount per instruction, so ticks are instructions times
 //! a constant, which the image measures first on `cortex_m::asm::delay` (a loop of known
@@ -22,6 +27,7 @@ use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln, nr, syscall};
 use panic_never as _;
+use rocmpc_core::solver::{SolveStatus, WorkingSet};
 use rocmpc_core::{
     AxisState, EgoState, Obstacle, PlanStatus, Planner, Road, Rocmpc, Scene, Settings, Target,
     VehicleClass,
@@ -55,6 +61,38 @@ fn plan_once<const M: usize>(
     scene: &Scene<'_, f32>,
 ) -> Result<rocmpc_core::Plan<f32, 20, M>, rocmpc_core::planner::InputError> {
     planner.plan(scene)
+}
+
+/// The two axis QPs `planner` would solve first for `scene`, each solved from an empty
+/// working set and timed (`solve` lines), before the call plans it.
+#[inline(never)]
+fn solve_first_qps<const M: usize>(
+    planner: &Rocmpc<f32, 20, M>,
+    scene: &Scene<'_, f32>,
+    g: char,
+    index: u32,
+) {
+    let Ok(problems) = planner.problems(scene) else {
+        hprintln!("solve {} {} none", g, index);
+        return;
+    };
+    let (lon, lat) = planner.axes();
+    let settings = &planner.settings().solver;
+    for (name, axis, qp) in [("lat", lat, &problems.lat), ("lon", lon, &problems.lon)] {
+        let mut ws = WorkingSet::default();
+        let t0 = SYST::get_current();
+        let sol = axis.solve(qp, &mut ws, settings);
+        let took = ticks(t0, SYST::get_current());
+        hprintln!(
+            "solve {} {} {} {} {} ticks {}",
+            g,
+            index,
+            name,
+            sol.iterations,
+            u8::from(sol.status == SolveStatus::Solved),
+            took
+        );
+    }
 }
 
 /// Plan every record of `frames.bin`, printing `replay <group> <index> <a_s bits> <a_d
@@ -97,10 +135,13 @@ fn replay() -> bool {
             break false;
         };
         let scene = d.scene(&obstacles);
+        let g = d.group.letter();
+        if d.solves {
+            solve_first_qps(planner, &scene, g, index);
+        }
         let t0 = SYST::get_current();
         let plan = plan_once(planner, &scene);
         let took = ticks(t0, SYST::get_current());
-        let g = d.group.letter();
         match plan {
             Ok(plan) => hprintln!(
                 "replay {} {} {:08x} {:08x} {} ticks {}",
