@@ -24,6 +24,13 @@ pub trait Real: RealField + Copy + Default {
     const DUAL_BOUND: Self;
     /// Relative violation of an original row that a solved point may show.
     const VERIFY_TOL: Self;
+    /// Whether the solver reads a Gram entry of an input row from the stored `H^-1 a`
+    /// (`m_(0,i) . m_q = e_i' H^-1 a_q`, one load) instead of computing it as a dot product
+    /// of `m` rows (`N` products). The stored `H^-1 a` carries the rounding of a back
+    /// substitution, up to `cond(R)` times that of `m`: in f64 far below every tolerance,
+    /// in f32 enough to swap degenerate rows (the staggered-parked-vans closed loop then
+    /// took 2 changes a step where it took none: 43 more over the recorded f32 calls).
+    const INPUT_GRAM_FROM_Q: bool;
     /// The machine epsilon: the spacing of the numbers just above one.
     const EPSILON: Self;
     /// Convert a literal or a setting given in `f64`.
@@ -64,6 +71,7 @@ impl Real for f64 {
     const PIVOT_TOL: Self = 1e-10;
     const DUAL_BOUND: Self = 1e10;
     const VERIFY_TOL: Self = 1e-7;
+    const INPUT_GRAM_FROM_Q: bool = true;
     const EPSILON: Self = f64::EPSILON;
     #[inline(always)]
     fn lit(x: f64) -> Self {
@@ -88,6 +96,7 @@ impl Real for f32 {
     const PIVOT_TOL: Self = 1e-4;
     const DUAL_BOUND: Self = 1e10;
     const VERIFY_TOL: Self = 1e-3;
+    const INPUT_GRAM_FROM_Q: bool = false;
     const EPSILON: Self = f32::EPSILON;
     #[inline(always)]
     fn lit(x: f64) -> Self {

@@ -147,7 +147,9 @@ pub struct Ldp<T: Real, const N: usize> {
     /// walk along rows, so they read contiguous memory. (`a_p . q_q` is the same entry
     /// mathematically, and would give a whole Gram column as one structured `A q`, but in
     /// f32 it carries `q`'s rounding, up to `cond(R)` times larger: on random lateral QPs
-    /// f32 then ran 10 of 742 infeasible problems to the iteration cap, against none.)
+    /// f32 then ran 10 of 742 infeasible problems to the iteration cap, against none. For
+    /// an input row, `a_p` is a unit vector and the entry one load of `q`: taken where
+    /// [`Real::INPUT_GRAM_FROM_Q`], see `gram`.)
     m: [[[T; N]; N]; BLOCKS],
     /// `q[b][i] = H^-1 a_(b, i) = R^-1 m[b][i]`, row by row. The point of a working set is
     /// the sum of its rows' `q` scaled by their multipliers, `O(|W| N)`: with `R^-1` stored
@@ -331,14 +333,23 @@ impl<T: Real, const N: usize> Ldp<T, N> {
     }
 
     /// Entry `k` of the Gram column of a row `id` at its `upper` or lower bound: `m_k . m_id`
-    /// with both rows' sides.
+    /// with both rows' sides. Where [`Real::INPUT_GRAM_FROM_Q`] allows, an entry of an input
+    /// row is read from `q` (block 0 is the identity: `m_(0,i) . m_(b,j) = q[b][j][i]`): the
+    /// warm start's rebuild of a factor of 20 rows, most of them inputs at the braking floor,
+    /// was 22277 of the 75552 instructions of `staggered-parked-vans` step 7 (f64).
     #[inline]
     fn gram(&self, ws: &WorkingSet<T, N>, k: usize, id: RowId, upper: bool) -> T {
         // Clamped like `RowId::at`: `k < len <= N` always, and the clamp drops the bounds
         // check (and its panic path) where this is not inlined.
         let k = k.min(N.saturating_sub(1));
         let ((bk, ik), (b, i)) = (ws.id[k].at::<N>(), id.at::<N>());
-        let c = dot(&self.m[bk][ik], &self.m[b][i]);
+        let c = if T::INPUT_GRAM_FROM_Q && bk == 0 {
+            self.q[b][i][ik]
+        } else if T::INPUT_GRAM_FROM_Q && b == 0 {
+            self.q[bk][ik][i]
+        } else {
+            dot(&self.m[bk][ik], &self.m[b][i])
+        };
         if ws.upper[k] == upper {
             c
         } else {
@@ -944,5 +955,82 @@ impl<T: Real, const N: usize> WorkingSet<T, N> {
         self.upper.copy_within(k + 1..n, k);
         self.lambda.copy_within(k + 1..n, k);
         self.len = n - 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const N: usize = 6;
+
+    /// Rows given densely: the identity, then three blocks of fixed pseudo-random entries.
+    struct Dense([SMatrix<f64, N, N>; BLOCKS]);
+
+    impl Rows<f64, N> for Dense {
+        fn apply(&self, x: &[f64; N]) -> [[f64; N]; BLOCKS] {
+            let mut y = [[0.0; N]; BLOCKS];
+            for (yb, a) in y.iter_mut().zip(&self.0) {
+                for (r, yr) in yb.iter_mut().enumerate() {
+                    *yr = (0..N).map(|c| a[(r, c)] * x[c]).sum();
+                }
+            }
+            y
+        }
+        fn dense(&self) -> [SMatrix<f64, N, N>; BLOCKS] {
+            self.0
+        }
+    }
+
+    /// An input row's Gram entry read from `q` is the entry `m . m` gives, with either row
+    /// in the working set and either side: the one-load shortcut of `gram` (f64) reads the
+    /// right element of `H^-1 a`.
+    #[test]
+    fn an_input_rows_gram_entries_from_q_are_the_dot_products_of_m() {
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut blocks = [SMatrix::<f64, N, N>::identity(); BLOCKS];
+        for b in blocks.iter_mut().skip(1) {
+            *b = SMatrix::from_fn(|_, _| next());
+        }
+        let g = SMatrix::<f64, N, N>::from_fn(|_, _| next());
+        let h = g * g.transpose() + SMatrix::identity();
+        let rows = Dense(blocks);
+        let ldp = Ldp::new(&h, &rows).expect("positive definite");
+        let mut checked = 0;
+        for ik in 0..N {
+            let input = RowId {
+                block: 0,
+                row: ik as u8,
+            };
+            for b in 0..BLOCKS {
+                for i in 0..N {
+                    let other = RowId {
+                        block: b as u8,
+                        row: i as u8,
+                    };
+                    let want = dot(&ldp.m[0][ik], &ldp.m[b][i]);
+                    for (held, entering) in [(input, other), (other, input)] {
+                        for (held_upper, upper) in [(true, true), (true, false), (false, true)] {
+                            let mut ws = WorkingSet::<f64, N>::default();
+                            ws.push(held, held_upper, [0.0; N], 1.0, 0.0);
+                            let got = ldp.gram(&ws, 0, entering, upper);
+                            let signed = if held_upper == upper { want } else { -want };
+                            assert!(
+                                (got - signed).abs() <= 1e-12 * (1.0 + want.abs()),
+                                "rows {held:?} and {entering:?}: {got} against {signed}"
+                            );
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, N * BLOCKS * N * 2 * 3);
     }
 }
