@@ -84,14 +84,14 @@ fn is_double_helper(name: &str) -> bool {
 /// makes them deterministic, so they hold on a loaded machine; a new compiler may move them
 /// (then update them with the commit that says so).
 const REFERENCE_MEDIAN: u64 = 28_360;
-const REFERENCE_MAX: u64 = 41_400;
+const REFERENCE_MAX: u64 = 41_360;
 const COUNT_TOLERANCE: f64 = 0.05;
 /// The same over the replayed closed loops of the shipped scenarios (the counts harness's
 /// recorded calls, f32, capacity 8) and over the searched scenes of `benches/search-worst.json`.
 const REFERENCE_RECORDED_MEDIAN: u64 = 28_920;
 const REFERENCE_RECORDED_MAX: u64 = 132_280;
-const REFERENCE_SEARCHED_MEDIAN: u64 = 276_080;
-const REFERENCE_SEARCHED_MAX: u64 = 485_000;
+const REFERENCE_SEARCHED_MEDIAN: u64 = 276_040;
+const REFERENCE_SEARCHED_MAX: u64 = 482_520;
 /// The envelope's cost of an active-set change on the image, and its bound of a call at the
 /// default budget of changes ([`envelope`]), held like the figures above.
 const REFERENCE_PER_CHANGE: u64 = 6_996;
