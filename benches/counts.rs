@@ -42,7 +42,9 @@ use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod envelope;
 mod searched_scene;
+use envelope::envelope;
 use searched_scene::SearchedScene;
 
 const N: usize = 20;
@@ -484,29 +486,6 @@ fn figures(calls: &[Call]) -> Figures {
 }
 
 /// Least-squares fit `instructions = a + b iterations`: `(a, b)`.
-/// The envelope of the bound: the most a cold solve of `solves` took per active-set change
-/// beyond the costliest one that took none, the largest remainder of a call of `calls` after
-/// its changes at that cost, and the costliest call.
-fn envelope(solves: &[Call], calls: &[Call]) -> (f64, f64, u64) {
-    let none = solves
-        .iter()
-        .filter(|c| c.iterations == 0)
-        .map(|c| c.instructions)
-        .max()
-        .unwrap_or(0) as f64;
-    let per_change = solves
-        .iter()
-        .filter(|c| c.iterations > 0)
-        .map(|c| (c.instructions as f64 - none) / f64::from(c.iterations))
-        .fold(0.0, f64::max);
-    let rest = calls
-        .iter()
-        .map(|c| c.instructions as f64 - per_change * f64::from(c.changes))
-        .fold(0.0, f64::max);
-    let worst = calls.iter().map(|c| c.instructions).max().unwrap_or(0);
-    (per_change, rest, worst)
-}
-
 fn fit(calls: &[Call]) -> (f64, f64) {
     let n = calls.len() as f64;
     let (mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0);
@@ -758,7 +737,18 @@ fn main() {
             f.max
         )
         .unwrap();
-        let (per_change, rest, worst) = envelope(&solves, &counted[planner]);
+        let calls = &counted[planner];
+        let (per_change, rest) = envelope(
+            &solves
+                .iter()
+                .map(|c| (c.iterations, c.instructions))
+                .collect::<Vec<_>>(),
+            &calls
+                .iter()
+                .map(|c| (c.changes, c.instructions))
+                .collect::<Vec<_>>(),
+        );
+        let worst = calls.iter().map(|c| c.instructions).max().unwrap_or(0);
         writeln!(
             bounds,
             "- {planner}: a change costs at most {per_change:.0} instructions (of the fit's \

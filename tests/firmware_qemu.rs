@@ -21,10 +21,13 @@ use rocmpc_host::{scenario, sim};
 use std::path::Path;
 use std::process::Command;
 
+#[path = "../benches/envelope.rs"]
+mod envelope;
 #[path = "firmware/src/frame.rs"]
 mod frame;
 #[path = "../benches/searched_scene.rs"]
 mod searched_scene;
+use envelope::envelope;
 use frame::{Group, CAPACITY, RECORD};
 
 /// Bounds the test holds the firmware to.
@@ -93,7 +96,7 @@ const REFERENCE_RECORDED_MAX: u64 = 132_280;
 const REFERENCE_SEARCHED_MEDIAN: u64 = 276_040;
 const REFERENCE_SEARCHED_MAX: u64 = 482_520;
 /// The envelope's cost of an active-set change on the image, and its bound of a call at the
-/// default budget of changes ([`envelope`]), held like the figures above.
+/// default budget of changes (`benches/envelope.rs`), held like the figures above.
 const REFERENCE_PER_CHANGE: u64 = 6_996;
 const REFERENCE_BOUND: u64 = 798_768;
 /// The Cortex-M4F's clock on the parts this is for (STM32F4), Hz.
@@ -297,33 +300,6 @@ fn replay_expected(records: &[[u8; RECORD]]) -> Vec<Expected> {
             }
         })
         .collect()
-}
-
-/// Instructions of a planning call at `budget` active-set changes, as an envelope of what the
-/// image counted (the counts harness's on the host, `benches/counts.rs`): a change costs at
-/// most the most any cold solve took per change beyond the costliest cold solve that took
-/// none, and the rest of a call is the largest remainder of a counted call after its changes
-/// at that cost. `solves` and `calls` are `(changes, instructions)`. Returns `(rest, per
-/// change)`. Not a proof: a call unlike every counted one may cost more.
-fn envelope(solves: &[(u16, u64)], calls: &[(u16, u64)]) -> (u64, u64) {
-    let fixed = solves
-        .iter()
-        .filter(|s| s.0 == 0)
-        .map(|s| s.1)
-        .max()
-        .expect("a cold solve that took no change");
-    let per_change = solves
-        .iter()
-        .filter(|s| s.0 > 0)
-        .map(|&(changes, n)| n.saturating_sub(fixed).div_ceil(u64::from(changes)))
-        .max()
-        .expect("a cold solve that took a change");
-    let rest = calls
-        .iter()
-        .map(|&(changes, n)| n.saturating_sub(per_change * u64::from(changes)))
-        .max()
-        .expect("a counted call");
-    (rest, per_change)
 }
 
 #[test]
@@ -590,7 +566,9 @@ fn firmware_on_qemu_matches_the_host_f32_planner_bit_for_bit() {
             took.parse::<u64>().expect("ticks") * per_tick,
         ));
     }
-    let (rest, per_change) = envelope(&solves, &calls);
+    // In whole instructions, rounded up.
+    let (per_change, rest) = envelope(&solves, &calls);
+    let (per_change, rest) = (per_change.ceil() as u64, rest.ceil() as u64);
     let budget = Settings::<f32>::paper().max_call_iterations;
     let bound = |budget: u16| rest + u64::from(budget) * per_change;
     let ms = |i: u64, cpi: f64| i as f64 * cpi / CLOCK_HZ * 1e3;

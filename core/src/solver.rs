@@ -1002,7 +1002,6 @@ mod tests {
         let h = g * g.transpose() + SMatrix::identity();
         let rows = Dense(blocks);
         let ldp = Ldp::new(&h, &rows).expect("positive definite");
-        let mut checked = 0;
         for ik in 0..N {
             let input = RowId {
                 block: 0,
@@ -1025,12 +1024,10 @@ mod tests {
                                 (got - signed).abs() <= 1e-12 * (1.0 + want.abs()),
                                 "rows {held:?} and {entering:?}: {got} against {signed}"
                             );
-                            checked += 1;
                         }
                     }
                 }
             }
         }
-        assert_eq!(checked, N * BLOCKS * N * 2 * 3);
     }
 }

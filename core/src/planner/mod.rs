@@ -9,9 +9,9 @@
 //! obstacles at O(N) each; then at most three attempts (the plan, the retry with whole
 //! margins and the braking second chance, each only if the one before failed), each a
 //! lateral QP and one or two longitudinal ones (the second at the physical floor): nine axis
-//! QPs ([`QPS_PER_CALL`]), each capped at `solver.max_iterations` active-set changes and all of them together
-//! at `max_call_iterations`. Enumerated MPC solves up to `2^M` pairs plus the second chance,
-//! under the same budget of changes.
+//! QPs ([`QPS_PER_CALL`]), each capped at `solver.max_iterations` active-set changes and all
+//! of them together at `max_call_iterations`. Enumerated MPC solves up to `2^M` pairs plus
+//! the second chance, under the same budget of changes.
 
 mod curve;
 mod enumerated;

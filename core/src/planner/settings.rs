@@ -50,7 +50,7 @@ pub struct Settings<T> {
     /// the call. A QP that would start with nothing left, or that uses up what was left,
     /// ends the call in its fallback, marked [`FallbackReason::IterationLimit`]. The default
     /// is the cap of one QP: the recorded calls take at most 20 changes, the costliest
-    /// scenes the search found 90.
+    /// scenes the search found 85 (`benches/SEARCH.md`).
     pub max_call_iterations: u16,
 }
 
